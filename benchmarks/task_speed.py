@@ -1,0 +1,133 @@
+"""Base steps per second through ``ctco.make`` next to raw ``mujoco.mj_step`` on the same model.
+
+    python benchmarks/task_speed.py            # prints the table
+    python benchmarks/task_speed.py --write    # also writes it into docs/tasks.md
+
+Raw rate: ``mj_step(model, data, nstep)`` in one call, with the same physics timestep and a
+constant control, i.e. the physics alone. Wrapper rate: ``env.step(action)`` with precomputed
+random actions, i.e. physics + the task's reward and observation + our bookkeeping. At 50 Hz a
+base step is 10 physics steps, at 500 Hz one, so the overhead ratio grows with the frequency;
+the option executor's fast path (a later issue) is where that overhead goes away.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+import platform
+import re
+import time
+
+import mujoco
+import numpy as np
+
+import ctco
+
+TASKS = ["point_mass", "cheetah", "ball_in_cup", "point_mass_obstacle"]
+RATES = [50, 500]
+BEGIN, END = "<!-- task-speed:begin -->", "<!-- task-speed:end -->"
+
+
+def best_of(repeats: int, fn) -> float:
+    return min(fn() for _ in range(repeats))
+
+
+def raw_physics_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
+    model = env.physics.model.ptr
+    data = mujoco.MjData(model)
+    data.qpos[:] = env.physics.data.qpos
+    data.ctrl[:] = 0.5 * (env.action_space.low + env.action_space.high)
+
+    def run() -> float:
+        start = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=steps)
+        return time.perf_counter() - start
+
+    return steps / best_of(3, run)
+
+
+def wrapper_base_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(env.action_space.low, env.action_space.high, (steps, env.action_dim))
+    if env.name == "point_mass_obstacle":  # keep desired positions executable (within 4 cm)
+        actions = np.zeros_like(actions)
+
+    def run() -> float:
+        env.reset(seed=0)
+        start = time.perf_counter()
+        done = 0
+        for a in actions:
+            if env.step(a if env.name != "point_mass_obstacle" else env.physics.data.qpos[:2])[3]:
+                env.reset()
+            done += 1
+        return time.perf_counter() - start
+
+    return steps / best_of(3, run)
+
+
+def measure(base_steps: int) -> list[dict[str, float | str | int]]:
+    rows = []
+    for name in TASKS:
+        for hz in RATES:
+            env = ctco.make(name, hz=hz, seed=0)
+            raw = raw_physics_steps_per_second(env, 20000)
+            wrapped = wrapper_base_steps_per_second(env, base_steps)
+            raw_base = raw / env.n_sub_steps
+            rows.append(
+                {
+                    "task": name,
+                    "hz": hz,
+                    "sub": env.n_sub_steps,
+                    "raw_physics": raw,
+                    "raw_base": raw_base,
+                    "wrapped": wrapped,
+                    "ratio": raw_base / wrapped,
+                    "realtime": wrapped * env.dt,
+                }
+            )
+            print(
+                f"{name:<20} {hz:>4} Hz  raw {raw_base:>9.0f} base/s  ctco.make {wrapped:>8.0f} "
+                f"base/s  overhead x{raw_base / wrapped:5.2f}",
+                flush=True,
+            )
+    return rows
+
+
+def markdown(rows: list[dict[str, float | str | int]]) -> str:
+    lines = [
+        f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'}: "
+        f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+        f"mujoco {mujoco.__version__}; one process, best of 3. `python benchmarks/task_speed.py`.",
+        "",
+        "| task | Hz | physics steps per base step | raw mj_step, base steps/s | "
+        "ctco.make, base steps/s | overhead (raw / ctco) | task seconds per wall second |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['task']} | {r['hz']} | {r['sub']} | {r['raw_base']:,.0f} | {r['wrapped']:,.0f} "
+            f"| {r['ratio']:.2f}x | {r['realtime']:,.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000, help="base steps per measurement")
+    parser.add_argument("--write", action="store_true", help="update docs/tasks.md")
+    args = parser.parse_args()
+    table = markdown(measure(args.steps))
+    print()
+    print(table)
+    if args.write:
+        path = pathlib.Path(__file__).resolve().parents[1] / "docs" / "tasks.md"
+        text = path.read_text()
+        block = f"{BEGIN}\n{table}\n{END}"
+        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
+        path.write_text(text)
+        print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()

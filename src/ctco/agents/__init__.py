@@ -1,0 +1,5 @@
+"""Agents: they decide; the shared loop executes, stores and learns."""
+
+from ctco.agents.random_options import RandomOptions
+
+__all__ = ["RandomOptions"]

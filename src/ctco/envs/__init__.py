@@ -1,0 +1,169 @@
+"""Task registry: ``ctco.make(name, hz=..., seed=..., **options)`` returns a gymnasium env.
+
+Every task runs at any ``hz`` whose base step ``1 / hz`` is a whole multiple of its physics
+timestep (0.002 s by default, an option), returns rewards multiplied by ``dt`` and truncates
+after the same number of seconds at every frequency.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import logging
+import os
+
+
+def _choose_gl_backend() -> None:
+    """Without a screen, dm_control would pick GLFW (and warn): prefer EGL, else no rendering."""
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "disable"
+
+
+_choose_gl_backend()
+
+# ruff: noqa: E402  (dm_control reads MUJOCO_GL when it is first imported)
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ctco.envs import point_mass_obstacle as _pmo
+from ctco.envs import suite as _suite
+from ctco.envs.control_task import ControlTask
+from ctco.timing import check_positive
+
+DEFAULT_PHYSICS_TIMESTEP = 0.002
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """What the registry knows about a task.
+
+    ``build(random, **options)`` returns a ``(physics, task)`` pair; ``options`` names the extra
+    keyword options the builder accepts, with a one-line description each.
+    """
+
+    name: str
+    summary: str
+    native_hz: float
+    """The interaction frequency of the original task (dm_control's control step)."""
+    episode_seconds: float
+    build: Callable[..., Any]
+    options: dict[str, str] = field(default_factory=dict)
+
+
+TASKS: dict[str, TaskSpec] = {
+    "point_mass": TaskSpec(
+        "point_mass",
+        "dm_control point_mass/easy: push a planar mass to the target (reward near it only)",
+        native_hz=50.0,
+        episode_seconds=20.0,
+        build=_suite.point_mass,
+    ),
+    "cheetah": TaskSpec(
+        "cheetah",
+        "dm_control cheetah/run: run forward; reward rises linearly to 1 at 10 m/s",
+        native_hz=100.0,
+        episode_seconds=10.0,
+        build=_suite.cheetah_run,
+    ),
+    "ball_in_cup": TaskSpec(
+        "ball_in_cup",
+        "dm_control ball_in_cup/catch: swing the ball into the cup; reward 1 while inside",
+        native_hz=50.0,
+        episode_seconds=20.0,
+        build=_suite.ball_in_cup,
+    ),
+    "point_mass_obstacle": TaskSpec(
+        "point_mass_obstacle",
+        "point mass behind a wall; actions are desired positions (PID), sparse goal reward, "
+        "a rate of -0.2 for desired positions > 4 cm from the mass",
+        native_hz=50.0,
+        episode_seconds=20.0,
+        build=_pmo.point_mass_obstacle,
+        options={"gains": "PID gains (kp, ki, kd); default (10, 0, 1)"},
+    ),
+}
+
+
+def task_names() -> list[str]:
+    """Names of the registered tasks."""
+    return list(TASKS)
+
+
+def task_spec(name: str) -> TaskSpec:
+    """The registry entry of ``name``, or a ValueError listing the known tasks."""
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(task_names())}")
+    return TASKS[name]
+
+
+def make(
+    name: str,
+    hz: float | None = None,
+    seed: int | None = None,
+    *,
+    physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
+    **options: Any,
+) -> ControlTask:
+    """Creates task ``name`` at interaction frequency ``hz`` (default: the task's native rate).
+
+    Args:
+        name: one of ``task_names()``.
+        hz: interaction frequency; ``1 / hz`` must be a whole multiple of ``physics_timestep``.
+        seed: seed of the task's random stream (start states); ``reset(seed=...)`` reseeds it.
+        physics_timestep: MuJoCo timestep in seconds, the same at every frequency.
+        **options: task-specific options, see ``ctco tasks``.
+    """
+    spec = task_spec(name)
+    hz = spec.native_hz if hz is None else check_positive("hz", hz)
+    check_positive("physics_timestep", physics_timestep)
+    unknown = sorted(set(options) - set(spec.options))
+    if unknown:
+        allowed = ", ".join(spec.options) or "none"
+        raise ValueError(f"task {name!r} has no option {unknown[0]!r}; its options: {allowed}")
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32
+    ):
+        raise ValueError(f"seed must be an integer in [0, 2**32) or None, got {seed!r}")
+    with _quiet_model_compiler():
+        physics, task = spec.build(seed, **options)
+    return ControlTask(
+        name,
+        physics,
+        task,
+        hz=hz,
+        episode_seconds=spec.episode_seconds,
+        physics_timestep=physics_timestep,
+        seed=seed,
+    )
+
+
+class _quiet_model_compiler:  # noqa: N801  (used as a context manager)
+    """Silences MuJoCo's deprecation notice about dm_control's cheetah model while it loads."""
+
+    def __enter__(self) -> None:
+        self._logger = logging.getLogger("absl")
+        self._level = self._logger.level
+        self._logger.setLevel(logging.ERROR)
+
+    def __exit__(self, *exc: object) -> None:
+        self._logger.setLevel(self._level)
+
+
+__all__ = ["TASKS", "ControlTask", "TaskSpec", "make", "task_names", "task_spec"]
+
+
+def _register_with_gymnasium() -> None:
+    """Makes ``gymnasium.make("ctco/<task>-v0", hz=...)`` work for SB3-style code."""
+    import functools
+
+    import gymnasium
+
+    for name in TASKS:
+        env_id = f"ctco/{name}-v0"
+        if env_id not in gymnasium.registry:
+            gymnasium.register(env_id, entry_point=functools.partial(make, name))
+
+
+_register_with_gymnasium()

@@ -1,0 +1,166 @@
+"""A MuJoCo task at any interaction frequency, as a gymnasium environment.
+
+`ControlTask` runs a dm_control ``Task`` on its ``Physics`` directly, without dm_control's
+``Environment``: it owns the step count and the time limit. (dm_control's ``Environment``
+counts its limit in steps of its construction-time control step and silently restarts the
+episode on the step after it; at a changed control step that teleports the body in the
+middle of what the learner believes is one episode. See DESIGN.md, Calibration.)
+
+Per base step of ``dt`` seconds it does exactly what dm_control does per control step:
+``task.before_step``, ``physics.step(n_sub_steps)``, ``task.after_step``, then the reward and
+observation of the new state. The physics timestep is fixed per task (0.002 s by default) so
+that the interaction frequency is the only thing that changes between 50 and 500 Hz.
+
+Rewards are reward rates times ``dt`` (thesis 5.1.3); ``info["task_reward"]`` holds the rate.
+Episodes last ``episode_seconds`` at every frequency and end by truncation.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.rl import control
+from numpy.typing import NDArray
+
+from ctco.timing import dt_from_hz, whole_steps
+
+Observation = NDArray[np.float64]
+
+
+def flat_observation(task: control.Task, physics: dm_mujoco.Physics) -> Observation:
+    """The task's observation dict flattened in its own key order (as dm_control flattens it)."""
+    values = task.get_observation(physics).values()
+    return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values])
+
+
+class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
+    """A dm_control-style task stepped at ``hz`` with rewards scaled by ``dt``.
+
+    Attributes:
+        name: registry name of the task.
+        hz: interaction frequency (Hz); ``dt = 1 / hz`` seconds per base step.
+        physics_timestep: MuJoCo timestep (seconds); ``dt`` is a whole multiple of it.
+        n_sub_steps: physics steps per base step.
+        episode_seconds: episode length in task time; ``episode_steps`` in base steps.
+        physics, task: the underlying dm_control objects (read them, do not step them).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012  (gymnasium's convention)
+    action_space: gymnasium.spaces.Box  # type: ignore[assignment]
+    observation_space: gymnasium.spaces.Box  # type: ignore[assignment]
+
+    def __init__(
+        self,
+        name: str,
+        physics: dm_mujoco.Physics,
+        task: control.Task,
+        *,
+        hz: float,
+        episode_seconds: float,
+        physics_timestep: float,
+        seed: int | None = None,
+    ) -> None:
+        self.name = name
+        self.physics = physics
+        self.task = task
+        self.hz = float(hz)
+        self.dt = dt_from_hz(hz)
+        self.physics_timestep = float(physics_timestep)
+        self.n_sub_steps = _sub_steps(name, self.dt, self.physics_timestep)
+        self.episode_seconds = float(episode_seconds)
+        self.episode_steps = whole_steps(
+            self.episode_seconds, self.dt, what=f"the episode of task {name!r}"
+        )
+        physics.model.opt.timestep = self.physics_timestep
+
+        spec = task.action_spec(physics)
+        self.action_space = gymnasium.spaces.Box(
+            low=np.asarray(spec.minimum, dtype=np.float64) * np.ones(spec.shape),
+            high=np.asarray(spec.maximum, dtype=np.float64) * np.ones(spec.shape),
+            dtype=np.float64,
+        )
+        obs = self._start_episode()  # only to learn the observation's shape
+        self.observation_space = gymnasium.spaces.Box(
+            -np.inf, np.inf, shape=obs.shape, dtype=np.float64
+        )
+        self._seed_task(seed)  # so that the first reset() starts where reset(seed=seed) does
+        self._steps = 0
+        self._needs_reset = True
+
+    # ----------------------------------------------------------------------------- gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None:
+            self._seed_task(seed)
+        obs = self._start_episode()
+        self._steps = 0
+        self._needs_reset = False
+        return obs, {"task_time": 0.0}
+
+    def step(
+        self, action: NDArray[np.float64]
+    ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError(f"{self.name}: call reset() before step() (the episode has ended)")
+        a = self.check_action(action)
+        self.task.before_step(a, self.physics)
+        self.physics.step(self.n_sub_steps)
+        self.task.after_step(self.physics)
+        rate = float(self.task.get_reward(self.physics))
+        obs = flat_observation(self.task, self.physics)
+        self._steps += 1
+        discount = self.task.get_termination(self.physics)
+        terminated = discount is not None and float(discount) == 0.0
+        truncated = not terminated and (self._steps >= self.episode_steps or discount is not None)
+        self._needs_reset = terminated or truncated
+        info = {"task_reward": rate, "task_time": self._steps * self.dt}
+        return obs, rate * self.dt, terminated, truncated, info
+
+    # ---------------------------------------------------------------------------------- helpers
+    @property
+    def action_dim(self) -> int:
+        return int(self.action_space.shape[0])
+
+    @property
+    def task_time(self) -> float:
+        """Seconds of task time since the episode started."""
+        return self._steps * self.dt
+
+    def check_action(self, action: Any) -> NDArray[np.float64]:
+        """The action as a float array clipped to the bounds; a clear error for a bad one."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(
+                f"{self.name}: action must have shape {self.action_space.shape}, got {a.shape}"
+            )
+        if not np.isfinite(a).all():
+            raise ValueError(f"{self.name}: action must be finite, got {a.tolist()}")
+        return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
+
+    def _seed_task(self, seed: int | None) -> None:
+        self.task.random.seed(seed)
+
+    def _start_episode(self) -> Observation:
+        with self.physics.reset_context():
+            self.task.initialize_episode(self.physics)
+        return flat_observation(self.task, self.physics)
+
+    def __repr__(self) -> str:
+        return f"ControlTask({self.name!r}, hz={self.hz:g}, seconds={self.episode_seconds:g})"
+
+
+def _sub_steps(name: str, dt: float, physics_timestep: float) -> int:
+    try:
+        return whole_steps(dt, physics_timestep, what="the base step")
+    except ValueError:
+        raise ValueError(
+            f"task {name!r}: the base step of {dt:.6g} s (hz={1.0 / dt:g}) is not a whole multiple "
+            f"of the physics timestep {physics_timestep:g} s; choose hz = "
+            f"{1.0 / physics_timestep:g} / n for a whole number n (e.g. 50, 100, 250, 500 Hz "
+            f"for 0.002 s), or pass physics_timestep=..."
+        ) from None

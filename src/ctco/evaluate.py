@@ -1,0 +1,68 @@
+"""Episodes in continuous time: the discounted return of eq. 5.1 and decision statistics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from ctco.decision import Decision
+from ctco.envs.control_task import ControlTask
+from ctco.executor import execute
+from ctco.timing import RHO, gamma_step
+
+
+class Policy(Protocol):
+    def decide(self, observation: Any) -> Decision: ...
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One episode, measured in task time.
+
+    ``discounted_return`` is ``sum_t gamma_step^t r_t`` from the episode start (eq. 5.1),
+    ``integral_return`` is ``sum_t r_t``; ``durations`` are the executed decision lengths (s).
+    """
+
+    discounted_return: float
+    integral_return: float
+    seconds: float
+    durations: np.ndarray
+
+    @property
+    def decisions(self) -> int:
+        return int(self.durations.size)
+
+    @property
+    def decisions_per_second(self) -> float:
+        return self.decisions / self.seconds
+
+
+def run_episode(
+    env: ControlTask, policy: Policy, rho: float = RHO, seed: int | None = None
+) -> EpisodeResult:
+    """Runs one episode of ``policy`` on ``env`` decision by decision."""
+    gamma = gamma_step(env.dt, rho)
+    obs, _ = env.reset(seed=seed)
+    discounted = integral = 0.0
+    steps = 0
+    durations = []
+    while True:
+        segment = execute(env, policy.decide(obs), gamma)
+        discounted += gamma**steps * segment.reward  # R_i is discounted from its own start
+        integral += segment.reward_sum
+        steps += segment.steps
+        durations.append(segment.steps * env.dt)
+        obs = segment.observation
+        if segment.episode_over:
+            break
+    return EpisodeResult(discounted, integral, steps * env.dt, np.asarray(durations))
+
+
+def mean_and_interval(values: Any) -> tuple[float, float]:
+    """Mean and the half-width of its normal-approximation 95% interval (1.96 standard errors)."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size < 2:
+        return float(x.mean()), float("nan")
+    return float(x.mean()), float(1.96 * x.std(ddof=1) / np.sqrt(x.size))
