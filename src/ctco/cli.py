@@ -9,7 +9,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ctco.agents import RandomOptions
+from ctco.agents import AGENTS, RandomOptions
+from ctco.config import describe, parse_settings
 from ctco.envs import TASKS, make, task_names
 from ctco.evaluate import mean_and_interval, run_episode
 
@@ -83,6 +84,106 @@ def cmd_random(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"0,3,7"``; ``"5"``."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            first, sep, last = part.partition("-")
+            seeds.extend(range(int(first), int(last) + 1) if sep else [int(first)])
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected seeds like 0-4 or 0,2,5, got {text!r}"
+        ) from None
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {text!r}")
+    return seeds
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Trains an agent on a task for a budget of task minutes and writes the run folder."""
+    cls = AGENTS[args.agent]
+    settings = parse_settings(cls.config_class, args.set or [])
+    if args.out is None:
+        args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz"
+    agent = cls(args.task, seeds=args.seeds, hz=args.hz, **settings)
+    result = agent.learn(
+        args.minutes * 60.0,
+        run_dir=args.out,
+        eval_every=None if args.eval_every == 0 else args.eval_every,
+        eval_episodes=args.eval_episodes,
+        checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
+    summary = result.summary
+    final = summary["final_performance"]
+    print(
+        f"\n{args.agent} on {args.task} at {args.hz:g} Hz, {args.minutes:g} task-minutes, "
+        f"seeds {args.seeds}"
+    )
+    print("final performance (mean discounted return, training episodes in the last 10%):")
+    for seed, value in final["per_seed"].items():
+        print(f"  seed {seed}: {'n/a' if value is None else f'{value:.4f}'}")
+    if final["mean"] is not None:
+        ci = "" if final["ci95"] is None else f" +- {final['ci95']:.4f} (95% over seeds)"
+        print(f"  mean: {final['mean']:.4f}{ci}")
+    if "decisions_per_second" in summary:
+        print(
+            f"decisions per task second {summary['decisions_per_second']:.2f}, mean chosen "
+            f"duration {summary['duration_mean']:.3f} s"
+        )
+    state = "done" if summary["completed"] else "stopped early (resume with --resume)"
+    print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
+    print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")
+    return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    """Evaluates a trained run's deterministic policy at any frequency."""
+    import pathlib
+
+    from ctco.agents.base import read_saved
+
+    run = pathlib.Path(args.run)
+    path = run / "model.npz" if run.is_dir() else run
+    meta, _ = read_saved(path)
+    cls = AGENTS[meta["agent"]]
+    hz = args.hz if args.hz is not None else meta["env"]["hz"]
+    agent = cls.load(path, hz=hz)
+    from ctco.loop import EVAL_SEED_OFFSET
+
+    print(
+        f"{meta['agent']} trained on {meta['env']['task']} at {meta['env']['hz']:g} Hz, evaluated "
+        f"at {hz:g} Hz, {args.episodes} episodes per seed (deterministic policy)"
+    )
+    everything = []
+    for i, seed in enumerate(agent.seeds):
+        env = agent.envs[i]
+        policy = agent.deterministic_policy(i)
+        results = [
+            run_episode(env, policy, seed=seed + EVAL_SEED_OFFSET + 10_000 + j)
+            for j in range(args.episodes)
+        ]
+        returns = [r.discounted_return for r in results]
+        everything += returns
+        mean, half = mean_and_interval(returns)
+        rate = np.mean([r.decisions_per_second for r in results])
+        print(f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({rate:.2f} decisions/s)")
+    mean, half = mean_and_interval(everything)
+    print(f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {len(everything)} episodes)")
+    return 0
+
+
+def cmd_settings(args: argparse.Namespace) -> int:
+    """Lists an agent's settings with defaults and allowed values."""
+    cls = AGENTS[args.agent]
+    print(f"settings of {args.agent} (ctco train --set key=value):")
+    for name, default, allowed, doc in describe(cls.config_class):
+        print(f"  {name:<18} {default!s:<12} {doc} [{allowed}]")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ctco",
@@ -101,11 +202,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-rbf", type=_positive_int, default=3)
     p.add_argument("--d-max", type=_positive_float, default=1.0, help="longest option, seconds")
     p.set_defaults(func=cmd_random)
+
+    p = sub.add_parser("train", help="train an agent; budget in task minutes")
+    p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
+    p.add_argument("--task", choices=task_names(), default="point_mass")
+    p.add_argument("--hz", type=_positive_float, default=50.0, help="interaction frequency")
+    p.add_argument("--minutes", type=_positive_float, default=20.0, help="task minutes per seed")
+    p.add_argument("--seeds", type=parse_seeds, default=[0], help="e.g. 0-4 or 0,2,5")
+    p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a setting (repeatable)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--eval-every", type=float, default=300.0, help="task seconds (0: never)")
+    p.add_argument("--eval-episodes", type=_positive_int, default=3)
+    p.add_argument("--checkpoint-every", type=float, default=600.0, help="task seconds")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("eval", help="evaluate a trained run at any frequency")
+    p.add_argument("--run", required=True, help="run folder (or its model.npz)")
+    p.add_argument("--hz", type=_positive_float, help="frequency (default: the training one)")
+    p.add_argument("--episodes", type=_positive_int, default=10)
+    p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("settings", help="list an agent's settings")
+    p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
+    p.set_defaults(func=cmd_settings)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in ("train", "eval"):
+        from ctco.jax_cache import enable_compilation_cache
+
+        enable_compilation_cache()
     try:
         return int(args.func(args))
     except ValueError as error:

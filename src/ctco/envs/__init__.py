@@ -60,6 +60,13 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=20.0,
         build=_suite.point_mass,
     ),
+    "point_mass_dense": TaskSpec(
+        "point_mass_dense",
+        "point_mass with a dense reward, 1 - distance / 0.3 m: a sanity task learned in minutes",
+        native_hz=50.0,
+        episode_seconds=20.0,
+        build=_suite.point_mass_dense,
+    ),
     "cheetah": TaskSpec(
         "cheetah",
         "dm_control cheetah/run: run forward; reward rises linearly to 1 at 10 m/s",
@@ -136,6 +143,7 @@ def make(
         episode_seconds=spec.episode_seconds,
         physics_timestep=physics_timestep,
         seed=seed,
+        options=options,
     )
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
+import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
@@ -62,8 +63,10 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         episode_seconds: float,
         physics_timestep: float,
         seed: int | None = None,
+        options: dict[str, Any] | None = None,
     ) -> None:
         self.name = name
+        self.options = dict(options or {})
         self.physics = physics
         self.task = task
         self.hz = float(hz)
@@ -141,6 +144,34 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         if not np.isfinite(a).all():
             raise ValueError(f"{self.name}: action must be finite, got {a.tolist()}")
         return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything needed to continue this episode exactly: physics, task randomness, clock."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        model, data = self.physics.model.ptr, self.physics.data.ptr
+        physics = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, physics, spec)
+        return {
+            "physics": physics,
+            "random": self.task.random.get_state(),
+            "steps": self._steps,
+            "needs_reset": self._needs_reset,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restores a state from ``get_state`` (of an env made with the same arguments)."""
+        model, data = self.physics.model.ptr, self.physics.data.ptr
+        mujoco.mj_setState(
+            model, data, np.asarray(state["physics"]), mujoco.mjtState.mjSTATE_INTEGRATION
+        )
+        mujoco.mj_forward(model, data)
+        self.task.random.set_state(state["random"])
+        self._steps = int(state["steps"])
+        self._needs_reset = bool(state["needs_reset"])
+
+    def observation(self) -> Observation:
+        """The current observation (as the last reset or step returned it)."""
+        return flat_observation(self.task, self.physics)
 
     def _seed_task(self, seed: int | None) -> None:
         self.task.random.seed(seed)

@@ -13,6 +13,7 @@ from dm_control import suite
 from dm_control.mujoco import Physics
 from dm_control.rl import control
 from dm_control.suite import cheetah
+from dm_control.suite import point_mass as dm_point_mass
 
 CHEETAH_SETTLE_SECONDS = 2.0
 """dm_control lets the cheetah settle for 200 physics steps before an episode: 2 s at its native
@@ -40,6 +41,27 @@ def load_suite_task(domain: str, task_name: str, random: Any) -> tuple[Physics, 
 def point_mass(random: Any) -> tuple[Physics, control.Task]:
     """``point_mass/easy``: a planar mass pushed towards a target at the centre."""
     return load_suite_task("point_mass", "easy", random)
+
+
+DENSE_REACH_RADIUS = 0.3
+"""point_mass_dense's reward rate falls linearly from 1 at the target to 0 at this distance (m)."""
+
+
+class DensePointMass(dm_point_mass.PointMass):
+    """``point_mass/easy`` with a dense reward: ``max(0, 1 - distance / 0.3 m)``.
+
+    A sanity task for tests: dm_control's own reward is non-zero only within about 3 cm of
+    the target, so learning it takes tens of task-minutes; this one is learned in a few.
+    """
+
+    def get_reward(self, physics: Physics) -> float:
+        return max(0.0, 1.0 - float(physics.mass_to_target_dist()) / DENSE_REACH_RADIUS)
+
+
+def point_mass_dense(random: Any) -> tuple[Physics, control.Task]:
+    """``point_mass/easy`` physics with the dense reward of `DensePointMass`."""
+    physics, _ = load_suite_task("point_mass", "easy", random)
+    return physics, DensePointMass(randomize_gains=False, random=random)
 
 
 def cheetah_run(random: Any) -> tuple[Physics, control.Task]:

@@ -1,0 +1,458 @@
+"""What every agent shares: a population of seeds, each with its own task, and the SB3 surface.
+
+An agent is driven by the one training loop (``ctco.loop``) through four calls:
+
+- ``decide(observations, task_seconds, deciding)``: a `Decision` for every seed that decides now;
+- ``observe(seed_index, observation, decision, segment)``: what the decision did (one replay row);
+- ``updates_owed(task_seconds)`` and ``update(counts)``: the gradient updates it owes;
+- ``state_dict()`` / ``load_state_dict()``: everything a checkpoint needs.
+
+On top of these, the surface users know from Stable-Baselines3: ``learn``, ``predict``,
+``save``, ``load``. Off-policy agents (CTCO, SAC, FiGAR) build on `OffPolicyAgent`, which owns
+the replay, the population learner and the update budget of ``update_rate`` gradient updates
+per second of task time.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import serialization
+
+from ctco.config import make_config
+from ctco.decision import Decision
+from ctco.envs import make
+from ctco.envs.control_task import ControlTask
+from ctco.executor import Segment
+from ctco.learner import PopulationLearner, chunk_size
+from ctco.replay import Fields, Replay
+
+EnvLike = ControlTask | str | Callable[[int], ControlTask]
+
+
+def population_envs(env: EnvLike, seeds: Sequence[int], hz: float | None) -> list[ControlTask]:
+    """One task per seed: from a task name (+ hz), a factory ``seed -> env``, or one env."""
+    if isinstance(env, ControlTask):
+        if len(seeds) != 1:
+            raise ValueError(
+                f"a population of {len(seeds)} seeds needs one task per seed: pass the task "
+                "name (e.g. 'point_mass') or a function seed -> env instead of an env"
+            )
+        return [env]
+    if isinstance(env, str):
+        return [make(env, hz=hz, seed=s) for s in seeds]
+    if callable(env):
+        return [env(s) for s in seeds]
+    raise TypeError(
+        f"env must be a ControlTask, a task name or a function of the seed, got {env!r}"
+    )
+
+
+def check_seeds(seeds: Sequence[int]) -> list[int]:
+    out = [int(s) for s in seeds]
+    if not out or any(s < 0 for s in out) or len(set(out)) != len(out):
+        raise ValueError(f"seeds must be distinct integers >= 0, got {list(seeds)!r}")
+    return out
+
+
+class Agent(ABC):
+    """A population of ``len(seeds)`` independent learners, one task each."""
+
+    name: ClassVar[str]
+    config_class: ClassVar[type]
+    config: Any
+
+    def __init__(
+        self,
+        env: EnvLike,
+        seed: int = 0,
+        *,
+        seeds: Sequence[int] | None = None,
+        hz: float | None = None,
+        **config: Any,
+    ) -> None:
+        self.config = make_config(self.config_class, config)  # validates every field
+        self.seeds = check_seeds([seed] if seeds is None else seeds)
+        self.envs = population_envs(env, self.seeds, hz)
+        first = self.envs[0]
+        for other in self.envs[1:]:
+            if (other.name, other.dt, other.observation_space.shape) != (
+                first.name,
+                first.dt,
+                first.observation_space.shape,
+            ):
+                raise ValueError("every seed of a population must run the same task at one rate")
+        self.dt = first.dt
+        self.obs_dim = int(first.observation_space.shape[0])
+        self.action_low = np.asarray(first.action_space.low, dtype=np.float64)
+        self.action_high = np.asarray(first.action_space.high, dtype=np.float64)
+
+    @property
+    def population(self) -> int:
+        return len(self.seeds)
+
+    # ------------------------------------------------------------------------- the loop's calls
+    @abstractmethod
+    def decide(
+        self, observations: np.ndarray, task_seconds: np.ndarray, deciding: np.ndarray
+    ) -> list[Decision | None]:
+        """A decision for each seed ``s`` with ``deciding[s]``; None for the others."""
+
+    @abstractmethod
+    def decide_deterministic(self, observations: np.ndarray) -> list[Decision]:
+        """The deterministic (evaluation) decision of every seed; consumes no randomness."""
+
+    @abstractmethod
+    def observe(
+        self, seed: int, observation: np.ndarray, decision: Decision, segment: Segment
+    ) -> None:
+        """Learns what ``decision`` did on seed ``seed``'s task."""
+
+    @abstractmethod
+    def updates_owed(self, task_seconds: np.ndarray) -> np.ndarray:
+        """Gradient updates each seed owes at these task times."""
+
+    @abstractmethod
+    def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
+        """Runs ``counts[s]`` updates of seed ``s`` (possibly fewer, see `OffPolicyAgent`)."""
+
+    @abstractmethod
+    def state_dict(self, include_replay: bool = True) -> dict[str, Any]: ...
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+    # ------------------------------------------------------------------------ the user surface
+    def learn(
+        self, task_seconds: float, run_dir: str | pathlib.Path | None = None, **kwargs: Any
+    ) -> Any:
+        """Trains for ``task_seconds`` of task time per seed; see `ctco.loop.train`."""
+        from ctco.loop import train
+
+        return train(self, task_seconds, run_dir=run_dir, **kwargs)
+
+    def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Any:
+        """The decision of seed ``seed_index`` for one observation (see the agent's docs)."""
+        obs = np.broadcast_to(
+            np.asarray(observation, dtype=np.float64), (self.population, self.obs_dim)
+        )
+        if deterministic:
+            return self.decide_deterministic(obs)[seed_index]
+        deciding = np.zeros(self.population, dtype=bool)
+        deciding[seed_index] = True
+        decision = self.decide(obs, np.full(self.population, np.inf), deciding)[seed_index]
+        assert decision is not None
+        return decision
+
+    def deterministic_policy(self, seed_index: int) -> DeterministicPolicy:
+        """Seed ``seed_index``'s deterministic policy, with ``decide(observation)``."""
+        return DeterministicPolicy(self, seed_index)
+
+    def env_spec(self) -> dict[str, Any]:
+        env = self.envs[0]
+        return {
+            "task": env.name,
+            "hz": env.hz,
+            "physics_timestep": env.physics_timestep,
+            "options": env.options,
+        }
+
+    def save(self, path: str | pathlib.Path, include_replay: bool = False) -> pathlib.Path:
+        """Writes config, task, seeds and learned state to one ``.npz`` file."""
+        path = pathlib.Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = {
+            "agent": self.name,
+            "config": _jsonable(self.config),
+            "env": self.env_spec(),
+            "seeds": self.seeds,
+        }
+        arrays = flatten(self.state_dict(include_replay=include_replay))
+        tmp = path.with_name(path.name + ".tmp.npz")
+        arrays["__meta__"] = np.array(json.dumps(meta))
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(
+        cls, path: str | pathlib.Path, env: EnvLike | None = None, hz: float | None = None
+    ) -> Agent:
+        """Rebuilds a saved agent; by default on its own task and rate (``hz`` overrides)."""
+        meta, arrays = read_saved(path)
+        if meta["agent"] != cls.name:
+            raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {cls.name!r}")
+        spec = meta["env"]
+        if env is None:
+            rate = spec["hz"] if hz is None else hz
+
+            def env(seed: int) -> ControlTask:
+                return make(
+                    spec["task"],
+                    hz=rate,
+                    seed=seed,
+                    physics_timestep=spec["physics_timestep"],
+                    **spec["options"],
+                )
+
+        agent = cls(env, seeds=meta["seeds"], **_config_from_json(cls.config_class, meta["config"]))
+        agent.load_state_dict(unflatten(arrays))
+        return agent
+
+
+class DeterministicPolicy:
+    """The deterministic policy of one seed of a population (an `evaluate.Policy`)."""
+
+    def __init__(self, agent: Agent, index: int) -> None:
+        self.agent = agent
+        self.index = index
+
+    def decide(self, observation: Any) -> Decision:
+        obs = np.asarray(observation, dtype=np.float64)
+        batch = np.broadcast_to(obs, (self.agent.population, self.agent.obs_dim))
+        return self.agent.decide_deterministic(batch)[self.index]
+
+
+class OffPolicyAgent(Agent):
+    """Replay, population learner and update budget shared by CTCO, SAC and FiGAR-SAC.
+
+    Subclasses define the replay ``fields``, the single-seed learner ``init_state``, ``act`` and
+    ``update_step`` (pure JAX functions), and how parameters become a `Decision`.
+    Randomness is counter-based: decision ``i`` of a seed uses ``fold_in(act_key, i)``, update
+    ``u`` uses ``fold_in(update_key, u)`` and replay batch ``u``, so a seed's run does not depend
+    on the other seeds of its population nor on how its updates are grouped into calls.
+    """
+
+    def __init__(self, env: EnvLike, seed: int = 0, **kwargs: Any) -> None:
+        super().__init__(env, seed, **kwargs)
+        cfg = self.config
+        self.build_networks()
+        keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
+        init_keys, self._act_keys = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
+        self.state = jax.vmap(self.init_state)(init_keys)
+        self.replay = Replay(self.fields(), cfg.replay_size, self.population)
+        self.learner = PopulationLearner(self.update_step)
+        self.decisions = np.zeros(self.population, dtype=np.int64)
+        self.updates = np.zeros(self.population, dtype=np.int64)
+        self.learning_since = np.full(self.population, np.nan)
+        self._act = jax.jit(jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, None)), static_argnums=4)
+
+    # ---------------------------------------------------------------------- subclass interface
+    @abstractmethod
+    def build_networks(self) -> None:
+        """Creates the flax modules (config, task dimensions and bounds are known by now)."""
+
+    @abstractmethod
+    def fields(self) -> Fields: ...
+
+    @abstractmethod
+    def init_state(self, key: jax.Array) -> Any: ...
+
+    @abstractmethod
+    def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
+        """Decision parameters (a flat vector) for one seed and one observation."""
+
+    @abstractmethod
+    def update_step(
+        self, state: Any, batch: dict[str, jax.Array]
+    ) -> tuple[Any, dict[str, jax.Array]]: ...
+
+    @abstractmethod
+    def to_decision(self, params: np.ndarray) -> Decision: ...
+
+    @abstractmethod
+    def random_decision(self, rng: np.random.Generator) -> Decision:
+        """A warm-up decision, uniformly random."""
+
+    @abstractmethod
+    def replay_row(
+        self, observation: np.ndarray, decision: Decision, segment: Segment
+    ) -> dict[str, Any]: ...
+
+    # -------------------------------------------------------------------------- loop interface
+    def _act_one(
+        self, state: Any, obs: jax.Array, key: jax.Array, count: jax.Array, deterministic: bool
+    ) -> jax.Array:
+        return self.act(state, obs, jax.random.fold_in(key, count), deterministic)
+
+    def decide(
+        self, observations: np.ndarray, task_seconds: np.ndarray, deciding: np.ndarray
+    ) -> list[Decision | None]:
+        warm = deciding & (task_seconds < self.config.warmup_seconds)
+        learned = deciding & ~warm
+        params = None
+        if learned.any():
+            params = np.asarray(
+                self._act(
+                    self.state,
+                    jnp.asarray(observations, jnp.float32),
+                    self._act_keys,
+                    jnp.asarray(self.decisions),
+                    False,
+                )
+            )
+        out: list[Decision | None] = []
+        for s in range(self.population):
+            if warm[s]:
+                rng = np.random.default_rng((self.seeds[s], 1, int(self.decisions[s])))
+                out.append(self.random_decision(rng))
+            elif learned[s]:
+                assert params is not None
+                out.append(self.to_decision(params[s].astype(np.float64)))
+            else:
+                out.append(None)
+        self.decisions += deciding
+        return out
+
+    def decide_deterministic(self, observations: np.ndarray) -> list[Decision]:
+        params = np.asarray(
+            self._act(
+                self.state,
+                jnp.asarray(observations, jnp.float32),
+                self._act_keys,
+                jnp.asarray(self.decisions),
+                True,
+            )
+        )
+        return [self.to_decision(p.astype(np.float64)) for p in params]
+
+    def observe(
+        self, seed: int, observation: np.ndarray, decision: Decision, segment: Segment
+    ) -> None:
+        self.replay.add(seed, self.replay_row(observation, decision, segment))
+
+    def updates_owed(self, task_seconds: np.ndarray) -> np.ndarray:
+        """``floor(update_rate * (t - t_start)) - updates_done`` once learning has started.
+
+        Learning starts for a seed at the first call where the warm-up is over and its replay
+        holds a batch; ``t_start`` is that task time.
+        """
+        ready = (task_seconds >= self.config.warmup_seconds) & (
+            self.replay.size >= self.config.batch_size
+        )
+        start = np.isnan(self.learning_since) & ready
+        self.learning_since[start] = task_seconds[start]
+        since = np.where(np.isnan(self.learning_since), task_seconds, self.learning_since)
+        target = np.floor(self.config.update_rate * (task_seconds - since) + 1e-9).astype(np.int64)
+        return np.maximum(target - self.updates, 0)
+
+    def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
+        """Runs ``chunk_size(min owed)`` updates for every seed that owes any.
+
+        The loop calls it until nothing is owed; taking the chunk from the smallest positive
+        debt means no seed ever runs masked-out slots while it still owes updates.
+        """
+        counts = np.asarray(counts, dtype=np.int64)
+        owing = counts > 0
+        if not owing.any():
+            return {}
+        length = chunk_size(int(counts[owing].min()))
+        applied = np.where(owing, length, 0)
+        batches = self.replay.sample(self.seeds, self.updates, applied, self.config.batch_size)
+        self.state, metrics = self.learner.update(self.state, batches, applied)
+        self.updates += applied
+        return metrics
+
+    # ---------------------------------------------------------------------------- checkpoints
+    def state_dict(self, include_replay: bool = True) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "learner": jax.tree.map(np.asarray, serialization.to_state_dict(self.state)),
+            "act_keys": np.asarray(self._act_keys),
+            "decisions": self.decisions.copy(),
+            "updates": self.updates.copy(),
+            "learning_since": self.learning_since.copy(),
+        }
+        if include_replay:
+            out["replay"] = self.replay.state()
+        return out
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        template = serialization.to_state_dict(self.state)
+        loaded = fill_like(template, flatten(state["learner"]))
+        self.state = jax.tree.map(jnp.asarray, serialization.from_state_dict(self.state, loaded))
+        self._act_keys = jnp.asarray(state["act_keys"])
+        self.decisions = np.asarray(state["decisions"]).copy()
+        self.updates = np.asarray(state["updates"]).copy()
+        self.learning_since = np.asarray(state["learning_since"], dtype=np.float64).copy()
+        if "replay" in state:
+            self.replay.load_state(state["replay"])
+
+
+# --------------------------------------------------------------------------------- file format
+def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """Nested dicts of arrays -> ``{"a/b/c": array}``."""
+    out: dict[str, np.ndarray] = {}
+    if isinstance(tree, dict):
+        for key, value in tree.items():
+            out.update(flatten(value, f"{prefix}{key}/"))
+    else:
+        out[prefix[:-1]] = np.asarray(tree)
+    return out
+
+
+def unflatten(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The inverse of `flatten`."""
+    root: dict[str, Any] = {}
+    for path, value in arrays.items():
+        node = root
+        *parents, leaf = path.split("/")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return root
+
+
+def fill_like(template: Any, arrays: dict[str, np.ndarray], prefix: str = "") -> Any:
+    """``template`` (nested dicts) with every leaf replaced by ``arrays[path]``.
+
+    Unlike `unflatten`, this keeps empty sub-dicts (e.g. optax's empty states), which a flat
+    file cannot represent.
+    """
+    if isinstance(template, dict):
+        return {k: fill_like(v, arrays, f"{prefix}{k}/") for k, v in template.items()}
+    path = prefix[:-1]
+    if path not in arrays:
+        raise ValueError(f"the saved state has no entry {path!r}: it was saved by another agent")
+    value = arrays[path]
+    if np.shape(value) != np.shape(template):
+        raise ValueError(
+            f"saved {path!r} has shape {np.shape(value)}, expected {np.shape(template)}: "
+            "it was saved with other settings or another task"
+        )
+    return value
+
+
+def read_saved(path: str | pathlib.Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    path = pathlib.Path(path)
+    if not path.exists() and path.with_suffix(".npz").exists():
+        path = path.with_suffix(".npz")
+    if not path.exists():
+        raise ValueError(f"no saved agent at {path}")
+    with np.load(path, allow_pickle=False) as f:
+        meta = json.loads(str(f["__meta__"]))
+        arrays = {k: f[k] for k in f.files if k != "__meta__"}
+    return meta, arrays
+
+
+def _jsonable(config: Any) -> dict[str, Any]:
+    import dataclasses
+
+    return {
+        k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()
+    }
+
+
+def _config_from_json(cls: type, values: dict[str, Any]) -> dict[str, Any]:
+    import dataclasses
+
+    tuples = {f.name for f in dataclasses.fields(cls) if isinstance(f.default, tuple)}
+    return {k: tuple(v) if k in tuples else v for k, v in values.items()}

@@ -1,0 +1,100 @@
+"""Networks and squashed Gaussians shared by the SAC-family agents (flax.linen, pure functions).
+
+Log-densities of the squashings (thesis 4.2, DESIGN.md):
+
+- tanh into a box ``[low, high]``: ``x = scale * tanh(u) + centre``, ``u ~ N(mu, sigma)``:
+  ``log p(x) = log N(u) - sum log(scale * (1 - tanh(u)^2))``.
+- sigmoid into ``(d_min, d_max)``: ``d = d_min + span * sigmoid(v)``, ``v ~ N(mu, sigma)``
+  (eq. 4.8):
+  ``log p(d) = log N(v) - log(span * sigmoid(v) * (1 - sigmoid(v)))``.
+
+Both are written with softplus so that they stay finite far into the tails.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+LOG_STD_MIN = -5.0
+LOG_STD_MAX = 2.0
+_LOG_SQRT_2PI = 0.5 * jnp.log(2.0 * jnp.pi)
+
+
+class MLP(nn.Module):
+    """ReLU multilayer perceptron with a linear output layer."""
+
+    hidden: Sequence[int]
+    out: int
+
+    @nn.compact
+    def __call__(self, x: jax.Array) -> jax.Array:
+        for width in self.hidden:
+            x = nn.relu(nn.Dense(width)(x))
+        return nn.Dense(self.out)(x)
+
+
+class GaussianHeads(nn.Module):
+    """A torso and, per output, a mean and a log-std in [LOG_STD_MIN, LOG_STD_MAX]."""
+
+    hidden: Sequence[int]
+    out: int
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
+        h = MLP(self.hidden, 2 * self.out)(obs)
+        mean, raw = jnp.split(h, 2, axis=-1)
+        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (jnp.tanh(raw) + 1.0)
+        return mean, log_std
+
+
+class TwinQ(nn.Module):
+    """Two independent critics ``Q_i(obs, action)``; returns shape ``(2, ...)``."""
+
+    hidden: Sequence[int]
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, action: jax.Array) -> jax.Array:
+        x = jnp.concatenate([obs, action], axis=-1)
+        q1 = MLP(self.hidden, 1)(x)[..., 0]
+        q2 = MLP(self.hidden, 1)(x)[..., 0]
+        return jnp.stack([q1, q2])
+
+
+def normal_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
+    """Elementwise log-density of N(mean, exp(log_std)^2) at x."""
+    z = (x - mean) * jnp.exp(-log_std)
+    return -0.5 * z**2 - log_std - _LOG_SQRT_2PI
+
+
+def log_one_minus_tanh_squared(u: jax.Array) -> jax.Array:
+    """``log(1 - tanh(u)^2)``, finite for any u."""
+    return 2.0 * (jnp.log(2.0) - u - jax.nn.softplus(-2.0 * u))
+
+
+def log_sigmoid_derivative(v: jax.Array) -> jax.Array:
+    """``log(sigmoid(v) * (1 - sigmoid(v)))``, finite for any v."""
+    return -jax.nn.softplus(-v) - jax.nn.softplus(v)
+
+
+def tanh_box(u: jax.Array, low: jax.Array, high: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``x = scale * tanh(u) + centre`` and ``log |dx/du|`` summed over the last axis."""
+    scale = 0.5 * (high - low)
+    x = scale * jnp.tanh(u) + 0.5 * (high + low)
+    log_det = jnp.sum(jnp.log(scale) + log_one_minus_tanh_squared(u), axis=-1)
+    return x, log_det
+
+
+def sigmoid_interval(v: jax.Array, lower: float, upper: float) -> tuple[jax.Array, jax.Array]:
+    """``d = lower + (upper - lower) * sigmoid(v)`` and ``log |dd/dv|`` (eq. 4.8)."""
+    span = upper - lower
+    d = lower + span * jax.nn.sigmoid(v)
+    return d, jnp.log(span) + log_sigmoid_derivative(v)
+
+
+def polyak(target: jax.Array, online: jax.Array, tau: float) -> jax.Array:
+    """``tau * online + (1 - tau) * target`` for every leaf."""
+    return jax.tree.map(lambda t, o: (1.0 - tau) * t + tau * o, target, online)

@@ -1,0 +1,595 @@
+"""The training loop in task time, the same for every agent and every population size.
+
+Per seed, the loop repeats what Algorithm 3 of the thesis does:
+
+    decide -> execute the decision for k base steps (integrating R, stopping at the episode's
+    end) -> store one row -> catch up to ``update_rate * task_seconds`` gradient updates.
+
+A population of seeds runs in rounds. In each round every seed that is caught up decides and
+executes (all of them in one batched policy call), then the seeds that owe updates get one
+batched learner call. A seed therefore sees exactly the sequence it would see on its own, and
+no learner slot is spent on a seed that has nothing to do while others owe updates.
+
+The budget is seconds of task time per seed. Evaluations (deterministic policy, fixed start
+states, not counted as task time) run every ``eval_every`` seconds; checkpoints every
+``checkpoint_every`` seconds, at the end, and on Ctrl-C. A checkpoint holds the learner, the
+replay, the counters and the exact state of every seed's task, so ``resume=True`` continues a
+killed run and produces the same metrics as a run that never stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ctco.agents.base import Agent, flatten, unflatten
+from ctco.envs import make
+from ctco.evaluate import run_episode
+from ctco.executor import execute
+from ctco.run_log import (
+    EPISODE_COLUMNS,
+    EVAL_COLUMNS,
+    CsvTable,
+    TensorBoard,
+    final_performance,
+    plot_learning_curve,
+    read_csv,
+    write_json,
+)
+from ctco.timing import check_positive, gamma_step
+
+EVAL_SEED_OFFSET = 1_000_003
+"""Evaluation episode j of seed s starts from reset(seed=s + EVAL_SEED_OFFSET + j)."""
+
+Callback = Callable[[dict[str, Any]], bool | None]
+
+
+@dataclass
+class TrainResult:
+    """What `train` returns: the run folder (if any), the summary and the episode table."""
+
+    run_dir: pathlib.Path | None
+    summary: dict[str, Any]
+    episodes: dict[str, np.ndarray]
+    evaluations: dict[str, np.ndarray]
+
+
+def train(
+    agent: Agent,
+    task_seconds: float,
+    run_dir: str | pathlib.Path | None = None,
+    *,
+    eval_every: float | None = 300.0,
+    eval_episodes: int = 3,
+    checkpoint_every: float | None = 600.0,
+    resume: bool = False,
+    progress: bool = True,
+    callback: Callback | None = None,
+) -> TrainResult:
+    """Trains ``agent`` (every seed of its population) for ``task_seconds`` of task time.
+
+    Args:
+        run_dir: folder for metrics, TensorBoard events, checkpoints, plot and summary; None
+            keeps everything in memory (no checkpoints).
+        eval_every: seconds of task time between evaluations (None: no evaluation).
+        eval_episodes: episodes per evaluation.
+        checkpoint_every: seconds of task time between checkpoints (None: only at the end).
+        resume: continue the run in ``run_dir`` from its checkpoint.
+        progress: show a progress bar in task time.
+        callback: called with a dict after every training episode and evaluation
+            (``kind``, ``row``, ``agent``); returning False stops the run (with a checkpoint).
+    """
+    loop = _Loop(
+        agent, task_seconds, run_dir, eval_every, eval_episodes, checkpoint_every, callback
+    )
+    if resume:
+        loop.restore()
+    else:
+        loop.start()
+    return loop.run(progress)
+
+
+class _Loop:
+    def __init__(
+        self,
+        agent: Agent,
+        budget: float,
+        run_dir: str | pathlib.Path | None,
+        eval_every: float | None,
+        eval_episodes: int,
+        checkpoint_every: float | None,
+        callback: Callback | None,
+    ) -> None:
+        self.agent = agent
+        self.budget = check_positive("task_seconds", budget)
+        self.eval_every = None if eval_every is None else check_positive("eval_every", eval_every)
+        if eval_episodes < 1:
+            raise ValueError(f"eval_episodes must be an integer >= 1, got {eval_episodes}")
+        self.eval_episodes = int(eval_episodes)
+        self.checkpoint_every = (
+            None
+            if checkpoint_every is None
+            else check_positive("checkpoint_every", checkpoint_every)
+        )
+        self.callback = callback
+        self.dir = None if run_dir is None else pathlib.Path(run_dir)
+        self.envs = agent.envs
+        self.dt = agent.dt
+        self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
+        S = agent.population
+        self.base_steps = np.zeros(S, dtype=np.int64)
+        self.obs = np.zeros((S, agent.obs_dim))
+        self.ep_discounted = np.zeros(S)
+        self.ep_integral = np.zeros(S)
+        self.ep_steps = np.zeros(S, dtype=np.int64)
+        self.ep_decisions = np.zeros(S, dtype=np.int64)
+        self.ep_duration_sum = np.zeros(S)
+        self.ep_duration_sq = np.zeros(S)
+        self.episode = np.zeros(S, dtype=np.int64)
+        self.next_eval = np.zeros(S) if self.eval_every is not None else np.full(S, np.inf)
+        self.next_checkpoint = self.checkpoint_every or np.inf
+        self.wall_before = 0.0
+        self.update_sums: dict[str, np.ndarray] = {}
+        self.update_counts = np.zeros(S)
+        self.rows: list[dict[str, Any]] = []
+        self.eval_rows: list[dict[str, Any]] = []
+        self.stop_requested = False
+        self.completed = False
+        self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
+
+    # ----------------------------------------------------------------------------- set up
+    def _eval_env(self, seed: int) -> Any:
+        spec = self.agent.env_spec()
+        return make(
+            spec["task"],
+            hz=spec["hz"],
+            seed=seed,
+            physics_timestep=spec["physics_timestep"],
+            **spec["options"],
+        )
+
+    def _meta(self) -> dict[str, Any]:
+        from ctco.agents.base import _jsonable
+
+        return {
+            "agent": self.agent.name,
+            "config": _jsonable(self.agent.config),
+            "env": self.agent.env_spec(),
+            "seeds": self.agent.seeds,
+            "task_seconds": self.budget,
+            "eval_every": self.eval_every,
+            "eval_episodes": self.eval_episodes,
+            "checkpoint_every": self.checkpoint_every,
+        }
+
+    def start(self) -> None:
+        for s, env in enumerate(self.envs):
+            self.obs[s] = env.reset()[0]
+        if self.dir is not None:
+            if (self.dir / "checkpoint.npz").exists():
+                raise ValueError(
+                    f"{self.dir} already holds a run; pass resume=True (--resume) to continue it, "
+                    "or choose another folder"
+                )
+            self.dir.mkdir(parents=True, exist_ok=True)
+            for stale in ("metrics.csv", "eval.csv"):
+                (self.dir / stale).unlink(missing_ok=True)
+            write_json(self.dir / "config.json", self._meta())
+        self._open_logs(purge_ms=None)
+
+    def _open_logs(self, purge_ms: np.ndarray | None) -> None:
+        if self.dir is None:
+            self.metrics = self.evals = None
+            self.tb = None
+            return
+        self.metrics = CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS)
+        self.evals = CsvTable(self.dir / "eval.csv", EVAL_COLUMNS)
+        self.tb = TensorBoard(self.dir / "tb", self.agent.seeds, purge_ms)
+
+    # -------------------------------------------------------------------------- the loop
+    def run(self, progress: bool) -> TrainResult:
+        bar = _ProgressBar(self.budget, enabled=progress)
+        self.clock = time.perf_counter()
+        with _StopOnInterrupt(self):
+            try:
+                self._rounds(bar)
+            finally:
+                bar.close()
+        self._checkpoint()
+        summary = self._finish()
+        return TrainResult(
+            self.dir,
+            summary,
+            _columns(self.rows, EPISODE_COLUMNS),
+            _columns(self.eval_rows, EVAL_COLUMNS),
+        )
+
+    def _rounds(self, bar: _ProgressBar) -> None:
+        agent = self.agent
+        while True:
+            seconds = self.base_steps * self.dt
+            active = seconds < self.budget
+            owed = agent.updates_owed(np.minimum(seconds, self.budget))
+            self._evaluate_due(owed == 0)
+            if self.stop_requested:
+                return
+            if active.any() and np.min(seconds[active]) >= self.next_checkpoint:
+                self.next_checkpoint += self.checkpoint_every or np.inf
+                self._checkpoint()
+            deciding = active & (owed == 0)
+            if not deciding.any() and not owed.any():
+                self.completed = True
+                return
+            if deciding.any():
+                self._decide_and_execute(deciding)
+                seconds = self.base_steps * self.dt
+                owed = agent.updates_owed(np.minimum(seconds, self.budget))
+            if owed.any():
+                self._record_updates(agent.update(owed), owed > 0)
+            bar.update(
+                float(np.minimum(self.base_steps * self.dt, self.budget).mean()), self._postfix()
+            )
+
+    def _decide_and_execute(self, deciding: np.ndarray) -> None:
+        decisions = self.agent.decide(self.obs, self.base_steps * self.dt, deciding)
+        for s in np.flatnonzero(deciding):
+            decision = decisions[s]
+            assert decision is not None
+            segment = execute(self.envs[s], decision, self.gamma)
+            self.agent.observe(int(s), self.obs[s], decision, segment)
+            self.ep_discounted[s] += self.gamma ** self.ep_steps[s] * segment.reward
+            self.ep_integral[s] += segment.reward_sum
+            self.ep_steps[s] += segment.steps
+            self.ep_decisions[s] += 1
+            self.ep_duration_sum[s] += decision.duration
+            self.ep_duration_sq[s] += decision.duration**2
+            self.base_steps[s] += segment.steps
+            self.obs[s] = segment.observation
+            if segment.episode_over:
+                self._end_episode(int(s))
+                self.obs[s] = self.envs[s].reset()[0]
+
+    def _end_episode(self, s: int) -> None:
+        n = self.ep_decisions[s]
+        mean_d = self.ep_duration_sum[s] / n
+        seconds = self.ep_steps[s] * self.dt
+        row = {
+            "seed": self.agent.seeds[s],
+            "episode": int(self.episode[s]),
+            "task_seconds": float(self.base_steps[s] * self.dt),
+            "discounted_return": float(self.ep_discounted[s]),
+            "integral_return": float(self.ep_integral[s]),
+            "decisions": int(n),
+            "decisions_per_second": float(n / seconds),
+            "duration_mean": float(mean_d),
+            "duration_std": float(np.sqrt(max(self.ep_duration_sq[s] / n - mean_d**2, 0.0))),
+            "updates": int(self._updates()[s]),
+            "wall_seconds": self._wall(),
+        }
+        self.episode[s] += 1
+        for array in (
+            self.ep_discounted,
+            self.ep_integral,
+            self.ep_duration_sum,
+            self.ep_duration_sq,
+        ):
+            array[s] = 0.0
+        self.ep_steps[s] = 0
+        self.ep_decisions[s] = 0
+        self.rows.append(row)
+        if self.metrics is not None:
+            self.metrics.append(row)
+        if self.tb is not None:
+            metrics = {
+                k: row[k]
+                for k in (
+                    "discounted_return",
+                    "integral_return",
+                    "decisions_per_second",
+                    "duration_mean",
+                    "duration_std",
+                )
+            }
+            self.tb.scalars(row["seed"], row["task_seconds"], metrics, "episode")
+            if self.update_counts[s] > 0:
+                means = {k: v[s] / self.update_counts[s] for k, v in self.update_sums.items()}
+                self.tb.scalars(row["seed"], row["task_seconds"], means, "train")
+                self.tb.scalars(
+                    row["seed"], row["task_seconds"], {"updates": row["updates"]}, "train"
+                )
+        for v in self.update_sums.values():
+            v[s] = 0.0
+        self.update_counts[s] = 0
+        self._notify("episode", row)
+
+    def _record_updates(self, metrics: dict[str, np.ndarray], applied: np.ndarray) -> None:
+        for name, values in metrics.items():
+            sums = self.update_sums.setdefault(name, np.zeros(self.agent.population))
+            sums[applied] += np.nan_to_num(values[applied])
+        self.update_counts[applied] += 1
+
+    def _updates(self) -> np.ndarray:
+        return np.asarray(getattr(self.agent, "updates", np.zeros(self.agent.population)))
+
+    def _evaluate_due(self, caught_up: np.ndarray) -> None:
+        """Evaluates every caught-up seed whose next evaluation time has come.
+
+        Evaluations are due at 0, E, 2E, ... seconds of task time and at the end of the budget.
+        """
+        seconds = np.minimum(self.base_steps * self.dt, self.budget)
+        for s in np.flatnonzero(caught_up & (seconds >= self.next_eval)):
+            t = float(seconds[s])
+            self._evaluate(int(s), t)
+            assert self.eval_every is not None
+            following = (np.floor(t / self.eval_every + 1e-9) + 1) * self.eval_every
+            self.next_eval[s] = np.inf if t >= self.budget else min(following, self.budget)
+
+    def _evaluate(self, s: int, seconds: float) -> None:
+        policy = self.agent.deterministic_policy(s)
+        seed = self.agent.seeds[s] + EVAL_SEED_OFFSET
+        results = [
+            run_episode(self.eval_envs[s], policy, self.rho, seed=seed + j)
+            for j in range(self.eval_episodes)
+        ]
+        returns = [r.discounted_return for r in results]
+        row = {
+            "seed": self.agent.seeds[s],
+            "task_seconds": seconds,
+            "episodes": self.eval_episodes,
+            "discounted_return_mean": float(np.mean(returns)),
+            "discounted_return_std": float(np.std(returns)),
+            "integral_return_mean": float(np.mean([r.integral_return for r in results])),
+            "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
+            "duration_mean": float(np.mean([r.durations.mean() for r in results])),
+            "updates": int(self._updates()[s]),
+            "wall_seconds": self._wall(),
+        }
+        self.eval_rows.append(row)
+        if self.evals is not None:
+            self.evals.append(row)
+        if self.tb is not None:
+            self.tb.scalars(
+                row["seed"],
+                seconds,
+                {
+                    "discounted_return": row["discounted_return_mean"],
+                    "decisions_per_second": row["decisions_per_second"],
+                },
+                "eval",
+            )
+        self._notify("eval", row)
+
+    @property
+    def rho(self) -> float:
+        return float(getattr(self.agent.config, "rho", 0.4))
+
+    def _notify(self, kind: str, row: dict[str, Any]) -> None:
+        if (
+            self.callback is not None
+            and self.callback({"kind": kind, "row": row, "agent": self.agent}) is False
+        ):
+            self.stop_requested = True
+
+    def _wall(self) -> float:
+        return self.wall_before + (time.perf_counter() - self.clock)
+
+    def _postfix(self) -> str:
+        if not self.rows:
+            return ""
+        last = self.rows[-1]
+        return (
+            f"J={last['discounted_return']:.3f} {last['decisions_per_second']:.1f} dec/s "
+            f"d={last['duration_mean']:.2f}s upd={int(self._updates().sum())}"
+        )
+
+    # ------------------------------------------------------------------------ checkpoints
+    def _checkpoint(self) -> None:
+        if self.dir is None:
+            return
+        arrays = flatten({"agent": self.agent.state_dict(include_replay=True)})
+        loop = {
+            "base_steps": self.base_steps,
+            "obs": self.obs,
+            "ep_discounted": self.ep_discounted,
+            "ep_integral": self.ep_integral,
+            "ep_steps": self.ep_steps,
+            "ep_decisions": self.ep_decisions,
+            "ep_duration_sum": self.ep_duration_sum,
+            "ep_duration_sq": self.ep_duration_sq,
+            "episode": self.episode,
+            "next_eval": self.next_eval,
+            "next_checkpoint": np.array(self.next_checkpoint),
+            "wall_seconds": np.array(self._wall()),
+            "metric_rows": np.array(self.metrics.rows if self.metrics else 0),
+            "eval_rows": np.array(self.evals.rows if self.evals else 0),
+        }
+        arrays.update(flatten({"loop": loop}))
+        for i, env in enumerate(self.envs):
+            arrays.update(flatten({"env": {str(i): _env_state_arrays(env.get_state())}}))
+        path = self.dir / "checkpoint.npz"
+        tmp = self.dir / "checkpoint.tmp.npz"
+        arrays["__meta__"] = np.array(json.dumps(self._meta()))
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]
+        tmp.replace(path)
+        if self.tb is not None:
+            for w in self.tb.writers.values():
+                w.flush()
+
+    def restore(self) -> None:
+        if self.dir is None:
+            raise ValueError("resume needs the run's folder (run_dir)")
+        path = self.dir / "checkpoint.npz"
+        if not path.exists():
+            raise ValueError(f"nothing to resume: {path} does not exist")
+        with np.load(path, allow_pickle=False) as f:
+            meta = json.loads(str(f["__meta__"]))
+            tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
+        mine = self._meta()
+        differing = sorted(k for k in mine if json.dumps(mine[k]) != json.dumps(meta.get(k)))
+        if differing:
+            k = differing[0]
+            raise ValueError(
+                f"{self.dir} was started with {k}={meta.get(k)!r}, not {mine[k]!r}; "
+                "resume with the same settings"
+            )
+        self.agent.load_state_dict(tree["agent"])
+        loop = tree["loop"]
+        for name in (
+            "base_steps",
+            "obs",
+            "ep_discounted",
+            "ep_integral",
+            "ep_steps",
+            "ep_decisions",
+            "ep_duration_sum",
+            "ep_duration_sq",
+            "episode",
+            "next_eval",
+        ):
+            getattr(self, name)[...] = loop[name]
+        self.next_checkpoint = float(loop["next_checkpoint"])
+        self.wall_before = float(loop["wall_seconds"])
+        for i, env in enumerate(self.envs):
+            env.set_state(_env_state_from_arrays(tree["env"][str(i)]))
+        purge_ms = np.round(self.base_steps * self.dt * 1000).astype(np.int64)
+        self._open_logs(purge_ms=purge_ms)
+        assert self.metrics is not None and self.evals is not None
+        self.metrics.truncate(int(loop["metric_rows"]))
+        self.evals.truncate(int(loop["eval_rows"]))
+        self.rows = _rows(read_csv(self.metrics.path))
+        self.eval_rows = _rows(read_csv(self.evals.path))
+
+    # ----------------------------------------------------------------------------- finish
+    def _finish(self) -> dict[str, Any]:
+        episodes = _columns(self.rows, EPISODE_COLUMNS)
+        summary: dict[str, Any] = {
+            "agent": self.agent.name,
+            "task": self.agent.env_spec()["task"],
+            "hz": self.agent.env_spec()["hz"],
+            "seeds": self.agent.seeds,
+            "task_seconds": self.budget,
+            "completed": self.completed,
+            "task_seconds_done": (self.base_steps * self.dt).tolist(),
+            "final_performance": final_performance(episodes, self.agent.seeds, self.budget),
+            "episodes": len(self.rows),
+            "updates": self._updates().tolist(),
+            "wall_seconds": self._wall(),
+        }
+        if self.rows:
+            summary["decisions_per_second"] = float(np.mean(episodes["decisions_per_second"]))
+            summary["duration_mean"] = float(np.mean(episodes["duration_mean"]))
+        if self.dir is not None:
+            self.agent.save(self.dir / "model.npz")
+            write_json(self.dir / "summary.json", summary)
+            if self.tb is not None:
+                self.tb.close()
+            spec = self.agent.env_spec()
+            title = f"{self.agent.name} on {spec['task']} at {spec['hz']:g} Hz"
+            plot = plot_learning_curve(self.dir, title)
+            summary["plot"] = None if plot is None else str(plot)
+        return summary
+
+
+class _StopOnInterrupt:
+    """Turns Ctrl-C into a request to stop at the next round (with a checkpoint)."""
+
+    def __init__(self, loop: _Loop) -> None:
+        self.loop = loop
+        self.previous: Any = None
+
+    def __enter__(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.getsignal(signal.SIGINT)
+            signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.loop.stop_requested:  # a second Ctrl-C stops at once
+            raise KeyboardInterrupt
+        print("\nctco: stopping after this round (Ctrl-C again to abort)...", file=sys.stderr)
+        self.loop.stop_requested = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+
+class _ProgressBar:
+    def __init__(self, total: float, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=round(total, 3),
+                unit="task s",
+                dynamic_ncols=True,
+                mininterval=1.0 if sys.stderr.isatty() else 30.0,
+                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} task s "
+                "[{elapsed}<{remaining}] {postfix}",
+            )
+        self.last_postfix = 0.0
+
+    def update(self, done: float, postfix: str) -> None:
+        if self.bar is None:
+            return
+        now = time.perf_counter()
+        if now - self.last_postfix > 1.0:
+            self.bar.set_postfix_str(postfix, refresh=False)
+            self.last_postfix = now
+        self.bar.update(round(done, 3) - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _columns(rows: list[dict[str, Any]], columns: list[str]) -> dict[str, np.ndarray]:
+    if not rows:
+        return {}
+    return {c: np.array([r[c] for r in rows], dtype=np.float64) for c in columns}
+
+
+def _rows(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    if not table:
+        return []
+    n = len(next(iter(table.values())))
+    return [{k: v[i] for k, v in table.items()} for i in range(n)]
+
+
+def _env_state_arrays(state: dict[str, Any]) -> dict[str, np.ndarray]:
+    name, key, pos, has_gauss, cached = state["random"]
+    assert name == "MT19937"
+    return {
+        "physics": np.asarray(state["physics"]),
+        "random_key": np.asarray(key),
+        "random_pos": np.array(pos),
+        "random_has_gauss": np.array(has_gauss),
+        "random_cached": np.array(cached),
+        "steps": np.array(state["steps"]),
+        "needs_reset": np.array(state["needs_reset"]),
+    }
+
+
+def _env_state_from_arrays(a: dict[str, np.ndarray]) -> dict[str, Any]:
+    random = (
+        "MT19937",
+        a["random_key"],
+        int(a["random_pos"]),
+        int(a["random_has_gauss"]),
+        float(a["random_cached"]),
+    )
+    return {
+        "physics": a["physics"],
+        "random": random,
+        "steps": int(a["steps"]),
+        "needs_reset": bool(a["needs_reset"]),
+    }

@@ -1,0 +1,216 @@
+"""What a training run writes to its folder: CSV metrics, TensorBoard events, plots, summary.
+
+run_dir/config.json        agent, settings, task, seeds, budget
+run_dir/metrics.csv        one row per training episode per seed
+run_dir/eval.csv           one row per evaluation (deterministic policy) per seed
+run_dir/tb/seed_<s>/       TensorBoard events (episode metrics, losses, temperatures)
+run_dir/learning_curve.png discounted return against task minutes
+run_dir/summary.json       final performance and wall time
+run_dir/checkpoint/        the latest checkpoint (see ctco.loop)
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import pathlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+EPISODE_COLUMNS = [
+    "seed",
+    "episode",
+    "task_seconds",
+    "discounted_return",
+    "integral_return",
+    "decisions",
+    "decisions_per_second",
+    "duration_mean",
+    "duration_std",
+    "updates",
+    "wall_seconds",
+]
+EVAL_COLUMNS = [
+    "seed",
+    "task_seconds",
+    "episodes",
+    "discounted_return_mean",
+    "discounted_return_std",
+    "integral_return_mean",
+    "decisions_per_second",
+    "duration_mean",
+    "updates",
+    "wall_seconds",
+]
+
+
+class CsvTable:
+    """An append-only CSV file that can be cut back to its first ``rows`` rows on resume."""
+
+    def __init__(self, path: pathlib.Path, columns: Sequence[str]) -> None:
+        self.path = path
+        self.columns = list(columns)
+        self.rows = 0
+        if not path.exists():
+            with path.open("w", newline="") as f:
+                csv.writer(f).writerow(self.columns)
+
+    def append(self, row: dict[str, Any]) -> None:
+        with self.path.open("a", newline="") as f:
+            csv.writer(f).writerow([_cell(row[c]) for c in self.columns])
+        self.rows += 1
+
+    def truncate(self, rows: int) -> None:
+        """Keeps the header and the first ``rows`` rows (what a checkpoint had seen)."""
+        with self.path.open(newline="") as f:
+            lines = list(csv.reader(f))
+        with self.path.open("w", newline="") as f:
+            csv.writer(f).writerows(lines[: rows + 1])
+        self.rows = rows
+
+
+def read_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
+    """Columns of a CSV written by `CsvTable`, as float arrays."""
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def _cell(value: Any) -> Any:
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+class TensorBoard:
+    """One event-file writer per seed; steps are task milliseconds."""
+
+    def __init__(self, root: pathlib.Path, seeds: Sequence[int], purge_ms: Any) -> None:
+        try:
+            from tensorboardX import SummaryWriter
+        except ImportError:  # pragma: no cover - tensorboardX is a dependency
+            self.writers: dict[int, Any] = {}
+            return
+        self.writers = {
+            s: SummaryWriter(
+                str(root / f"seed_{s}"),
+                purge_step=None if purge_ms is None else int(purge_ms[i]) + 1,
+                flush_secs=30,
+            )
+            for i, s in enumerate(seeds)
+        }
+
+    def scalars(
+        self, seed: Any, task_seconds: float, values: dict[str, float], prefix: str
+    ) -> None:
+        writer = self.writers.get(int(seed))
+        if writer is None:
+            return
+        step = round(task_seconds * 1000)
+        for key, value in values.items():
+            if value is not None and np.isfinite(value):
+                writer.add_scalar(f"{prefix}/{key}", float(value), step)
+
+    def close(self) -> None:
+        for w in self.writers.values():
+            w.close()
+
+
+def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    tmp.replace(path)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"not JSON serializable: {value!r}")
+
+
+def final_performance(
+    episodes: dict[str, np.ndarray], seeds: Sequence[int], budget: float, fraction: float = 0.1
+) -> dict[str, Any]:
+    """Mean discounted return of the training episodes ending in the final ``fraction`` of the
+    budget, per seed and over seeds (mean and 95% interval across seeds)."""
+    per_seed: dict[str, float | None] = {}
+    for s in seeds:
+        if not episodes:
+            per_seed[str(s)] = None
+            continue
+        mine = (episodes["seed"] == s) & (episodes["task_seconds"] >= (1 - fraction) * budget)
+        values = episodes["discounted_return"][mine]
+        per_seed[str(s)] = float(values.mean()) if values.size else None
+    finite = np.array([v for v in per_seed.values() if v is not None])
+    mean = float(finite.mean()) if finite.size else None
+    half = float(1.96 * finite.std(ddof=1) / np.sqrt(finite.size)) if finite.size > 1 else None
+    return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": fraction * budget}
+
+
+def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | None:
+    """Discounted return of training episodes (per seed and binned mean) and of evaluations,
+    and the mean chosen duration, against task minutes."""
+    episodes = read_csv(run_dir / "metrics.csv") if (run_dir / "metrics.csv").exists() else {}
+    if not episodes:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, height_ratios=(3, 1.4))
+    minutes = episodes["task_seconds"] / 60.0
+    seeds = np.unique(episodes["seed"]).astype(int)
+    for s in seeds:
+        mine = episodes["seed"] == s
+        ax.plot(minutes[mine], episodes["discounted_return"][mine], lw=0.8, alpha=0.35)
+        ax_d.plot(minutes[mine], episodes["duration_mean"][mine], lw=0.8, alpha=0.35)
+    centres, means = _binned_mean(minutes, episodes["discounted_return"])
+    ax.plot(
+        centres, means, color="k", lw=2, label=f"training episodes, mean of {len(seeds)} seed(s)"
+    )
+    evaluations = run_dir / "eval.csv"
+    ev = read_csv(evaluations) if evaluations.exists() else {}
+    if ev:
+        ax.plot(
+            ev["task_seconds"] / 60.0,
+            ev["discounted_return_mean"],
+            "o",
+            ms=3,
+            color="tab:red",
+            label="evaluation (deterministic), per seed",
+        )
+    ax.set_ylabel("discounted return (eq. 5.1)")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax_d.set_ylabel("mean chosen d (s)")
+    ax_d.set_xlabel("task time (minutes)")
+    ax_d.grid(alpha=0.3)
+    fig.tight_layout()
+    out = run_dir / "learning_curve.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _binned_mean(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    span = float(x.max()) if x.size else 0.0
+    width = max(span / 40.0, 1e-9)
+    edges = np.arange(0.0, span + width, width)
+    which = np.clip(np.digitize(x, edges) - 1, 0, len(edges) - 1)
+    centres, means = [], []
+    for b in np.unique(which):
+        centres.append(edges[b] + width / 2)
+        means.append(y[which == b].mean())
+    return np.array(centres), np.array(means)
