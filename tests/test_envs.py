@@ -11,7 +11,7 @@ import ctco
 from ctco.envs import TASKS
 
 SUITE_TASKS = ["point_mass", "cheetah", "ball_in_cup"]
-ALL_TASKS = [*SUITE_TASKS, "point_mass_obstacle"]
+ALL_TASKS = [*SUITE_TASKS, "point_mass_dense", "point_mass_obstacle"]
 
 
 @pytest.mark.parametrize("hz", [50, 500])
@@ -112,6 +112,23 @@ def test_attributes_and_native_rate():
     assert env.n_sub_steps == 10 and env.episode_steps == 500
 
 
+def test_point_mass_dense_reward_falls_linearly_with_distance():
+    env = ctco.make("point_mass_dense", hz=100, seed=0)
+    for position, rate in [
+        ((0.0, 0.0), 1.0),
+        ((0.15, 0.0), 0.5),
+        ((0.0, -0.06), 0.8),
+        ((0.25, 0.2), 0.0),
+    ]:
+        env.reset(seed=0)
+        env.physics.data.qpos[:] = position
+        env.physics.data.qvel[:] = 0.0
+        *_, info = env.step(np.zeros(2))
+        assert info["task_reward"] == pytest.approx(
+            rate, abs=2e-3
+        )  # the mass barely moves in 10 ms
+
+
 def test_cheetah_settles_for_two_seconds_at_any_timestep():
     env = ctco.make("cheetah", hz=500, seed=0)
     env.reset(seed=0)
@@ -132,7 +149,8 @@ def test_gymnasium_make_works_too():
 # --------------------------------------------------------------------------- bad input, clearly
 def test_unknown_task():
     with pytest.raises(
-        ValueError, match=r"unknown task 'walker'; known tasks: point_mass, cheetah"
+        ValueError,
+        match=r"unknown task .walker.; known tasks: point_mass, point_mass_dense, cheetah",
     ):
         ctco.make("walker")
 

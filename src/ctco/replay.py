@@ -66,17 +66,18 @@ class Replay:
         seed_index = np.arange(self.seeds)[None, :, None]
         return {name: array[seed_index, index] for name, array in self.data.items()}
 
-    def state(self) -> dict[str, np.ndarray]:
+    def state(self) -> dict[str, Any]:
         """Everything needed to restore the buffer exactly (only the filled rows)."""
         filled = int(self.size.max())
-        out = {f"data/{k}": v[:, :filled] for k, v in self.data.items()}
-        out["size"] = self.size.copy()
-        out["cursor"] = self.cursor.copy()
-        return out
+        return {
+            "data": {k: v[:, :filled] for k, v in self.data.items()},
+            "size": self.size.copy(),
+            "cursor": self.cursor.copy(),
+        }
 
-    def load_state(self, state: Mapping[str, np.ndarray]) -> None:
+    def load_state(self, state: Mapping[str, Any]) -> None:
         for name, array in self.data.items():
-            rows = state[f"data/{name}"]
+            rows = state["data"][name]
             array[:, : rows.shape[1]] = rows
         self.size[:] = state["size"]
         self.cursor[:] = state["cursor"]

@@ -1,0 +1,56 @@
+"""CTCO learns: a test-sized check at 50 Hz and at 500 Hz on point_mass_dense.
+
+Why this task: point_mass's own reward is non-zero only within about 3 cm of the target, and a
+plain CTCO there scores 0 for about 30 task-minutes before it climbs (DESIGN.md, Calibration),
+far beyond test time. point_mass_dense keeps the same physics with a reward that falls linearly
+from 1 at the target to 0 at 30 cm, so the learning signal is there from the start.
+
+Why these settings: with N_RBF = 1, learning rates of 1e-3 and 64x64 networks CTCO reaches
+1.37-1.52 (three seeds, 4 task-minutes, at 50 and at 500 Hz) against 0.38-0.41 for random
+options and about 1.6 for a hand-tuned PD controller on the same start states; with N_RBF = 3
+or learning rates of 3e-4 it gets there too, but needs about twice the task time.
+"""
+
+import numpy as np
+import pytest
+
+import ctco
+from ctco.agents import CTCO, RandomOptions
+from ctco.evaluate import run_episode
+from ctco.timing import discounted_return
+
+STARTS = [500 + j for j in range(5)]
+
+
+def pd_controller_return(env, seed):
+    obs, _ = env.reset(seed=seed)
+    rewards = []
+    for _ in range(env.episode_steps):
+        obs, r, *_ = env.step(np.clip(-20 * obs[:2] - 3 * obs[2:], -1, 1))
+        rewards.append(r)
+    return discounted_return(rewards, env.dt)
+
+
+@pytest.mark.parametrize("hz", [50, 500])
+def test_ctco_learns_the_sanity_task_at_50_and_500_hz(hz):
+    agent = CTCO(
+        "point_mass_dense",
+        hz=hz,
+        seed=0,
+        n_rbf=1,
+        actor_lr=1e-3,
+        critic_lr=1e-3,
+        hidden=(64, 64),
+        batch_size=64,
+    )
+    result = agent.learn(4 * 60.0, eval_every=None, progress=False)
+    env = ctco.make("point_mass_dense", hz=hz, seed=0)
+    learned = np.mean(
+        [run_episode(env, agent.deterministic_policy(0), seed=s).discounted_return for s in STARTS]
+    )
+    policy = RandomOptions(env.action_space, env.dt, seed=1)
+    random = np.mean([run_episode(env, policy, seed=s).discounted_return for s in STARTS])
+    controller = np.mean([pd_controller_return(env, s) for s in STARTS])
+    assert learned > 2.5 * random, (learned, random)
+    assert learned > 0.7 * controller, (learned, controller)
+    assert result.summary["final_performance"]["mean"] > 2 * random

@@ -1,0 +1,175 @@
+"""The training loop: reproducibility, resume after a kill, populations, logs."""
+
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+
+import jax
+import numpy as np
+import pytest
+
+from ctco.agents import CTCO
+from ctco.run_log import read_csv
+
+SMALL = {"hidden": (32, 32), "batch_size": 16}
+COMPARED = [
+    "seed",
+    "episode",
+    "task_seconds",
+    "discounted_return",
+    "integral_return",
+    "decisions",
+    "duration_mean",
+    "duration_std",
+    "updates",
+]
+
+
+def short_run(run_dir=None, seeds=(0,), seconds=60.0, **kwargs):
+    agent = CTCO("point_mass_dense", hz=50, seeds=list(seeds), **SMALL)
+    return agent.learn(
+        seconds, run_dir=run_dir, eval_every=20.0, eval_episodes=1, progress=False, **kwargs
+    )
+
+
+def test_two_runs_with_one_seed_give_identical_metrics():
+    a, b = short_run(), short_run()
+    for column in COMPARED:
+        np.testing.assert_array_equal(a.episodes[column], b.episodes[column])
+    np.testing.assert_array_equal(
+        a.evaluations["discounted_return_mean"], b.evaluations["discounted_return_mean"]
+    )
+    assert a.episodes["updates"][-1] > 1000  # it really learned in between
+
+
+def test_the_budget_and_the_update_rate_are_in_task_seconds():
+    result = short_run(seconds=60.0)
+    assert result.summary["task_seconds_done"][0] >= 60.0
+    # learning starts once the replay holds a batch (16 decisions, a few task seconds);
+    # from then on exactly update_rate = 50 updates per task second, capped at the budget
+    updates = result.summary["updates"][0]
+    assert 50 * 50 < updates <= 50 * 60
+    episodes = result.episodes
+    np.testing.assert_allclose(episodes["task_seconds"], 20.0 * (1 + np.arange(3)))
+
+
+def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path):
+    whole = short_run(tmp_path / "whole", seconds=80.0, checkpoint_every=20.0)
+    script = textwrap.dedent(
+        f"""
+        import os, signal
+        from ctco.agents import CTCO
+        from ctco.jax_cache import enable_compilation_cache
+        enable_compilation_cache()
+        def die(event):  # SIGKILL in the middle of the third episode's bookkeeping
+            if event["kind"] == "episode" and event["row"]["episode"] == 2:
+                os.kill(os.getpid(), signal.SIGKILL)
+        agent = CTCO("point_mass_dense", hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
+        agent.learn(80.0, run_dir={str(tmp_path / "killed")!r}, eval_every=20.0, eval_episodes=1,
+                    progress=False, checkpoint_every=20.0, callback=die)
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    killed = read_csv(tmp_path / "killed" / "metrics.csv")
+    assert len(killed["episode"]) == 3  # it died after writing the third row
+    resumed = short_run(tmp_path / "killed", seconds=80.0, checkpoint_every=20.0, resume=True)
+    assert resumed.summary["completed"]
+    for column in COMPARED:
+        np.testing.assert_array_equal(
+            resumed.episodes[column], whole.episodes[column], err_msg=column
+        )
+    after = read_csv(tmp_path / "killed" / "eval.csv")
+    np.testing.assert_array_equal(
+        after["discounted_return_mean"], whole.evaluations["discounted_return_mean"]
+    )
+
+
+def test_resume_refuses_other_settings_and_a_fresh_start_refuses_an_existing_run(tmp_path):
+    short_run(tmp_path / "run", seconds=20.0)
+    with pytest.raises(ValueError, match=r"already holds a run; pass resume=True"):
+        short_run(tmp_path / "run", seconds=20.0)
+    with pytest.raises(ValueError, match=r"was started with task_seconds=20\.0, not 30\.0"):
+        short_run(tmp_path / "run", seconds=30.0, resume=True)
+    with pytest.raises(ValueError, match="nothing to resume"):
+        short_run(tmp_path / "other", seconds=20.0, resume=True)
+
+
+def catch_up(agent, target):
+    """Calls ``update`` (one chunk per call) until every seed has had ``target`` updates."""
+    while (owed := target - agent.updates).any():
+        agent.update(owed)
+
+
+def test_a_population_decides_and_updates_like_single_seed_runs():
+    """S seeds in one process (vmap) start exactly like S separate runs (to float tolerance)."""
+    seeds = [0, 1, 2]
+    population = CTCO("point_mass_dense", hz=50, seeds=seeds, **SMALL)
+    singles = [CTCO("point_mass_dense", hz=50, seed=s, **SMALL) for s in seeds]
+    from ctco.executor import execute
+    from ctco.timing import gamma_step
+
+    gamma = gamma_step(0.02)
+    obs = np.stack([env.reset()[0] for env in population.envs])
+    single_obs = [agent.envs[0].reset()[0] for agent in singles]
+    for step in range(30):
+        seconds = np.array([step * 1.0] * 3)
+        decisions = population.decide(obs, seconds, np.ones(3, bool))
+        for i, agent in enumerate(singles):
+            mine = agent.decide(single_obs[i][None], seconds[:1], np.ones(1, bool))[0]
+            np.testing.assert_allclose(decisions[i].params, mine.params, rtol=1e-5, atol=1e-6)
+            seg = execute(agent.envs[0], mine, gamma)
+            agent.observe(0, single_obs[i], mine, seg)
+            single_obs[i] = seg.observation
+            seg = execute(population.envs[i], decisions[i], gamma)
+            population.observe(i, obs[i], decisions[i], seg)
+            obs[i] = seg.observation
+        if step >= 20:  # unequal debts: seed s owes s + 1 updates per decision
+            target = (step - 19) * np.array([1, 2, 3])
+            catch_up(population, target)
+            for i, agent in enumerate(singles):
+                catch_up(agent, target[i : i + 1])
+    for i, agent in enumerate(singles):
+        assert population.updates[i] == agent.updates[0] == 10 * (i + 1)
+        for name in ("actor", "critic", "target", "log_alpha"):
+            mine = jax.tree.leaves(agent.state[name])
+            theirs = jax.tree.leaves(population.state[name])
+            for m, t in zip(mine, theirs, strict=True):
+                np.testing.assert_allclose(np.asarray(t[i]), np.asarray(m[0]), rtol=1e-4, atol=1e-6)
+
+
+def test_run_folder_has_config_metrics_tensorboard_plot_and_summary(tmp_path):
+    result = short_run(tmp_path / "run", seeds=(3, 4), seconds=40.0)
+    folder = tmp_path / "run"
+    config = json.loads((folder / "config.json").read_text())
+    assert config["agent"] == "ctco" and config["seeds"] == [3, 4]
+    assert config["env"]["task"] == "point_mass_dense" and config["config"]["batch_size"] == 16
+    metrics = read_csv(folder / "metrics.csv")
+    assert sorted(set(metrics["seed"])) == [3.0, 4.0] and len(metrics["seed"]) == 4
+    assert np.all(metrics["decisions_per_second"] == metrics["decisions"] / 20.0)
+    events = list((folder / "tb").glob("seed_*/events.out.tfevents.*"))
+    assert len(events) == 2 and all(e.stat().st_size > 0 for e in events)
+    assert (folder / "learning_curve.png").stat().st_size > 10_000
+    summary = json.loads((folder / "summary.json").read_text())
+    last = {s: metrics["discounted_return"][metrics["seed"] == s][-1] for s in (3.0, 4.0)}
+    assert summary["final_performance"]["per_seed"]["3"] == pytest.approx(last[3.0])
+    assert summary["final_performance"]["mean"] == pytest.approx(np.mean(list(last.values())))
+    assert result.summary["completed"] is True
+    assert (folder / "model.npz").exists()
+    evals = read_csv(folder / "eval.csv")
+    np.testing.assert_allclose(sorted(set(evals["task_seconds"])), [0.0, 20.0, 40.0])
+
+
+def test_a_saved_model_loads_and_acts_the_same(tmp_path):
+    agent = CTCO("point_mass_dense", hz=50, seed=0, **SMALL)
+    agent.learn(30.0, eval_every=None, progress=False)
+    path = agent.save(tmp_path / "model")
+    loaded = CTCO.load(path)
+    obs = agent.envs[0].reset(seed=4)[0]
+    np.testing.assert_array_equal(agent.predict(obs).omega, loaded.predict(obs).omega)
+    at_500 = CTCO.load(path, hz=500)
+    assert at_500.envs[0].dt == 0.002
+    np.testing.assert_allclose(at_500.predict(obs).omega, agent.predict(obs).omega, rtol=1e-6)
+    assert at_500.predict(obs).actions.shape[0] > 5 * agent.predict(obs).actions.shape[0]
