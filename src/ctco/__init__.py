@@ -1,7 +1,17 @@
 """ctco: reinforcement learning with continuous-time continuous options (CTCO)."""
 
-from ctco.envs import TASKS, ControlTask, make, task_names
+from ctco.envs import TASKS, ControlTask, make, task_names  # noqa: I001  (tasks first)
+from ctco.agents import CTCO, CTCOConfig, Option
 
 __version__ = "0.1.0"
 
-__all__ = ["TASKS", "ControlTask", "__version__", "make", "task_names"]
+__all__ = [
+    "CTCO",
+    "TASKS",
+    "CTCOConfig",
+    "ControlTask",
+    "Option",
+    "__version__",
+    "make",
+    "task_names",
+]

@@ -105,7 +105,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     cls = AGENTS[args.agent]
     settings = parse_settings(cls.config_class, args.set or [])
     if args.out is None:
-        args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz"
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
+    if args.overwrite and not args.resume:
+        remove_run(args.out)
     agent = cls(args.task, seeds=args.seeds, hz=args.hz, **settings)
     result = agent.learn(
         args.minutes * 60.0,
@@ -137,6 +140,28 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
     print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")
     return 0
+
+
+RUN_FILES = (
+    "checkpoint.npz",
+    "config.json",
+    "eval.csv",
+    "learning_curve.png",
+    "metrics.csv",
+    "model.npz",
+    "summary.json",
+)
+
+
+def remove_run(folder: str) -> None:
+    """Deletes what a previous run wrote to ``folder`` (only ctco's own files)."""
+    import pathlib
+    import shutil
+
+    root = pathlib.Path(folder)
+    for name in RUN_FILES:
+        (root / name).unlink(missing_ok=True)
+    shutil.rmtree(root / "tb", ignore_errors=True)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -209,9 +234,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hz", type=_positive_float, default=50.0, help="interaction frequency")
     p.add_argument("--minutes", type=_positive_float, default=20.0, help="task minutes per seed")
     p.add_argument("--seeds", type=parse_seeds, default=[0], help="e.g. 0-4 or 0,2,5")
-    p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz)")
+    p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz_<time>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a setting (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
     p.add_argument("--eval-every", type=float, default=300.0, help="task seconds (0: never)")
     p.add_argument("--eval-episodes", type=_positive_int, default=3)
     p.add_argument("--checkpoint-every", type=float, default=600.0, help="task seconds")

@@ -178,7 +178,7 @@ class _Loop:
             if (self.dir / "checkpoint.npz").exists():
                 raise ValueError(
                     f"{self.dir} already holds a run; pass resume=True (--resume) to continue it, "
-                    "or choose another folder"
+                    "or choose another folder (or --overwrite)"
                 )
             self.dir.mkdir(parents=True, exist_ok=True)
             for stale in ("metrics.csv", "eval.csv"):
