@@ -17,20 +17,17 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import pathlib
 import platform
-import re
 import time
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _docs import replace_block
 
 from ctco.agents import CTCO
 from ctco.executor import execute
 from ctco.timing import gamma_step
-
-BEGIN, END = "<!-- learner-speed:begin -->", "<!-- learner-speed:end -->"
 
 
 def matmul_rate(n: int = 256, batch: int = 256, repeats: int = 200) -> float:
@@ -98,7 +95,9 @@ def measure(populations: list[int]) -> tuple[list[dict[str, float]], float]:
         agent = filled_agent(seeds)
         flops = flops_per_update(agent)
         ups = updates_per_second(agent)
-        rows.append({"seeds": seeds, "updates": ups, "flops": flops, "fraction": ups * flops / rate})
+        rows.append(
+            {"seeds": seeds, "updates": ups, "flops": flops, "fraction": ups * flops / rate}
+        )
         print(
             f"S={seeds:>3}: {ups:8.1f} seed-updates/s ({ups / seeds:7.1f} per seed), "
             f"{flops / 1e6:.0f} MFLOP per update, {ups * flops / 1e9:.1f} GFLOP/s "
@@ -118,7 +117,8 @@ def markdown(rows: list[dict[str, float]], rate: float) -> str:
         f"float32 matmul rate of the networks' layer shape (256x256, batch 256): "
         f"**{rate / 1e9:.1f} GFLOP/s**.",
         "",
-        "| seeds S | updates/s (all seeds) | per seed | MFLOP per update | GFLOP/s | of matmul rate |",
+        "| seeds S | updates/s (all seeds) | per seed | MFLOP per update | GFLOP/s "
+        "| of matmul rate |",
         "|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
@@ -140,12 +140,7 @@ def main() -> None:
     print()
     print(table)
     if args.write:
-        path = pathlib.Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
-        text = path.read_text()
-        block = f"{BEGIN}\n{table}\n{END}"
-        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
-        path.write_text(text)
-        print(f"\nwrote {path}")
+        print(f"\nwrote {replace_block('benchmarks.md', 'learner-speed', table)}")
 
 
 if __name__ == "__main__":

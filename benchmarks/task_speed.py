@@ -14,19 +14,17 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import pathlib
 import platform
-import re
 import time
 
 import mujoco
 import numpy as np
+from _docs import replace_block
 
 import ctco
 
 TASKS = ["point_mass", "cheetah", "ball_in_cup", "point_mass_obstacle"]
 RATES = [50, 500]
-BEGIN, END = "<!-- task-speed:begin -->", "<!-- task-speed:end -->"
 
 
 def best_of(repeats: int, fn) -> float:
@@ -50,17 +48,14 @@ def raw_physics_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
 def wrapper_base_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
     rng = np.random.default_rng(0)
     actions = rng.uniform(env.action_space.low, env.action_space.high, (steps, env.action_dim))
-    if env.name == "point_mass_obstacle":  # keep desired positions executable (within 4 cm)
-        actions = np.zeros_like(actions)
+    hold_position = env.name == "point_mass_obstacle"  # desired positions within 4 cm execute
 
     def run() -> float:
         env.reset(seed=0)
         start = time.perf_counter()
-        done = 0
         for a in actions:
-            if env.step(a if env.name != "point_mass_obstacle" else env.physics.data.qpos[:2])[3]:
+            if env.step(env.physics.data.qpos[:2] if hold_position else a)[3]:
                 env.reset()
-            done += 1
         return time.perf_counter() - start
 
     return steps / best_of(3, run)
@@ -121,12 +116,7 @@ def main() -> None:
     print()
     print(table)
     if args.write:
-        path = pathlib.Path(__file__).resolve().parents[1] / "docs" / "tasks.md"
-        text = path.read_text()
-        block = f"{BEGIN}\n{table}\n{END}"
-        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
-        path.write_text(text)
-        print(f"\nwrote {path}")
+        print(f"\nwrote {replace_block('tasks.md', 'task-speed', table)}")
 
 
 if __name__ == "__main__":

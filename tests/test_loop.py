@@ -11,20 +11,10 @@ import numpy as np
 import pytest
 
 from ctco.agents import CTCO
-from ctco.run_log import read_csv
+from ctco.run_log import EPISODE_COLUMNS, read_csv
 
 SMALL = {"hidden": (32, 32), "batch_size": 16}
-COMPARED = [
-    "seed",
-    "episode",
-    "task_seconds",
-    "discounted_return",
-    "integral_return",
-    "decisions",
-    "duration_mean",
-    "duration_std",
-    "updates",
-]
+COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
 
 
 def short_run(run_dir=None, seeds=(0,), seconds=60.0, **kwargs):

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ctco.agents.base import Agent, flatten, unflatten
+from ctco.agents.base import Agent, config_to_json, flatten, unflatten
 from ctco.envs import make
 from ctco.evaluate import run_episode
 from ctco.executor import execute
@@ -158,11 +158,9 @@ class _Loop:
         )
 
     def _meta(self) -> dict[str, Any]:
-        from ctco.agents.base import _jsonable
-
         return {
             "agent": self.agent.name,
-            "config": _jsonable(self.agent.config),
+            "config": config_to_json(self.agent.config),
             "env": self.agent.env_spec(),
             "seeds": self.agent.seeds,
             "task_seconds": self.budget,

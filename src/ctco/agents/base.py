@@ -15,6 +15,7 @@ per second of task time.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 from abc import ABC, abstractmethod
@@ -172,7 +173,7 @@ class Agent(ABC):
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = {
             "agent": self.name,
-            "config": _jsonable(self.config),
+            "config": config_to_json(self.config),
             "env": self.env_spec(),
             "seeds": self.seeds,
         }
@@ -204,7 +205,7 @@ class Agent(ABC):
                     **spec["options"],
                 )
 
-        agent = cls(env, seeds=meta["seeds"], **_config_from_json(cls.config_class, meta["config"]))
+        agent = cls(env, seeds=meta["seeds"], **config_from_json(cls.config_class, meta["config"]))
         agent.load_state_dict(unflatten(arrays))
         return agent
 
@@ -284,46 +285,33 @@ class OffPolicyAgent(Agent):
     ) -> jax.Array:
         return self.act(state, obs, jax.random.fold_in(key, count), deterministic)
 
+    def _policy_params(self, observations: np.ndarray, deterministic: bool) -> np.ndarray:
+        """Decision parameters of every seed, float64, shape (S, P)."""
+        obs = jnp.asarray(observations, jnp.float32)
+        counts = jnp.asarray(self.decisions)
+        params = self._act(self.state, obs, self._act_keys, counts, deterministic)
+        return np.asarray(params, dtype=np.float64)
+
     def decide(
         self, observations: np.ndarray, task_seconds: np.ndarray, deciding: np.ndarray
     ) -> list[Decision | None]:
         warm = deciding & (task_seconds < self.config.warmup_seconds)
         learned = deciding & ~warm
-        params = None
-        if learned.any():
-            params = np.asarray(
-                self._act(
-                    self.state,
-                    jnp.asarray(observations, jnp.float32),
-                    self._act_keys,
-                    jnp.asarray(self.decisions),
-                    False,
-                )
-            )
+        params = self._policy_params(observations, False) if learned.any() else None
         out: list[Decision | None] = []
         for s in range(self.population):
             if warm[s]:
                 rng = np.random.default_rng((self.seeds[s], 1, int(self.decisions[s])))
                 out.append(self.random_decision(rng))
-            elif learned[s]:
-                assert params is not None
-                out.append(self.to_decision(params[s].astype(np.float64)))
+            elif learned[s] and params is not None:
+                out.append(self.to_decision(params[s]))
             else:
                 out.append(None)
         self.decisions += deciding
         return out
 
     def decide_deterministic(self, observations: np.ndarray) -> list[Decision]:
-        params = np.asarray(
-            self._act(
-                self.state,
-                jnp.asarray(observations, jnp.float32),
-                self._act_keys,
-                jnp.asarray(self.decisions),
-                True,
-            )
-        )
-        return [self.to_decision(p.astype(np.float64)) for p in params]
+        return [self.to_decision(p) for p in self._policy_params(observations, True)]
 
     def observe(
         self, seed: int, observation: np.ndarray, decision: Decision, segment: Segment
@@ -443,16 +431,14 @@ def read_saved(path: str | pathlib.Path) -> tuple[dict[str, Any], dict[str, np.n
     return meta, arrays
 
 
-def _jsonable(config: Any) -> dict[str, Any]:
-    import dataclasses
-
+def config_to_json(config: Any) -> dict[str, Any]:
+    """A config dataclass as JSON-ready values (tuples become lists)."""
     return {
         k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()
     }
 
 
-def _config_from_json(cls: type, values: dict[str, Any]) -> dict[str, Any]:
-    import dataclasses
-
+def config_from_json(cls: type, values: dict[str, Any]) -> dict[str, Any]:
+    """The inverse of `config_to_json`: keyword arguments for ``cls``."""
     tuples = {f.name for f in dataclasses.fields(cls) if isinstance(f.default, tuple)}
     return {k: tuple(v) if k in tuples else v for k, v in values.items()}
