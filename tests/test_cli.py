@@ -46,3 +46,68 @@ def test_console_script_is_installed():
         [sys.executable, "-m", "ctco.cli", "--help"], capture_output=True, text=True, check=True
     )
     assert "tasks" in done.stdout and "random" in done.stdout
+
+
+def test_train_then_eval_at_another_frequency(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = [
+        "train",
+        "--task",
+        "point_mass_dense",
+        "--hz",
+        "50",
+        "--minutes",
+        "0.5",
+        "--seeds",
+        "0-1",
+        "--out",
+        str(out),
+        "--set",
+        "hidden=16,16",
+        "--set",
+        "batch_size=16",
+        "--no-progress",
+        "--eval-every",
+        "15",
+    ]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "seed 0:" in printed and "seed 1:" in printed and "mean:" in printed
+    assert (out / "learning_curve.png").exists() and (out / "summary.json").exists()
+    assert main(args) == 2  # the folder holds a run now
+    assert "already holds a run" in capsys.readouterr().err
+    assert main([*args, "--overwrite"]) == 0
+    capsys.readouterr()
+    assert main(["eval", "--run", str(out), "--hz", "250", "--episodes", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "evaluated at 250 Hz" in printed and printed.count("J =") == 3
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--set", "batch_size=zero"], "setting batch_size: cannot read 'zero'"),
+        (["--set", "nonsense=1"], "CTCOConfig has no setting 'nonsense'"),
+        (["--set", "tau=2"], r"tau must be a number in (0, 1], got 2.0"),
+    ],
+)
+def test_train_settings_errors_are_clear(extra, message, tmp_path, capsys):
+    code = main(["train", "--minutes", "0.1", "--out", str(tmp_path / "x"), *extra])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("text", "seeds"), [("0-4", [0, 1, 2, 3, 4]), ("3", [3]), ("0,2,5", [0, 2, 5])]
+)
+def test_seed_lists(text, seeds):
+    from ctco.cli import parse_seeds
+
+    assert parse_seeds(text) == seeds
+
+
+def test_bad_seed_list(capsys):
+    with pytest.raises(SystemExit):
+        main(["train", "--seeds", "1-x"])
+    assert "expected seeds like 0-4 or 0,2,5, got '1-x'" in capsys.readouterr().err

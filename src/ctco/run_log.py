@@ -142,14 +142,18 @@ def final_performance(
     episodes: dict[str, np.ndarray], seeds: Sequence[int], budget: float, fraction: float = 0.1
 ) -> dict[str, Any]:
     """Mean discounted return of the training episodes ending in the final ``fraction`` of the
-    budget, per seed and over seeds (mean and 95% interval across seeds)."""
+    budget (at least each seed's last episode, for budgets of a few episodes), per seed and
+    over seeds (mean and 95% interval across seeds)."""
     per_seed: dict[str, float | None] = {}
     for s in seeds:
         if not episodes:
             per_seed[str(s)] = None
             continue
-        mine = (episodes["seed"] == s) & (episodes["task_seconds"] >= (1 - fraction) * budget)
-        values = episodes["discounted_return"][mine]
+        mine = episodes["seed"] == s
+        late = mine & (episodes["task_seconds"] >= (1 - fraction) * budget)
+        if mine.any() and not late.any():
+            late = mine & (episodes["task_seconds"] == episodes["task_seconds"][mine].max())
+        values = episodes["discounted_return"][late]
         per_seed[str(s)] = float(values.mean()) if values.size else None
     finite = np.array([v for v in per_seed.values() if v is not None])
     mean = float(finite.mean()) if finite.size else None
