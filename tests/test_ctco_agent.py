@@ -7,7 +7,8 @@ import pytest
 
 import ctco
 from ctco.agents import CTCO
-from ctco.agents.ctco import critic_target, squash_option
+from ctco.agents.ctco import squash_option
+from ctco.agents.soft_actor_critic import critic_target
 from ctco.executor import execute
 from ctco.options import rbf_features
 from ctco.timing import gamma_step, option_steps
@@ -91,18 +92,34 @@ def test_critic_target_by_hand():
     reward = jnp.array([0.30, 0.20, 0.10, 0.05])
     steps = jnp.array([25, 3, 50, 7])  # k_exec: what the options really ran
     terminal = jnp.array([0.0, 0.0, 1.0, 0.0])  # row 2 terminated; row 3 was cut by truncation
-    next_q = jnp.array([1.5, 0.8, 2.0, 1.1])
-    lp_omega = jnp.array([-2.0, 1.0, 0.5, -0.3])
-    lp_d = jnp.array([0.2, -0.4, 0.1, 0.0])
-    temps = jnp.array([0.1, 0.05])
-    y = critic_target(reward, steps, terminal, next_q, lp_omega, lp_d, temps, beta_h, rho, dt)
+    next_value = jnp.array([1.5, 0.8, 2.0, 1.1])
+    y = critic_target(reward, steps, terminal, next_value, beta_h, rho, dt)
     expected = []
     for i in range(4):
-        soft = float(next_q[i]) - 0.1 * float(lp_omega[i]) - 0.05 * float(lp_d[i])
-        bootstrap = 0.0 if terminal[i] else gamma_step(dt, rho) ** int(steps[i]) * soft
+        bootstrap = (
+            0.0 if terminal[i] else gamma_step(dt, rho) ** int(steps[i]) * float(next_value[i])
+        )
         expected.append(float(reward[i]) - beta_h + bootstrap)
     np.testing.assert_allclose(np.asarray(y), expected, rtol=1e-6)
     assert float(y[2]) == pytest.approx(0.10 - 0.005)  # no bootstrap after termination
+
+
+def test_soft_value_is_min_q_minus_both_entropy_terms():
+    agent = make_agent(hz=100)
+    state = jax.tree.map(lambda x: x[0], agent.state)
+    obs = jnp.asarray(np.random.default_rng(0).normal(size=(8, 4)), jnp.float32)
+    temps = jnp.array([0.3, 0.07])
+    key = jax.random.PRNGKey(1)
+    soft = agent.soft_value(state["actor"], state["critic"], temps, obs, key)
+    s = agent.sample_option(state["actor"], obs, key)
+    q = np.asarray(agent.q_values(state["critic"], obs, s.omega, s.d)).min(axis=0)
+    expected = q - 0.3 * np.asarray(s.log_p_omega) - 0.07 * np.asarray(s.log_p_d)
+    np.testing.assert_allclose(np.asarray(soft.value), expected, rtol=1e-5, atol=1e-6)
+    lp_omega, lp_d = agent.log_prob(state["actor"], obs, s.omega, s.d)
+    np.testing.assert_allclose(
+        np.asarray(lp_omega), np.asarray(s.log_p_omega), rtol=1e-3, atol=1e-3
+    )
+    np.testing.assert_allclose(np.asarray(lp_d), np.asarray(s.log_p_d), rtol=1e-3, atol=1e-3)
 
 
 def make_agent(hz=50, **settings):

@@ -14,6 +14,9 @@ from ctco.timing import RHO, gamma_step
 
 
 class Policy(Protocol):
+    """Anything that decides from an observation. A policy with memory (DAC's options) also
+    has ``reset()``, which `run_episode` calls at the start of every episode."""
+
     def decide(self, observation: Any) -> Decision: ...
 
 
@@ -45,6 +48,9 @@ def run_episode(
     """Runs one episode of ``policy`` on ``env`` decision by decision."""
     gamma = gamma_step(env.dt, rho)
     obs, _ = env.reset(seed=seed)
+    reset = getattr(policy, "reset", None)
+    if reset is not None:
+        reset()
     discounted = integral = 0.0
     steps = 0
     durations = []

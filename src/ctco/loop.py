@@ -131,9 +131,7 @@ class _Loop:
         self.ep_discounted = np.zeros(S)
         self.ep_integral = np.zeros(S)
         self.ep_steps = np.zeros(S, dtype=np.int64)
-        self.ep_decisions = np.zeros(S, dtype=np.int64)
-        self.ep_duration_sum = np.zeros(S)
-        self.ep_duration_sq = np.zeros(S)
+        self.ep_durations: list[list[float]] = [[] for _ in range(S)]
         self.episode = np.zeros(S, dtype=np.int64)
         self.next_eval = np.zeros(S) if self.eval_every is not None else np.full(S, np.inf)
         self.next_checkpoint = self.checkpoint_every or np.inf
@@ -247,9 +245,7 @@ class _Loop:
             self.ep_discounted[s] += self.gamma ** self.ep_steps[s] * segment.reward
             self.ep_integral[s] += segment.reward_sum
             self.ep_steps[s] += segment.steps
-            self.ep_decisions[s] += 1
-            self.ep_duration_sum[s] += decision.duration
-            self.ep_duration_sq[s] += decision.duration**2
+            self.ep_durations[s].append(decision.duration)
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
             if segment.episode_over:
@@ -257,9 +253,10 @@ class _Loop:
                 self.obs[s] = self.envs[s].reset()[0]
 
     def _end_episode(self, s: int) -> None:
-        n = self.ep_decisions[s]
-        mean_d = self.ep_duration_sum[s] / n
+        durations = np.asarray(self.ep_durations[s])
+        n = durations.size
         seconds = self.ep_steps[s] * self.dt
+        p05, p50, p95 = np.quantile(durations, [0.05, 0.5, 0.95])
         row = {
             "seed": self.agent.seeds[s],
             "episode": int(self.episode[s]),
@@ -268,21 +265,18 @@ class _Loop:
             "integral_return": float(self.ep_integral[s]),
             "decisions": int(n),
             "decisions_per_second": float(n / seconds),
-            "duration_mean": float(mean_d),
-            "duration_std": float(np.sqrt(max(self.ep_duration_sq[s] / n - mean_d**2, 0.0))),
+            "duration_mean": float(durations.mean()),
+            "duration_std": float(durations.std()),
+            "duration_p05": float(p05),
+            "duration_p50": float(p50),
+            "duration_p95": float(p95),
             "updates": int(self._updates()[s]),
             "wall_seconds": self._wall(),
         }
         self.episode[s] += 1
-        for array in (
-            self.ep_discounted,
-            self.ep_integral,
-            self.ep_duration_sum,
-            self.ep_duration_sq,
-        ):
-            array[s] = 0.0
+        self.ep_discounted[s] = self.ep_integral[s] = 0.0
         self.ep_steps[s] = 0
-        self.ep_decisions[s] = 0
+        self.ep_durations[s] = []
         self.rows.append(row)
         if self.metrics is not None:
             self.metrics.append(row)
@@ -298,6 +292,7 @@ class _Loop:
                 )
             }
             self.tb.scalars(row["seed"], row["task_seconds"], metrics, "episode")
+            self.tb.histogram(row["seed"], row["task_seconds"], durations, "episode/durations")
             if self.update_counts[s] > 0:
                 means = {k: v[s] / self.update_counts[s] for k, v in self.update_sums.items()}
                 self.tb.scalars(row["seed"], row["task_seconds"], means, "train")
@@ -400,9 +395,7 @@ class _Loop:
             "ep_discounted": self.ep_discounted,
             "ep_integral": self.ep_integral,
             "ep_steps": self.ep_steps,
-            "ep_decisions": self.ep_decisions,
-            "ep_duration_sum": self.ep_duration_sum,
-            "ep_duration_sq": self.ep_duration_sq,
+            "ep_durations": _padded(self.ep_durations),
             "episode": self.episode,
             "next_eval": self.next_eval,
             "next_checkpoint": np.array(self.next_checkpoint),
@@ -447,13 +440,13 @@ class _Loop:
             "ep_discounted",
             "ep_integral",
             "ep_steps",
-            "ep_decisions",
-            "ep_duration_sum",
-            "ep_duration_sq",
             "episode",
             "next_eval",
         ):
             getattr(self, name)[...] = loop[name]
+        self.ep_durations = [
+            [float(d) for d in row if np.isfinite(d)] for row in loop["ep_durations"]
+        ]
         self.next_checkpoint = float(loop["next_checkpoint"])
         self.wall_before = float(loop["wall_seconds"])
         for i, env in enumerate(self.envs):
@@ -483,8 +476,13 @@ class _Loop:
             "wall_seconds": self._wall(),
         }
         if self.rows:
-            summary["decisions_per_second"] = float(np.mean(episodes["decisions_per_second"]))
-            summary["duration_mean"] = float(np.mean(episodes["duration_mean"]))
+            late = episodes["task_seconds"] >= 0.9 * self.budget
+            late = late if late.any() else np.ones_like(late, dtype=bool)
+            summary["decisions_per_second"] = float(episodes["decisions_per_second"][late].mean())
+            summary["duration_mean"] = float(episodes["duration_mean"][late].mean())
+            summary["duration_quantiles"] = {
+                q: float(np.median(episodes[f"duration_{q}"][late])) for q in ("p05", "p50", "p95")
+            }
         if self.dir is not None:
             self.agent.save(self.dir / "model.npz")
             write_json(self.dir / "summary.json", summary)
@@ -548,6 +546,14 @@ class _ProgressBar:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _padded(lists: list[list[float]]) -> np.ndarray:
+    """Lists of different lengths as one array, NaN-padded."""
+    out = np.full((len(lists), max([len(x) for x in lists] + [1])), np.nan)
+    for i, values in enumerate(lists):
+        out[i, : len(values)] = values
+    return out
 
 
 def _columns(rows: list[dict[str, Any]], columns: list[str]) -> dict[str, np.ndarray]:

@@ -29,6 +29,9 @@ EPISODE_COLUMNS = [
     "decisions_per_second",
     "duration_mean",
     "duration_std",
+    "duration_p05",
+    "duration_p50",
+    "duration_p95",
     "updates",
     "wall_seconds",
 ]
@@ -116,6 +119,11 @@ class TensorBoard:
         for key, value in values.items():
             if value is not None and np.isfinite(value):
                 writer.add_scalar(f"{prefix}/{key}", float(value), step)
+
+    def histogram(self, seed: Any, task_seconds: float, values: np.ndarray, tag: str) -> None:
+        writer = self.writers.get(int(seed))
+        if writer is not None and values.size:
+            writer.add_histogram(tag, values, round(task_seconds * 1000))
 
     def close(self) -> None:
         for w in self.writers.values():

@@ -31,6 +31,7 @@ from ctco.config import make_config
 from ctco.decision import Decision
 from ctco.envs import make
 from ctco.envs.control_task import ControlTask
+from ctco.evaluate import Policy
 from ctco.executor import Segment
 from ctco.learner import PopulationLearner, chunk_size
 from ctco.replay import Fields, Replay
@@ -152,7 +153,7 @@ class Agent(ABC):
         assert decision is not None
         return decision
 
-    def deterministic_policy(self, seed_index: int) -> DeterministicPolicy:
+    def deterministic_policy(self, seed_index: int) -> Policy:
         """Seed ``seed_index``'s deterministic policy, with ``decide(observation)``."""
         return DeterministicPolicy(self, seed_index)
 

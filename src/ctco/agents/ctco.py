@@ -9,7 +9,7 @@ duration ``d`` in seconds, conditionally independent given the state (4.2):
 The option runs ``k = max(1, ceil(d / dt))`` base steps with actions ``phi(j dt / d) @ omega``
 (4.5) and earns ``R = sum_{j < k_exec} gamma_step^j r_j`` (4.3). One replay row per decision.
 Twin critics ``Q_i(s, omega, d)`` (omega scaled to [-1, 1], d to [0, 1] by d_max) learn towards
-the target of eq. 4.11,
+the target of eq. 4.11 (`soft_actor_critic.critic_target`),
 
     y = R - beta_h + (1 - terminal) * gamma_step^k_exec
                     * (min_i Qtarget_i(s', omega', d')
@@ -29,63 +29,36 @@ from typing import Any, NamedTuple, cast
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
-from ctco.agents.base import OffPolicyAgent
 from ctco.agents.networks import (
     GaussianHeads,
     TwinQ,
     normal_log_prob,
-    polyak,
     sigmoid_interval,
     tanh_box,
 )
-from ctco.config import (
-    field,
-    fraction,
-    layer_sizes,
-    non_negative,
-    positive,
-    positive_int,
-    validate,
-)
+from ctco.agents.soft_actor_critic import SoftActorCritic, SoftActorCriticConfig, SoftValue
+from ctco.config import field, non_negative, positive, positive_int
 from ctco.decision import Decision
-from ctco.executor import Segment
 from ctco.options import option_actions
 from ctco.replay import Fields
 
 
 @dataclass(frozen=True)
-class CTCOConfig:
-    """CTCO hyperparameters. Defaults, next to the thesis (which does not publish most of them):
+class CTCOConfig(SoftActorCriticConfig):
+    """CTCO's settings: the SAC family's, and the option's.
 
     n_rbf 3 and beta_h 0.005 are the thesis' middle setting (Tables 5.1-5.3, Fig. 5.3);
-    d_max 1 s and rho 0.4 /s are the thesis' and the authors' code's values. Network sizes,
-    learning rates, batch, tau and the replay size are the usual SAC ones (Haarnoja et al.;
-    SB3, CleanRL), which the thesis builds on. update_rate: see docs/results.md.
+    d_max 1 s and rho 0.4 /s are the thesis' and the authors' code's values. See docs/ctco.md.
     """
 
     n_rbf: int = field(3, positive_int, "an integer >= 1", "RBFs per action dimension (N_RBF)")
     beta_h: float = field(0.005, non_negative, "a number >= 0", "penalty per decision (eq. 4.9)")
     d_min: float = field(0.0, non_negative, "a number >= 0 (seconds)", "shortest duration")
     d_max: float = field(1.0, positive, "a number > 0 (seconds)", "longest duration")
-    rho: float = field(0.4, non_negative, "a number >= 0 (per second)", "discount rate")
-    hidden: tuple[int, ...] = field((256, 256), layer_sizes, "a tuple of integers >= 1", "layers")
-    actor_lr: float = field(3e-4, positive, "a number > 0", "actor Adam learning rate")
-    critic_lr: float = field(3e-4, positive, "a number > 0", "critic Adam learning rate")
-    temperature_lr: float = field(3e-4, positive, "a number > 0", "temperature learning rate")
-    init_temperature: float = field(0.1, positive, "a number > 0", "initial temperatures")
-    fixed_temperature: float | None = field(
-        None, lambda x: x is None or non_negative(x), "None or a number >= 0", "one fixed beta_E"
-    )
-    batch_size: int = field(256, positive_int, "an integer >= 1", "rows per gradient update")
-    replay_size: int = field(1_000_000, positive_int, "an integer >= 1", "decisions kept")
-    tau: float = field(0.005, fraction, "a number in (0, 1]", "Polyak rate of the targets")
-    update_rate: float = field(50.0, positive, "a number > 0", "updates per task second")
-    warmup_seconds: float = field(0.0, non_negative, "a number >= 0", "random options first")
 
     def __post_init__(self) -> None:
-        validate(self)
+        super().__post_init__()
         if self.d_min >= self.d_max:
             raise ValueError(f"d_min must be < d_max, got d_min={self.d_min}, d_max={self.d_max}")
 
@@ -130,27 +103,7 @@ def squash_option(
     return OptionSample(omega, d, log_n[..., :m].sum(-1) - log_det_omega, log_n[..., m] - log_det_d)
 
 
-def critic_target(
-    reward: jax.Array,
-    steps: jax.Array,
-    terminal: jax.Array,
-    next_q: jax.Array,
-    next_log_p_omega: jax.Array,
-    next_log_p_d: jax.Array,
-    temperatures: jax.Array,
-    beta_h: float,
-    rho: float,
-    dt: float,
-) -> jax.Array:
-    """The soft target of eq. 4.11 with twin critics (``next_q`` is already the minimum).
-
-    ``gamma_step ** steps = exp(-rho * dt * steps)``, the discount of the executed base steps.
-    """
-    soft_next = next_q - temperatures[0] * next_log_p_omega - temperatures[1] * next_log_p_d
-    return reward - beta_h + (1.0 - terminal) * jnp.exp(-rho * dt * steps) * soft_next
-
-
-class CTCO(OffPolicyAgent):
+class CTCO(SoftActorCritic):
     """The CTCO agent. ``CTCO("point_mass", hz=100, seeds=range(5), beta_h=0.005)``.
 
     ``predict(obs)`` returns an `Option` (omega, duration, actions); ``learn(task_seconds=...)``
@@ -160,12 +113,12 @@ class CTCO(OffPolicyAgent):
     name = "ctco"
     config_class = CTCOConfig
     config: CTCOConfig
+    temperature_names = ("omega", "d")
 
     def build_networks(self) -> None:
         self.actor_net = GaussianHeads(self.config.hidden, self.omega_dim + 1)
         self.critic_net = TwinQ(self.config.hidden)
 
-    # --------------------------------------------------------------------------- the policy
     @property
     def action_dim(self) -> int:
         return int(self.action_low.size)
@@ -174,6 +127,14 @@ class CTCO(OffPolicyAgent):
     def omega_dim(self) -> int:
         return self.action_dim * self.config.n_rbf
 
+    @property
+    def penalty(self) -> float:
+        return self.config.beta_h
+
+    def target_entropies(self) -> jax.Array:
+        return jnp.array([-float(self.omega_dim), -1.0], jnp.float32)
+
+    # --------------------------------------------------------------------------- the policy
     def _omega_bounds(self) -> tuple[jax.Array, jax.Array]:
         n = self.config.n_rbf
         return (
@@ -205,8 +166,7 @@ class CTCO(OffPolicyAgent):
         x = (d - cfg.d_min) / (cfg.d_max - cfg.d_min)
         v = jnp.log(x) - jnp.log1p(-x)
         mean, log_std = self.heads(actor, obs)
-        z = jnp.concatenate([u, v[..., None]], axis=-1)
-        s = self._squash(z, mean, log_std)
+        s = self._squash(jnp.concatenate([u, v[..., None]], axis=-1), mean, log_std)
         return s.log_p_omega, s.log_p_d
 
     def q_values(self, critic: Any, obs: jax.Array, omega: jax.Array, d: jax.Array) -> jax.Array:
@@ -216,133 +176,29 @@ class CTCO(OffPolicyAgent):
         x = jnp.concatenate([omega01, (d / self.config.d_max)[..., None]], axis=-1)
         return cast(jax.Array, self.critic_net.apply(critic, obs, x))
 
-    def temperatures(self, log_alpha: jax.Array) -> jax.Array:
-        if self.config.fixed_temperature is not None:
-            return jnp.full(2, self.config.fixed_temperature, jnp.float32)
-        return jnp.exp(log_alpha)
-
     # --------------------------------------------------------------------------- the learner
-    def fields(self) -> Fields:
-        return {
-            "obs": ((self.obs_dim,), np.float32),
-            "omega": ((self.omega_dim,), np.float32),
-            "d": ((), np.float32),
-            "reward": ((), np.float32),
-            "steps": ((), np.int32),
-            "terminal": ((), np.float32),
-            "next_obs": ((self.obs_dim,), np.float32),
-        }
-
-    def init_state(self, key: jax.Array) -> dict[str, Any]:
-        cfg = self.config
-        k_actor, k_critic, k_run = jax.random.split(key, 3)
+    def init_networks(self, key: jax.Array) -> tuple[Any, Any]:
+        k_actor, k_critic = jax.random.split(key)
         obs = jnp.zeros((1, self.obs_dim))
         actor = self.actor_net.init(k_actor, obs)
         critic = self.critic_net.init(k_critic, obs, jnp.zeros((1, self.omega_dim + 1)))
-        log_alpha = jnp.full(2, jnp.log(cfg.init_temperature), jnp.float32)
-        return {
-            "actor": actor,
-            "critic": critic,
-            "target": jax.tree.map(jnp.copy, critic),
-            "log_alpha": log_alpha,
-            "actor_opt": self._actor_opt().init(actor),
-            "critic_opt": self._critic_opt().init(critic),
-            "alpha_opt": self._alpha_opt().init(log_alpha),
-            "key": k_run,
-            "updates": jnp.zeros((), jnp.int32),
-        }
+        return actor, critic
 
-    def _actor_opt(self) -> optax.GradientTransformation:
-        return optax.adam(self.config.actor_lr)
+    def soft_value(
+        self, actor: Any, critic: Any, temperatures: jax.Array, obs: jax.Array, key: jax.Array
+    ) -> SoftValue:
+        """``min_i Q_i(s, omega, d) - a_omega log p(omega|s) - a_d log p(d|s)``, (omega, d) ~ pi."""
+        s = self.sample_option(actor, obs, key)
+        q = self.q_values(critic, obs, s.omega, s.d).min(axis=0)
+        log_probs = jnp.stack([s.log_p_omega, s.log_p_d])
+        value = q - temperatures @ log_probs
+        return SoftValue(value, log_probs, {"d": s.d.mean()})
 
-    def _critic_opt(self) -> optax.GradientTransformation:
-        return optax.adam(self.config.critic_lr)
+    def q_stored(self, critic: Any, batch: dict[str, jax.Array]) -> jax.Array:
+        return self.q_values(critic, batch["obs"], batch["omega"], batch["d"])
 
-    def _alpha_opt(self) -> optax.GradientTransformation:
-        return optax.adam(self.config.temperature_lr)
-
-    def critic_loss(
-        self, critic: Any, state: dict[str, Any], batch: dict[str, jax.Array], key: jax.Array
-    ) -> tuple[jax.Array, dict[str, jax.Array]]:
-        """``0.5 * sum_i mean (Q_i(s, omega, d) - y)^2`` with the target of eq. 4.11."""
-        cfg = self.config
-        nxt = self.sample_option(state["actor"], batch["next_obs"], key)
-        next_q = self.q_values(state["target"], batch["next_obs"], nxt.omega, nxt.d).min(axis=0)
-        y = critic_target(
-            batch["reward"],
-            batch["steps"],
-            batch["terminal"],
-            next_q,
-            nxt.log_p_omega,
-            nxt.log_p_d,
-            self.temperatures(state["log_alpha"]),
-            cfg.beta_h,
-            cfg.rho,
-            self.dt,
-        )
-        q = self.q_values(critic, batch["obs"], batch["omega"], batch["d"])
-        loss = 0.5 * jnp.sum(jnp.mean((q - jax.lax.stop_gradient(y)) ** 2, axis=-1))
-        return loss, {"critic_loss": loss, "q": q.mean(), "target": y.mean()}
-
-    def actor_loss(
-        self, actor: Any, state: dict[str, Any], obs: jax.Array, key: jax.Array
-    ) -> tuple[jax.Array, tuple[OptionSample, dict[str, jax.Array]]]:
-        """``mean(a_omega log p(omega) + a_d log p(d) - min_i Q_i(s, omega, d))`` (eq. 4.18)."""
-        sample = self.sample_option(actor, obs, key)
-        q = self.q_values(state["critic"], obs, sample.omega, sample.d).min(axis=0)
-        a = jax.lax.stop_gradient(self.temperatures(state["log_alpha"]))
-        loss = jnp.mean(a[0] * sample.log_p_omega + a[1] * sample.log_p_d - q)
-        return loss, (sample, {"actor_loss": loss, "d": sample.d.mean()})
-
-    def temperature_loss(self, log_alpha: jax.Array, sample: OptionSample) -> jax.Array:
-        """SAC's temperature loss for each part, towards entropies -dim(omega) and -1."""
-        gap_omega = jax.lax.stop_gradient(sample.log_p_omega - self.omega_dim)
-        gap_d = jax.lax.stop_gradient(sample.log_p_d - 1.0)
-        return -jnp.mean(log_alpha[0] * gap_omega + log_alpha[1] * gap_d)
-
-    def update_step(
-        self, state: dict[str, Any], batch: dict[str, jax.Array]
-    ) -> tuple[dict[str, Any], dict[str, jax.Array]]:
-        """One gradient update: critic, then actor and temperatures, then the Polyak targets."""
-        key = jax.random.fold_in(state["key"], state["updates"])
-        k_critic, k_actor = jax.random.split(key)
-        (_, critic_info), grads = jax.value_and_grad(self.critic_loss, has_aux=True)(
-            state["critic"], state, batch, k_critic
-        )
-        updates, critic_opt = self._critic_opt().update(grads, state["critic_opt"])
-        critic = optax.apply_updates(state["critic"], updates)
-        state = {**state, "critic": critic, "critic_opt": critic_opt}
-
-        (_, (sample, actor_info)), grads = jax.value_and_grad(self.actor_loss, has_aux=True)(
-            state["actor"], state, batch["obs"], k_actor
-        )
-        updates, actor_opt = self._actor_opt().update(grads, state["actor_opt"])
-        actor = optax.apply_updates(state["actor"], updates)
-
-        log_alpha, alpha_opt = state["log_alpha"], state["alpha_opt"]
-        if self.config.fixed_temperature is None:
-            grads = jax.grad(self.temperature_loss)(log_alpha, sample)
-            updates, alpha_opt = self._alpha_opt().update(grads, alpha_opt)
-            log_alpha = optax.apply_updates(log_alpha, updates)
-        temps = self.temperatures(log_alpha)
-        info = {
-            **critic_info,
-            **actor_info,
-            "alpha_omega": temps[0],
-            "alpha_d": temps[1],
-            "entropy_omega": -sample.log_p_omega.mean(),
-            "entropy_d": -sample.log_p_d.mean(),
-        }
-        new_state = {
-            **state,
-            "actor": actor,
-            "actor_opt": actor_opt,
-            "log_alpha": log_alpha,
-            "alpha_opt": alpha_opt,
-            "target": polyak(state["target"], critic, self.config.tau),
-            "updates": state["updates"] + 1,
-        }
-        return new_state, info
+    def decision_fields(self) -> Fields:
+        return {"omega": ((self.omega_dim,), np.float32), "d": ((), np.float32)}
 
     # ------------------------------------------------------------------------- the decisions
     def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
@@ -367,18 +223,8 @@ class CTCO(OffPolicyAgent):
         d = cfg.d_max - (cfg.d_max - cfg.d_min) * rng.uniform()
         return Decision(option_actions(omega, d, self.dt), d, np.append(omega.ravel(), d))
 
-    def replay_row(
-        self, observation: np.ndarray, decision: Decision, segment: Segment
-    ) -> dict[str, Any]:
-        return {
-            "obs": observation,
-            "omega": decision.params[:-1],
-            "d": decision.duration,
-            "reward": segment.reward,
-            "steps": segment.steps,
-            "terminal": float(segment.terminated),
-            "next_obs": segment.observation,
-        }
+    def decision_row(self, decision: Decision) -> dict[str, Any]:
+        return {"omega": decision.params[:-1], "d": decision.duration}
 
     def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Option:
         decision = super().predict(observation, deterministic, seed_index)

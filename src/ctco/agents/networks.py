@@ -51,17 +51,34 @@ class GaussianHeads(nn.Module):
         return mean, log_std
 
 
-class TwinQ(nn.Module):
-    """Two independent critics ``Q_i(obs, action)``; returns shape ``(2, ...)``."""
+class GaussianCategoricalHeads(nn.Module):
+    """One torso with Gaussian heads (mean, log-std) for ``out`` numbers and the logits of a
+    categorical over ``categories`` values."""
 
     hidden: Sequence[int]
+    out: int
+    categories: int
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+        h = MLP(self.hidden, 2 * self.out + self.categories)(obs)
+        mean, raw, logits = jnp.split(h, [self.out, 2 * self.out], axis=-1)
+        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (jnp.tanh(raw) + 1.0)
+        return mean, log_std, logits
+
+
+class TwinQ(nn.Module):
+    """Two independent critics ``Q_i(obs, action)``: shape ``(2, ...)``, or ``(2, ..., outputs)``
+    when each critic has several outputs (one per value of a discrete part of the decision)."""
+
+    hidden: Sequence[int]
+    outputs: int = 1
 
     @nn.compact
     def __call__(self, obs: jax.Array, action: jax.Array) -> jax.Array:
         x = jnp.concatenate([obs, action], axis=-1)
-        q1 = MLP(self.hidden, 1)(x)[..., 0]
-        q2 = MLP(self.hidden, 1)(x)[..., 0]
-        return jnp.stack([q1, q2])
+        q = jnp.stack([MLP(self.hidden, self.outputs)(x), MLP(self.hidden, self.outputs)(x)])
+        return q[..., 0] if self.outputs == 1 else q
 
 
 def normal_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
@@ -98,3 +115,18 @@ def sigmoid_interval(v: jax.Array, lower: float, upper: float) -> tuple[jax.Arra
 def polyak(target: jax.Array, online: jax.Array, tau: float) -> jax.Array:
     """``tau * online + (1 - tau) * target`` for every leaf."""
     return jax.tree.map(lambda t, o: (1.0 - tau) * t + tau * o, target, online)
+
+
+def tanh_gaussian(
+    mean: jax.Array, log_std: jax.Array, key: jax.Array, low: jax.Array, high: jax.Array
+) -> tuple[jax.Array, jax.Array]:
+    """A reparameterized draw of ``scale * tanh(u) + centre``, ``u ~ N(mean, std)``, and its
+    log-density (summed over the last axis)."""
+    u = mean + jnp.exp(log_std) * jax.random.normal(key, mean.shape)
+    x, log_det = tanh_box(u, low, high)
+    return x, normal_log_prob(u, mean, log_std).sum(-1) - log_det
+
+
+def to_unit_box(x: jax.Array, low: jax.Array, high: jax.Array) -> jax.Array:
+    """Maps the box ``[low, high]`` to ``[-1, 1]`` (how critics see actions)."""
+    return (x - 0.5 * (high + low)) / (0.5 * (high - low))
