@@ -35,19 +35,22 @@ def pd_controller_return(env, seed):
     return discounted_return(rewards, env.dt)
 
 
-@pytest.mark.parametrize("hz", [50, 500])
-def test_ctco_learns_the_sanity_task_at_50_and_500_hz(hz):
-    agent = CTCO(
-        "point_mass_dense",
-        hz=hz,
-        seed=0,
-        n_rbf=1,
-        actor_lr=1e-3,
-        critic_lr=1e-3,
-        hidden=(64, 64),
-        batch_size=64,
-    )
-    result = agent.learn(4 * 60.0, eval_every=None, progress=False)
+FAST = {"actor_lr": 1e-3, "critic_lr": 1e-3, "hidden": (64, 64), "batch_size": 64}
+CASES = {
+    # id: (agent, hz, task minutes, settings)
+    "ctco-50Hz": (CTCO, 50, 4, {**FAST, "n_rbf": 1}),
+    "ctco-500Hz": (CTCO, 500, 4, {**FAST, "n_rbf": 1}),
+    "sac-50Hz": (SAC, 50, 10, FAST),
+    "figar-50Hz": (FiGAR, 50, 6, FAST),
+    "dac-50Hz": (DAC, 50, 20, {}),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_every_agent_learns_the_sanity_task(case):
+    cls, hz, minutes, settings = CASES[case]
+    agent = cls("point_mass_dense", hz=hz, seed=0, **settings)
+    result = agent.learn(minutes * 60.0, eval_every=None, progress=False)
     env = ctco.make("point_mass_dense", hz=hz, seed=0)
     learned = np.mean(
         [run_episode(env, agent.deterministic_policy(0), seed=s).discounted_return for s in STARTS]

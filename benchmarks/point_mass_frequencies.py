@@ -1,0 +1,151 @@
+"""CTCO (or a baseline) on point_mass at several frequencies, next to thesis Table 5.1.
+
+    python benchmarks/point_mass_frequencies.py run --hz 50 500 --minutes 60 --seeds 0-4
+    python benchmarks/point_mass_frequencies.py report --write     # docs/results.md
+
+``run`` trains one population (all seeds in one process) per frequency, one process per core
+at a time, with single-threaded XLA so that two processes do not fight over the cores; each
+run is a folder ``runs/<agent>_pm_<hz>`` as ``ctco train`` writes it (``--resume`` works).
+``report`` reads those folders. Final performance is the thesis' measure: the mean discounted
+return (eq. 5.1) of the training episodes in the last 10% of the budget, per seed; the table
+gives the mean over seeds and its 95% interval (1.96 standard errors, as Table 5.1 prints).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+from _docs import replace_block
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+THESIS_TABLE_5_1 = {  # beta_h = 0.005, N_RBF = 3, 400 task-minutes, 30 seeds
+    50: (1.04, 0.08),
+    100: (1.05, 0.08),
+    250: (1.02, 0.08),
+    500: (1.00, 0.10),
+}
+
+
+def run_folder(agent: str, hz: float) -> pathlib.Path:
+    return ROOT / "runs" / f"{agent}_pm_{hz:g}"
+
+
+def launch(args: argparse.Namespace) -> None:
+    env = {
+        **os.environ,
+        "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    }
+    cores = max(1, min(args.workers, os.cpu_count() or 1))
+    pending = list(args.hz)
+    running: list[tuple[subprocess.Popen[bytes], float]] = []
+    while pending or running:
+        while pending and len(running) < cores:
+            hz = pending.pop(0)
+            folder = run_folder(args.agent, hz)
+            command = [
+                sys.executable,
+                "-m",
+                "ctco.cli",
+                "train",
+                "--agent",
+                args.agent,
+                "--task",
+                "point_mass",
+                "--hz",
+                f"{hz:g}",
+                "--minutes",
+                f"{args.minutes:g}",
+                "--seeds",
+                args.seeds,
+                "--out",
+                str(folder),
+                "--checkpoint-every",
+                "300",
+                "--no-progress",
+            ]
+            if (folder / "checkpoint.npz").exists():
+                command.append("--resume")
+            log = open(folder.with_suffix(".log"), "ab")  # noqa: SIM115  (closed with the process)
+            running.append((subprocess.Popen(command, env=env, stdout=log, stderr=log), hz))
+            print(f"started {hz:g} Hz: {folder}", flush=True)
+        process, hz = running.pop(0)
+        process.wait()
+        print(f"finished {hz:g} Hz with exit code {process.returncode}", flush=True)
+
+
+def summarize(folder: pathlib.Path) -> dict[str, float] | None:
+    summary_file = folder / "summary.json"
+    if not summary_file.exists():
+        return None
+    summary = json.loads(summary_file.read_text())
+    values = [v for v in summary["final_performance"]["per_seed"].values() if v is not None]
+    if not values:
+        return None
+    x = np.array(values)
+    return {
+        "mean": float(x.mean()),
+        "ci": float(1.96 * x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan"),
+        "seeds": x.size,
+        "per_seed": x.tolist(),
+        "minutes": summary["task_seconds"] / 60.0,
+        "wall_hours": summary["wall_seconds"] / 3600.0,
+        "decisions_per_second": summary.get("decisions_per_second", float("nan")),
+        "duration": summary.get("duration_mean", float("nan")),
+        "completed": summary["completed"],
+    }
+
+
+def report(args: argparse.Namespace) -> str:
+    lines = [
+        f"| F (Hz) | final performance, {args.agent} (mean +- 95%) | per seed | thesis Table 5.1 "
+        "(beta_h 0.005, N_RBF 3, 400 min, 30 seeds) | decisions / task s | mean d (s) | wall h |",
+        "|---:|---|---|---|---:|---:|---:|",
+    ]
+    for hz in args.hz:
+        s = summarize(run_folder(args.agent, hz))
+        thesis = THESIS_TABLE_5_1.get(int(hz))
+        reference = f"{thesis[0]:.2f} +- {thesis[1]:.2f}" if thesis else ""
+        if s is None:
+            lines.append(f"| {hz:g} | (not run) | | {reference} | | | |")
+            continue
+        per_seed = ", ".join(f"{v:.2f}" for v in s["per_seed"])
+        lines.append(
+            f"| {hz:g} | {s['mean']:.2f} +- {s['ci']:.2f} ({s['seeds']} seeds, "
+            f"{s['minutes']:.0f} min{'' if s['completed'] else ', unfinished'}) | {per_seed} | "
+            f"{reference} | {s['decisions_per_second']:.1f} | {s['duration']:.2f} | "
+            f"{s['wall_hours']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run")
+    p.add_argument("--agent", default="ctco")
+    p.add_argument("--hz", type=float, nargs="+", default=[50, 100, 250, 500])
+    p.add_argument("--minutes", type=float, default=60.0)
+    p.add_argument("--seeds", default="0-4")
+    p.add_argument("--workers", type=int, default=2)
+    p = sub.add_parser("report")
+    p.add_argument("--agent", default="ctco")
+    p.add_argument("--hz", type=float, nargs="+", default=[50, 100, 250, 500])
+    p.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    if args.command == "run":
+        launch(args)
+        return
+    table = report(args)
+    print(table)
+    if args.write:
+        print(f"\nwrote {replace_block('results.md', f'point-mass-{args.agent}', table)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,92 @@
+"""Wall time of a CTCO training at 50 Hz and at 500 Hz: with a fixed update rate per task second
+the work per task second does not grow with the frequency, so the two should be close.
+
+    python benchmarks/wall_time.py                 # 20 task-minutes on point_mass, seed 0
+    python benchmarks/wall_time.py --write         # docs/benchmarks.md
+
+Both runs start together, one per core, with single-threaded XLA (so they do not compete for
+threads), and the ratio is taken within this one run of the script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import tempfile
+
+from _docs import replace_block
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="point_mass")
+    parser.add_argument("--agent", default="ctco")
+    parser.add_argument("--minutes", type=float, default=20.0)
+    parser.add_argument("--hz", type=float, nargs=2, default=[50.0, 500.0])
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    env = {
+        **os.environ,
+        "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    }
+    root = pathlib.Path(tempfile.mkdtemp(prefix="ctco_wall_"))
+    processes = []
+    for core, hz in enumerate(args.hz):
+        out = root / f"{hz:g}"
+        command = [
+            "taskset",
+            "-c",
+            str(core % (os.cpu_count() or 1)),
+            sys.executable,
+            "-m",
+            "ctco.cli",
+            "train",
+            "--agent",
+            args.agent,
+            "--task",
+            args.task,
+            "--hz",
+            f"{hz:g}",
+            "--minutes",
+            f"{args.minutes:g}",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--eval-every",
+            "0",
+            "--checkpoint-every",
+            "0",
+        ]
+        processes.append((hz, out, subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL)))
+    rows = []
+    for hz, out, process in processes:
+        process.wait()
+        summary = json.loads((out / "summary.json").read_text())
+        rows.append((hz, summary["wall_seconds"], summary.get("decisions_per_second", 0.0)))
+        print(f"{hz:g} Hz: {summary['wall_seconds']:.0f} s wall", flush=True)
+    base = rows[0][1]
+    lines = [
+        f"Measured {datetime.date.today().isoformat()} on {platform.node()} ({os.cpu_count()} "
+        f"cores): {args.minutes:g} task-minutes of default {args.agent} on {args.task}, seed 0, "
+        "no evaluation or checkpoints, both runs at once, one core each. "
+        "`python benchmarks/wall_time.py`.",
+        "",
+        "| Hz | wall seconds | ratio to the first | decisions per task second |",
+        "|---:|---:|---:|---:|",
+    ]
+    for hz, wall, rate in rows:
+        lines.append(f"| {hz:g} | {wall:.0f} | {wall / base:.2f} | {rate:.1f} |")
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        print(f"wrote {replace_block('benchmarks.md', f'wall-time-{args.agent}', table)}")
+
+
+if __name__ == "__main__":
+    main()
