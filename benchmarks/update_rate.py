@@ -63,7 +63,8 @@ def main() -> None:
         f"{args.seeds} seeds, deterministic policy on 10 fixed starts (random options score "
         "about 0.4, a tuned PD controller about 1.7). `python benchmarks/update_rate.py`.",
         "",
-        "| update_rate (per task second) | J, mean over seeds | per seed | wall s per run (1 core) |",
+        "| update_rate (per task second) | J, mean over seeds | per seed "
+        "| wall s per run (1 core) |",
         "|---:|---:|---|---:|",
     ]
     for rate in sorted(results):
