@@ -210,6 +210,11 @@ def test_predict_returns_the_option_and_its_actions():
     np.testing.assert_array_equal(option.omega, again.omega)  # deterministic is deterministic
     sampled = [agent.predict(obs, deterministic=False).duration for _ in range(3)]
     assert len(set(sampled)) == 3
+    # sampling predictions leaves the training stream alone
+    untouched = make_agent(hz=100)
+    mine = agent.decide(obs[None], np.zeros(1), np.ones(1, bool))[0]
+    theirs = untouched.decide(obs[None], np.zeros(1), np.ones(1, bool))[0]
+    np.testing.assert_array_equal(mine.params, theirs.params)
 
 
 @pytest.mark.parametrize(

@@ -112,6 +112,11 @@ class Agent(ABC):
         """The deterministic (evaluation) decision of every seed; consumes no randomness."""
 
     @abstractmethod
+    def sample_decisions(self, observations: np.ndarray) -> list[Decision]:
+        """Stochastic decisions of every seed from a stream of their own: sampling them (for
+        `predict`) leaves the training run's random streams untouched."""
+
+    @abstractmethod
     def observe(
         self, seed: int, observation: np.ndarray, decision: Decision, segment: Segment
     ) -> None:
@@ -147,11 +152,7 @@ class Agent(ABC):
         )
         if deterministic:
             return self.decide_deterministic(obs)[seed_index]
-        deciding = np.zeros(self.population, dtype=bool)
-        deciding[seed_index] = True
-        decision = self.decide(obs, np.full(self.population, np.inf), deciding)[seed_index]
-        assert decision is not None
-        return decision
+        return self.sample_decisions(obs)[seed_index]
 
     def deterministic_policy(self, seed_index: int) -> Policy:
         """Seed ``seed_index``'s deterministic policy, with ``decide(observation)``."""
@@ -246,6 +247,8 @@ class OffPolicyAgent(Agent):
         self.decisions = np.zeros(self.population, dtype=np.int64)
         self.updates = np.zeros(self.population, dtype=np.int64)
         self.learning_since = np.full(self.population, np.nan)
+        self._predict_keys = jax.vmap(lambda k: jax.random.split(k)[1])(self._act_keys)
+        self._predictions = np.zeros(self.population, dtype=np.int64)
         self._act = jax.jit(jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, None)), static_argnums=4)
 
     # ---------------------------------------------------------------------- subclass interface
@@ -286,12 +289,25 @@ class OffPolicyAgent(Agent):
     ) -> jax.Array:
         return self.act(state, obs, jax.random.fold_in(key, count), deterministic)
 
-    def _policy_params(self, observations: np.ndarray, deterministic: bool) -> np.ndarray:
-        """Decision parameters of every seed, float64, shape (S, P)."""
+    def _policy_params(
+        self,
+        observations: np.ndarray,
+        deterministic: bool,
+        keys: jax.Array | None = None,
+        counts: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Decision parameters of every seed, float64, shape (S, P); by default from the
+        training stream (decision ``i`` of a seed uses ``fold_in(act_key, i)``)."""
         obs = jnp.asarray(observations, jnp.float32)
-        counts = jnp.asarray(self.decisions)
-        params = self._act(self.state, obs, self._act_keys, counts, deterministic)
+        keys = self._act_keys if keys is None else keys
+        counts = self.decisions if counts is None else counts
+        params = self._act(self.state, obs, keys, jnp.asarray(counts), deterministic)
         return np.asarray(params, dtype=np.float64)
+
+    def sample_decisions(self, observations: np.ndarray) -> list[Decision]:
+        params = self._policy_params(observations, False, self._predict_keys, self._predictions)
+        self._predictions += 1
+        return [self.to_decision(p) for p in params]
 
     def decide(
         self, observations: np.ndarray, task_seconds: np.ndarray, deciding: np.ndarray

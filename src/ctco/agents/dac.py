@@ -179,6 +179,8 @@ class DAC(Agent):
         self.decisions = np.zeros(S, dtype=np.int64)
         self.updates = np.zeros(S, dtype=np.int64)
         self.rollouts = np.zeros(S, dtype=np.int64)
+        self._predict_keys = jax.vmap(lambda k: jax.random.split(k)[1])(self._act_keys)
+        self._predictions = np.zeros(S, dtype=np.int64)
         n = self.rollout_steps
         self.buffer = {
             "obs": np.zeros((S, n, self.obs_dim), np.float32),
@@ -262,7 +264,13 @@ class DAC(Agent):
 
     # ------------------------------------------------------------------------- the decisions
     def _policy_params(
-        self, observations: np.ndarray, deterministic: bool, prev: np.ndarray, initial: np.ndarray
+        self,
+        observations: np.ndarray,
+        deterministic: bool,
+        prev: np.ndarray,
+        initial: np.ndarray,
+        keys: jax.Array | None = None,
+        counts: np.ndarray | None = None,
     ) -> np.ndarray:
         out = self._act(
             self.state["params"],
@@ -271,8 +279,8 @@ class DAC(Agent):
             jnp.asarray(observations, jnp.float32),
             jnp.asarray(prev),
             jnp.asarray(initial),
-            self._act_keys,
-            jnp.asarray(self.decisions),
+            self._act_keys if keys is None else keys,
+            jnp.asarray(self.decisions if counts is None else counts),
             deterministic,
         )
         return np.asarray(out, dtype=np.float64)
@@ -301,6 +309,20 @@ class DAC(Agent):
         """The deterministic first step of an episode; `deterministic_policy` keeps options."""
         S = self.population
         params = self._policy_params(observations, True, np.zeros(S, np.int64), np.ones(S, bool))
+        return [self.to_decision(p) for p in params]
+
+    def sample_decisions(self, observations: np.ndarray) -> list[Decision]:
+        """Stochastic first steps of an episode, from a stream apart from training's."""
+        S = self.population
+        params = self._policy_params(
+            observations,
+            False,
+            np.zeros(S, np.int64),
+            np.ones(S, bool),
+            self._predict_keys,
+            self._predictions,
+        )
+        self._predictions += 1
         return [self.to_decision(p) for p in params]
 
     def deterministic_policy(self, seed_index: int) -> Policy:
