@@ -124,6 +124,56 @@ def report(args: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
+def plot(args: argparse.Namespace) -> pathlib.Path | None:
+    """Learning curves per frequency: mean over seeds of the discounted return in 1-minute bins,
+    with a 95% band (1.96 standard errors over seeds), and the mean chosen duration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ctco.run_log import read_csv
+
+    fig, (ax, ax_d) = plt.subplots(1, 2, figsize=(11, 4))
+    drawn = False
+    for hz in args.hz:
+        path = run_folder(args.agent, hz) / "metrics.csv"
+        if not path.exists():
+            continue
+        m = read_csv(path)
+        minutes = np.floor(m["task_seconds"] / 60.0)
+        for axis, column in ((ax, "discounted_return"), (ax_d, "duration_mean")):
+            seeds = np.unique(m["seed"])
+            bins = np.unique(minutes)
+            per_seed = np.full((seeds.size, bins.size), np.nan)
+            for i, s in enumerate(seeds):
+                for j, b in enumerate(bins):
+                    pick = (m["seed"] == s) & (minutes == b)
+                    if pick.any():
+                        per_seed[i, j] = m[column][pick].mean()
+            mean = np.nanmean(per_seed, axis=0)
+            half = 1.96 * np.nanstd(per_seed, axis=0) / np.sqrt(np.sum(np.isfinite(per_seed), 0))
+            axis.plot(bins + 1, mean, label=f"{hz:g} Hz")
+            axis.fill_between(bins + 1, mean - half, mean + half, alpha=0.2)
+        drawn = True
+    if not drawn:
+        return None
+    ax.set_xlabel("task time (minutes)")
+    ax.set_ylabel("discounted return (eq. 5.1)")
+    ax.set_title(f"{args.agent} on point_mass, mean of seeds, 95% band")
+    ax_d.set_xlabel("task time (minutes)")
+    ax_d.set_ylabel("mean chosen duration (s)")
+    for axis in (ax, ax_d):
+        axis.grid(alpha=0.3)
+        axis.legend()
+    fig.tight_layout()
+    out = ROOT / "docs" / "images" / f"{args.agent}_point_mass_frequencies.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -144,6 +194,9 @@ def main() -> None:
     table = report(args)
     print(table)
     if args.write:
+        image = plot(args)
+        if image is not None:
+            table += f"\n\n![learning curves](images/{image.name})"
         print(f"\nwrote {replace_block('results.md', f'point-mass-{args.agent}', table)}")
 
 

@@ -87,6 +87,18 @@ def test_resume_refuses_other_settings_and_a_fresh_start_refuses_an_existing_run
         short_run(tmp_path / "other", seconds=20.0, resume=True)
 
 
+def test_resume_does_not_depend_on_the_order_of_the_stored_settings(tmp_path):
+    short_run(tmp_path / "run", seconds=20.0)
+    path = tmp_path / "run" / "checkpoint.npz"
+    with np.load(path) as f:
+        arrays = dict(f)
+    meta = json.loads(str(arrays["__meta__"]))
+    meta["config"] = dict(reversed(list(meta["config"].items())))  # as an older version wrote it
+    arrays["__meta__"] = np.array(json.dumps(dict(reversed(list(meta.items())))))
+    np.savez(path, **arrays)
+    assert short_run(tmp_path / "run", seconds=20.0, resume=True).summary["completed"]
+
+
 def catch_up(agent, target):
     """Calls ``update`` (one chunk per call) until every seed has had ``target`` updates."""
     while (owed := target - agent.updates).any():

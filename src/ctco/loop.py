@@ -425,7 +425,7 @@ class _Loop:
             meta = json.loads(str(f["__meta__"]))
             tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
         mine = self._meta()
-        differing = sorted(k for k in mine if json.dumps(mine[k]) != json.dumps(meta.get(k)))
+        differing = sorted(k for k in mine if _canonical(mine[k]) != _canonical(meta.get(k)))
         if differing:
             k = differing[0]
             raise ValueError(
@@ -597,3 +597,8 @@ def _env_state_from_arrays(a: dict[str, np.ndarray]) -> dict[str, Any]:
         "steps": int(a["steps"]),
         "needs_reset": bool(a["needs_reset"]),
     }
+
+
+def _canonical(value: Any) -> str:
+    """Settings as comparable text: the same settings give the same text whatever their key order."""
+    return json.dumps(value, sort_keys=True)
