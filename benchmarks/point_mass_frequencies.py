@@ -14,14 +14,16 @@ gives the mean over seeds and its 95% interval (1.96 standard errors, as Table 5
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import subprocess
 import sys
+from typing import Any
 
 import numpy as np
 from _docs import replace_block
+
+from ctco.run_log import final_performance, read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 THESIS_TABLE_5_1 = {  # beta_h = 0.005, N_RBF = 3, 400 task-minutes, 30 seeds
@@ -79,48 +81,58 @@ def launch(args: argparse.Namespace) -> None:
         print(f"finished {hz:g} Hz with exit code {process.returncode}", flush=True)
 
 
-def summarize(folder: pathlib.Path) -> dict[str, float] | None:
-    summary_file = folder / "summary.json"
-    if not summary_file.exists():
+def summarize(folder: pathlib.Path, minutes: float) -> dict[str, Any] | None:
+    """Final performance at a budget of ``minutes`` task-minutes, read from the run's episodes.
+
+    A run trained for longer holds the shorter budget's run inside it: the loop with a fixed seed
+    is deterministic and nothing before minute B depends on the total budget, so the first B
+    minutes of a 60-minute run are a B-minute run."""
+    if not (folder / "metrics.csv").exists():
         return None
-    summary = json.loads(summary_file.read_text())
-    values = [v for v in summary["final_performance"]["per_seed"].values() if v is not None]
-    if not values:
-        return None
-    x = np.array(values)
+    episodes = read_csv(folder / "metrics.csv")
+    budget = 60.0 * minutes
+    seeds = [int(s) for s in np.unique(episodes["seed"])]
+    reached = min(episodes["task_seconds"][episodes["seed"] == s].max() for s in seeds)
+    if reached < budget:
+        return {"reached_minutes": reached / 60.0}
+    within = {k: v[episodes["task_seconds"] <= budget] for k, v in episodes.items()}
+    final = final_performance(within, seeds, budget)
+    window = within["task_seconds"] > budget - final["window_seconds"]
+    per_seed = [v for v in final["per_seed"].values() if v is not None]
+    wall = max(within["wall_seconds"])
     return {
-        "mean": float(x.mean()),
-        "ci": float(1.96 * x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan"),
-        "seeds": x.size,
-        "per_seed": x.tolist(),
-        "minutes": summary["task_seconds"] / 60.0,
-        "wall_hours": summary["wall_seconds"] / 3600.0,
-        "decisions_per_second": summary.get("decisions_per_second", float("nan")),
-        "duration": summary.get("duration_mean", float("nan")),
-        "completed": summary["completed"],
+        "mean": final["mean"],
+        "ci": final["ci95"],
+        "per_seed": per_seed,
+        "seeds": len(per_seed),
+        "decisions_per_second": float(within["decisions_per_second"][window].mean()),
+        "duration": float(within["duration_mean"][window].mean()),
+        "wall_minutes_per_task_minute": wall / budget,
     }
 
 
 def report(args: argparse.Namespace) -> str:
     lines = [
-        f"| F (Hz) | final performance, {args.agent} (mean +- 95%) | per seed | thesis Table 5.1 "
-        "(beta_h 0.005, N_RBF 3, 400 min, 30 seeds) | decisions / task s | mean d (s) | wall h |",
-        "|---:|---|---|---|---:|---:|---:|",
+        f"| budget (task min) | F (Hz) | final performance, {args.agent} (mean +- 95%) | per seed "
+        "| thesis Table 5.1 (400 min, 30 seeds) | decisions / task s | mean d (s) "
+        "| wall s / task s |",
+        "|---:|---:|---|---|---|---:|---:|---:|",
     ]
-    for hz in args.hz:
-        s = summarize(run_folder(args.agent, hz))
-        thesis = THESIS_TABLE_5_1.get(int(hz))
-        reference = f"{thesis[0]:.2f} +- {thesis[1]:.2f}" if thesis else ""
-        if s is None:
-            lines.append(f"| {hz:g} | (not run) | | {reference} | | | |")
-            continue
-        per_seed = ", ".join(f"{v:.2f}" for v in s["per_seed"])
-        lines.append(
-            f"| {hz:g} | {s['mean']:.2f} +- {s['ci']:.2f} ({s['seeds']} seeds, "
-            f"{s['minutes']:.0f} min{'' if s['completed'] else ', unfinished'}) | {per_seed} | "
-            f"{reference} | {s['decisions_per_second']:.1f} | {s['duration']:.2f} | "
-            f"{s['wall_hours']:.1f} |"
-        )
+    for minutes in args.minutes:
+        for hz in args.hz:
+            s = summarize(run_folder(args.agent, hz), minutes)
+            thesis = THESIS_TABLE_5_1.get(int(hz))
+            reference = f"{thesis[0]:.2f} +- {thesis[1]:.2f}" if thesis else ""
+            if s is None or "mean" not in s:
+                got = "not run" if s is None else f"reached {s['reached_minutes']:.0f} min"
+                lines.append(f"| {minutes:g} | {hz:g} | ({got}) | | {reference} | | | |")
+                continue
+            per_seed = ", ".join(f"{v:.2f}" for v in s["per_seed"])
+            lines.append(
+                f"| {minutes:g} | {hz:g} | {s['mean']:.2f} +- {s['ci']:.2f} ({s['seeds']} seeds) "
+                f"| {per_seed} | {reference} | {s['decisions_per_second']:.2f} "
+                f"| {s['duration']:.2f} | {s['wall_minutes_per_task_minute']:.2f} |"
+            )
     return "\n".join(lines)
 
 
@@ -131,8 +143,6 @@ def plot(args: argparse.Namespace) -> pathlib.Path | None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ctco.run_log import read_csv
 
     fig, (ax, ax_d) = plt.subplots(1, 2, figsize=(11, 4))
     drawn = False
@@ -186,6 +196,7 @@ def main() -> None:
     p = sub.add_parser("report")
     p.add_argument("--agent", default="ctco")
     p.add_argument("--hz", type=float, nargs="+", default=[50, 100, 250, 500])
+    p.add_argument("--minutes", type=float, nargs="+", default=[60.0])
     p.add_argument("--write", action="store_true")
     args = parser.parse_args()
     if args.command == "run":

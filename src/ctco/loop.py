@@ -600,5 +600,5 @@ def _env_state_from_arrays(a: dict[str, np.ndarray]) -> dict[str, Any]:
 
 
 def _canonical(value: Any) -> str:
-    """Settings as comparable text: the same settings give the same text whatever their key order."""
+    """Settings as comparable text, the same whatever their key order."""
     return json.dumps(value, sort_keys=True)
