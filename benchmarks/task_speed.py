@@ -6,8 +6,9 @@
 Raw rate: ``mj_step(model, data, nstep)`` in one call, with the same physics timestep and a
 constant control, i.e. the physics alone. Wrapper rate: ``env.step(action)`` with precomputed
 random actions, i.e. physics + the task's reward and observation + our bookkeeping. At 50 Hz a
-base step is 10 physics steps, at 500 Hz one, so the overhead ratio grows with the frequency;
-the option executor's fast path (a later issue) is where that overhead goes away.
+base step is 10 physics steps, at 500 Hz one, so the overhead ratio grows with the frequency.
+Fast path: ``env.step_open_loop(actions)`` on whole segments (the executor's path for open-loop
+options), for segments of 0.5 s (a typical CTCO option) and of one base step (SAC's decisions).
 """
 
 from __future__ import annotations
@@ -61,7 +62,22 @@ def wrapper_base_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
     return steps / best_of(3, run)
 
 
-def measure(base_steps: int) -> list[dict[str, float | str | int]]:
+def fast_path_base_steps_per_second(env: ctco.ControlTask, steps: int, segment: int) -> float:
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(env.action_space.low, env.action_space.high, (steps, env.action_dim))
+
+    def run() -> float:
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for i in range(0, steps, segment):
+            if env.step_open_loop(actions[i : i + segment])[3]:
+                env.reset()
+        return time.perf_counter() - start
+
+    return steps / best_of(3, run)
+
+
+def measure(base_steps: int) -> list[dict[str, float]]:
     rows = []
     for name in TASKS:
         for hz in RATES:
@@ -69,6 +85,11 @@ def measure(base_steps: int) -> list[dict[str, float | str | int]]:
             raw = raw_physics_steps_per_second(env, 20000)
             wrapped = wrapper_base_steps_per_second(env, base_steps)
             raw_base = raw / env.n_sub_steps
+            half_second = max(1, round(0.5 / env.dt))
+            fast = one = float("nan")
+            if env.has_fast_path:
+                fast = fast_path_base_steps_per_second(env, base_steps, half_second)
+                one = fast_path_base_steps_per_second(env, base_steps // 4, 1)
             rows.append(
                 {
                     "task": name,
@@ -79,30 +100,41 @@ def measure(base_steps: int) -> list[dict[str, float | str | int]]:
                     "wrapped": wrapped,
                     "ratio": raw_base / wrapped,
                     "realtime": wrapped * env.dt,
+                    "fast": fast,
+                    "fast_ratio": raw_base / fast,
+                    "one": one,
+                    "fast_realtime": fast * env.dt,
                 }
             )
             print(
                 f"{name:<20} {hz:>4} Hz  raw {raw_base:>9.0f} base/s  ctco.make {wrapped:>8.0f} "
-                f"base/s  overhead x{raw_base / wrapped:5.2f}",
+                f"base/s  overhead x{raw_base / wrapped:5.2f}  fast path {fast:>8.0f} base/s "
+                f"(x{raw_base / fast:5.2f}), one-step segments {one:>8.0f} base/s",
                 flush=True,
             )
     return rows
 
 
-def markdown(rows: list[dict[str, float | str | int]]) -> str:
+def markdown(rows: list[dict[str, float]]) -> str:
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'}: "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
         f"mujoco {mujoco.__version__}; one process, best of 3. `python benchmarks/task_speed.py`.",
         "",
         "| task | Hz | physics steps per base step | raw mj_step, base steps/s | "
-        "ctco.make, base steps/s | overhead (raw / ctco) | task seconds per wall second |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "env.step, base steps/s | raw / env.step | fast path, 0.5 s segments, base steps/s "
+        "| raw / fast path | fast path, 1-step segments | task s per wall s, step / fast |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
+        if np.isfinite(r["fast"]):
+            fast = f"{r['fast']:,.0f} | {r['fast_ratio']:.2f}x | {r['one']:,.0f}"
+            realtime = f"{r['realtime']:,.0f} / {r['fast_realtime']:,.0f}"
+        else:
+            fast, realtime = "no fast path (state-dependent control) | | ", f"{r['realtime']:,.0f}"
         lines.append(
             f"| {r['task']} | {r['hz']} | {r['sub']} | {r['raw_base']:,.0f} | {r['wrapped']:,.0f} "
-            f"| {r['ratio']:.2f}x | {r['realtime']:,.0f} |"
+            f"| {r['ratio']:.2f}x | {fast} | {realtime} |"
         )
     return "\n".join(lines)
 

@@ -6,6 +6,11 @@ For a decision of ``k`` base steps it applies the actions in order and accumulat
 
 where ``r_j`` is what the task returns (the reward rate times ``dt``), and stops early when the
 episode terminates or is truncated, so that ``k_exec <= k``.
+
+Tasks with an open-loop fast path (`ControlTask.has_fast_path`) run a segment of two or more
+base steps in one call to MuJoCo; the others (and any wrapped env) go one ``env.step`` per
+base step. Both give
+the same segment (see tests/test_fast_path.py).
 """
 
 from __future__ import annotations
@@ -18,6 +23,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctco.decision import Decision
+from ctco.envs.control_task import ControlTask
+
+FAST_PATH_MIN_STEPS = 2
+"""Shorter decisions go through ``env.step``: for one base step its fixed cost is lower
+(measured with ``benchmarks/task_speed.py``: about 0.6x the step path's rate at one step, 1.3x
+at two, 3-4x at eight on the 500 Hz tasks)."""
 
 
 @dataclass(frozen=True)
@@ -47,8 +58,36 @@ class Segment:
         return self.terminated or self.truncated
 
 
-def execute(env: gymnasium.Env, decision: Decision, gamma: float) -> Segment:
-    """Runs ``decision.actions`` on ``env`` one base step at a time; ``gamma`` is ``gamma_step``."""
+def execute(env: gymnasium.Env, decision: Decision, gamma: float, fast: bool = True) -> Segment:
+    """Runs ``decision.actions`` on ``env``; ``gamma`` is ``gamma_step``.
+
+    ``fast=False`` forces the step-by-step path (the reference the fast path is tested against).
+    """
+    if (
+        fast
+        and decision.steps >= FAST_PATH_MIN_STEPS
+        and isinstance(env, ControlTask)
+        and env.has_fast_path
+    ):
+        return _execute_open_loop(env, decision, gamma)
+    return _execute_step_by_step(env, decision, gamma)
+
+
+def _execute_open_loop(env: ControlTask, decision: Decision, gamma: float) -> Segment:
+    obs, rewards, terminated, truncated, info = env.step_open_loop(decision.actions)
+    weights = gamma ** np.arange(rewards.shape[0])
+    return Segment(
+        obs,
+        float(weights @ rewards),
+        float(rewards.sum()),
+        int(rewards.shape[0]),
+        terminated,
+        truncated,
+        info,
+    )
+
+
+def _execute_step_by_step(env: gymnasium.Env, decision: Decision, gamma: float) -> Segment:
     reward = 0.0
     reward_sum = 0.0
     weight = 1.0

@@ -30,6 +30,7 @@ import numpy as np
 from ctco.envs import point_mass_obstacle as _pmo
 from ctco.envs import suite as _suite
 from ctco.envs.control_task import ControlTask
+from ctco.envs.open_loop import RewardRates
 from ctco.timing import check_positive
 
 DEFAULT_PHYSICS_TIMESTEP = 0.002
@@ -50,6 +51,8 @@ class TaskSpec:
     episode_seconds: float
     build: Callable[..., Any]
     options: dict[str, str] = field(default_factory=dict)
+    rates: Callable[[Any], RewardRates] | None = None
+    """Builds the task's vectorized reward for the open-loop fast path; None: no fast path."""
 
 
 TASKS: dict[str, TaskSpec] = {
@@ -59,6 +62,7 @@ TASKS: dict[str, TaskSpec] = {
         native_hz=50.0,
         episode_seconds=20.0,
         build=_suite.point_mass,
+        rates=_suite.point_mass_rates,
     ),
     "point_mass_dense": TaskSpec(
         "point_mass_dense",
@@ -66,6 +70,7 @@ TASKS: dict[str, TaskSpec] = {
         native_hz=50.0,
         episode_seconds=20.0,
         build=_suite.point_mass_dense,
+        rates=_suite.point_mass_dense_rates,
     ),
     "cheetah": TaskSpec(
         "cheetah",
@@ -73,6 +78,7 @@ TASKS: dict[str, TaskSpec] = {
         native_hz=100.0,
         episode_seconds=10.0,
         build=_suite.cheetah_run,
+        rates=_suite.cheetah_rates,
     ),
     "ball_in_cup": TaskSpec(
         "ball_in_cup",
@@ -80,6 +86,7 @@ TASKS: dict[str, TaskSpec] = {
         native_hz=50.0,
         episode_seconds=20.0,
         build=_suite.ball_in_cup,
+        rates=_suite.ball_in_cup_rates,
     ),
     "point_mass_obstacle": TaskSpec(
         "point_mass_obstacle",
@@ -144,6 +151,7 @@ def make(
         physics_timestep=physics_timestep,
         seed=seed,
         options=options,
+        reward_rates=spec.rates(physics) if spec.rates else None,
     )
 
 

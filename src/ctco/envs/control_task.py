@@ -26,6 +26,7 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
 from numpy.typing import NDArray
 
+from ctco.envs.open_loop import OpenLoopPhysics, RewardRates
 from ctco.timing import dt_from_hz, whole_steps
 
 Observation = NDArray[np.float64]
@@ -64,6 +65,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         physics_timestep: float,
         seed: int | None = None,
         options: dict[str, Any] | None = None,
+        reward_rates: RewardRates | None = None,
     ) -> None:
         self.name = name
         self.options = dict(options or {})
@@ -92,6 +94,12 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self._seed_task(seed)  # so that the first reset() starts where reset(seed=seed) does
         self._steps = 0
         self._needs_reset = True
+        self._reward_rates = reward_rates
+        self._open_loop = (
+            OpenLoopPhysics(physics.model.ptr, physics.data.ptr, self.n_sub_steps)
+            if reward_rates is not None
+            else None
+        )
 
     # ----------------------------------------------------------------------------- gymnasium API
     def reset(
@@ -124,6 +132,40 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         info = {"task_reward": rate, "task_time": self._steps * self.dt}
         return obs, rate * self.dt, terminated, truncated, info
 
+    @property
+    def has_fast_path(self) -> bool:
+        """Whether `step_open_loop` can run a whole action sequence in one call to MuJoCo."""
+        return self._open_loop is not None
+
+    def step_open_loop(
+        self, actions: NDArray[np.float64]
+    ) -> tuple[Observation, NDArray[np.float64], bool, bool, dict[str, Any]]:
+        """Runs one base step per row of ``actions`` (``(k, action_dim)``) in one call to MuJoCo.
+
+        The same as ``k`` calls of `step`, stopping at the end of the episode, but without a
+        Python step per base step (see `ctco.envs.open_loop`). Returns the observation after
+        the last executed step, the rewards (rates times ``dt``) of each executed step,
+        ``terminated``, ``truncated`` and the last step's ``info``. Tasks whose control depends
+        on the state within a step (point_mass_obstacle's 4 cm rule) have no fast path.
+        """
+        if self._open_loop is None or self._reward_rates is None:
+            raise NotImplementedError(
+                f"{self.name} has no open-loop fast path (its control is decided from the state "
+                "at every step); use step()"
+            )
+        if self._needs_reset:
+            raise RuntimeError(f"{self.name}: call reset() before step() (the episode has ended)")
+        a = self.check_actions(actions)
+        a = a[: self.episode_steps - self._steps]
+        trajectory = self._open_loop.run(a)
+        rates = self._reward_rates(trajectory)
+        self._steps += a.shape[0]
+        truncated = self._steps >= self.episode_steps
+        self._needs_reset = truncated
+        info = {"task_reward": float(rates[-1]), "task_time": self._steps * self.dt}
+        obs = flat_observation(self.task, self.physics)
+        return obs, rates * self.dt, False, truncated, info
+
     # ---------------------------------------------------------------------------------- helpers
     @property
     def action_dim(self) -> int:
@@ -143,6 +185,19 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             )
         if not np.isfinite(a).all():
             raise ValueError(f"{self.name}: action must be finite, got {a.tolist()}")
+        return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
+
+    def check_actions(self, actions: Any) -> NDArray[np.float64]:
+        """Rows of actions as a ``(k, action_dim)`` float array clipped to the bounds."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1:] != self.action_space.shape or a.shape[0] == 0:
+            raise ValueError(
+                f"{self.name}: actions must have shape (k >= 1, {self.action_dim}), got {a.shape}"
+            )
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"{self.name}: action {row} must be finite, got {a[row].tolist()}")
         return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
 
     def get_state(self) -> dict[str, Any]:

@@ -3,17 +3,27 @@
 Each builder loads the suite's own physics and task; `ControlTask` then sets the physics
 timestep and steps them at the requested frequency. Nothing of dm_control's ``Environment``
 (its control step or time limit) is used.
+
+Each task with an open-loop fast path also has a ``*_rates(physics)`` builder: its reward, the
+same formula dm_control evaluates per step, vectorized over a recorded `Trajectory` (tested
+against dm_control's own ``get_reward`` on the same states).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+import mujoco
+import numpy as np
 from dm_control import suite
 from dm_control.mujoco import Physics
 from dm_control.rl import control
 from dm_control.suite import cheetah
 from dm_control.suite import point_mass as dm_point_mass
+from dm_control.utils import rewards
+
+from ctco.envs.open_loop import AffinePoints, FloatArray, RewardRates, Trajectory
 
 CHEETAH_SETTLE_SECONDS = 2.0
 """dm_control lets the cheetah settle for 200 physics steps before an episode: 2 s at its native
@@ -73,3 +83,74 @@ def cheetah_run(random: Any) -> tuple[Physics, control.Task]:
 def ball_in_cup(random: Any) -> tuple[Physics, control.Task]:
     """``ball_in_cup/catch``: swing a ball on a string into a cup; reward 1 while inside."""
     return load_suite_task("ball_in_cup", "catch", random)
+
+
+# ------------------------------------------------------------- vectorized rewards (fast path)
+def _mass_to_target_distance(physics: Physics) -> Callable[[Trajectory], FloatArray]:
+    points = AffinePoints(physics.model.ptr, [("geom", "pointmass"), ("geom", "target")])
+
+    def distance(trajectory: Trajectory) -> FloatArray:
+        p = points(trajectory.qpos)
+        return np.asarray(np.linalg.norm(p[:, 1] - p[:, 0], axis=-1))
+
+    return distance
+
+
+def point_mass_rates(physics: Physics) -> RewardRates:
+    """``PointMass.get_reward``: near the target, times a small bonus for small controls."""
+    distance = _mass_to_target_distance(physics)
+    size = float(physics.named.model.geom_size["target", 0])
+
+    def rates(trajectory: Trajectory) -> FloatArray:
+        near = rewards.tolerance(distance(trajectory), bounds=(0, size), margin=size)
+        control = rewards.tolerance(
+            trajectory.ctrl, margin=1, value_at_margin=0, sigmoid="quadratic"
+        ).mean(axis=1)
+        return np.asarray(near * (control + 4) / 5)
+
+    return rates
+
+
+def point_mass_dense_rates(physics: Physics) -> RewardRates:
+    """`DensePointMass.get_reward`: ``max(0, 1 - distance / 0.3 m)``."""
+    distance = _mass_to_target_distance(physics)
+    return lambda trajectory: np.maximum(0.0, 1.0 - distance(trajectory) / DENSE_REACH_RADIUS)
+
+
+RUN_SPEED = 10.0
+"""cheetah/run's target speed (m/s): the reward rises linearly from 0 at rest to 1 at it."""
+
+
+def cheetah_rates(physics: Physics) -> RewardRates:
+    """``Cheetah.get_reward``: the torso subtree's forward speed, linear up to 10 m/s."""
+    sensor = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
+    column = int(physics.model.sensor_adr[sensor])
+
+    def rates(trajectory: Trajectory) -> FloatArray:
+        speed = trajectory.sensordata[:, column]
+        return np.asarray(
+            rewards.tolerance(
+                speed,
+                bounds=(RUN_SPEED, float("inf")),
+                margin=RUN_SPEED,
+                value_at_margin=0,
+                sigmoid="linear",
+            )
+        )
+
+    return rates
+
+
+def ball_in_cup_rates(physics: Physics) -> RewardRates:
+    """``BallInCup.get_reward``: 1 while the ball is inside the cup (x and z), else 0."""
+    points = AffinePoints(physics.model.ptr, [("site", "target"), ("body", "ball")])
+    room = (
+        physics.named.model.site_size["target", [0, 2]] - physics.named.model.geom_size["ball", 0]
+    )
+
+    def rates(trajectory: Trajectory) -> FloatArray:
+        p = points(trajectory.qpos)
+        ball_to_target = np.abs(p[:, 0, [0, 2]] - p[:, 1, [0, 2]])
+        return np.all(ball_to_target < room, axis=1).astype(np.float64)
+
+    return rates
