@@ -18,73 +18,11 @@ import argparse
 import datetime
 import os
 import platform
-import time
 
 import jax
-import jax.numpy as jnp
-import numpy as np
 from _docs import replace_block
 
-from ctco.agents import CTCO
-from ctco.executor import execute
-from ctco.timing import gamma_step
-
-
-def matmul_rate(n: int = 256, batch: int = 256, repeats: int = 200) -> float:
-    """float32 FLOP/s of (batch x n) @ (n x n) products, the shape of the networks' layers."""
-    a = jnp.ones((batch, n), jnp.float32)
-    w = jnp.ones((n, n), jnp.float32)
-
-    @jax.jit
-    def chain(a: jax.Array) -> jax.Array:
-        for _ in range(16):
-            a = jnp.tanh(a @ w) * 0.5
-        return a
-
-    chain(a).block_until_ready()
-    best = np.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(repeats // 16):
-            a = chain(a)
-        a.block_until_ready()
-        best = min(best, time.perf_counter() - start)
-    return 2.0 * batch * n * n * (repeats // 16) * 16 / best
-
-
-def filled_agent(seeds: int) -> CTCO:
-    agent = CTCO("point_mass", hz=50, seeds=list(range(seeds)))
-    gamma = gamma_step(agent.dt)
-    for s, env in enumerate(agent.envs):
-        obs = env.reset()[0]
-        rng = np.random.default_rng(s)
-        for _ in range(600):
-            decision = agent.random_decision(rng)
-            segment = execute(env, decision, gamma)
-            agent.observe(s, obs, decision, segment)
-            obs = segment.observation if not segment.episode_over else env.reset()[0]
-    return agent
-
-
-def flops_per_update(agent: CTCO) -> float:
-    state = jax.tree.map(lambda x: x[0], agent.state)
-    batch = {k: jnp.asarray(v[0, : agent.config.batch_size]) for k, v in agent.replay.data.items()}
-    compiled = jax.jit(agent.update_step).lower(state, batch).compile()
-    analysis = compiled.cost_analysis()
-    if isinstance(analysis, list):
-        analysis = analysis[0]
-    return float(analysis["flops"])
-
-
-def updates_per_second(agent: CTCO, chunk: int = 16, calls: int = 6) -> float:
-    owed = np.full(agent.population, chunk)
-    agent.update(owed)  # compile
-    jax.block_until_ready(agent.state)
-    start = time.perf_counter()
-    for _ in range(calls):
-        agent.update(owed)
-    jax.block_until_ready(agent.state)
-    return agent.population * chunk * calls / (time.perf_counter() - start)
+from ctco.bench import ctco_updates_per_second, filled_agent, flops_per_update, matmul_rate
 
 
 def measure(populations: list[int]) -> tuple[list[dict[str, float]], float]:
@@ -92,9 +30,9 @@ def measure(populations: list[int]) -> tuple[list[dict[str, float]], float]:
     print(f"float32 matmul (256x256 layers, batch 256): {rate / 1e9:.1f} GFLOP/s")
     rows = []
     for seeds in populations:
-        agent = filled_agent(seeds)
+        agent = filled_agent("ctco", "point_mass", 50, seeds)
         flops = flops_per_update(agent)
-        ups = updates_per_second(agent)
+        ups = ctco_updates_per_second(agent, 96)
         rows.append(
             {"seeds": seeds, "updates": ups, "flops": flops, "fraction": ups * flops / rate}
         )

@@ -209,6 +209,18 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from ctco import bench
+    from ctco.markdown import replace_block
+
+    report = bench.run(args.quick, say=lambda line: print(line, flush=True))
+    print()
+    print(report)
+    if args.write:
+        print(f"\nwrote {replace_block(args.write, 'ctco-bench', report)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ctco",
@@ -250,6 +262,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_positive_int, default=10)
     p.set_defaults(func=cmd_eval)
 
+    p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")
+    p.add_argument("--quick", action="store_true", help="short measurements (under 2 minutes)")
+    p.add_argument(
+        "--write",
+        nargs="?",
+        const="docs/benchmarks.md",
+        metavar="PAGE",
+        help="write the report into the page's ctco-bench block (default docs/benchmarks.md)",
+    )
+    p.set_defaults(func=cmd_bench)
+
     p = sub.add_parser("settings", help="list an agent's settings")
     p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
     p.set_defaults(func=cmd_settings)
@@ -258,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command in ("train", "eval"):
+    if args.command in ("train", "eval", "bench"):
         from ctco.jax_cache import enable_compilation_cache
 
         enable_compilation_cache()

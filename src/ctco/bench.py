@@ -1,0 +1,469 @@
+"""`ctco bench`: speed and memory, side by side with the libraries users would pick instead.
+
+Every number of one table is measured in the same run on the same machine, so the ratios mean
+something even on a shared, noisy machine:
+
+- gradient updates per second of the SAC learner: ctco vs Stable-Baselines3 (PyTorch) vs SBX
+  (JAX), with the same networks (two 256x256 critics, 256x256 actor), batch 256 and the same
+  algorithm (twin critics, learned temperature, Polyak targets);
+- ctco's own learners (CTCO and SAC) for populations of S seeds, and their floating-point rate
+  as a fraction of the machine's float32 matrix-multiply rate on the networks' layer shape;
+- wall seconds per task-minute of training on cheetah at 50 and 500 Hz, once learning runs
+  (ctco SAC, ctco CTCO, SB3 SAC; 50 gradient updates per task second for all three);
+- peak memory of a 400-task-minute run at 500 Hz (a shortened run, extrapolated by the formula
+  shown with it);
+- decision latency: one ``predict`` on a single observation, p50 and p99, against the cycle
+  times of 500 Hz (2 ms) and 100 Hz (10 ms).
+
+SB3 and SBX come with the ``bench`` extra (``pip install "ctco[bench]"``); without them their
+columns say "not installed". ``--quick`` runs short versions of everything (under two minutes).
+"""
+
+from __future__ import annotations
+
+import datetime
+import importlib
+import importlib.util
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+CYCLE_TIMES = {"500 Hz": 0.002, "100 Hz": 0.010}
+WALL_TASK = "cheetah"
+UPDATE_RATE = 50.0
+BATCH = 256
+HIDDEN = (256, 256)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How long each measurement runs: ``quick`` for a look, ``full`` for docs/benchmarks.md."""
+
+    sac_updates: int
+    seeds: tuple[int, ...]
+    wall_seconds: float
+    memory_seconds: float
+    latency_calls: int
+
+    @staticmethod
+    def of(quick: bool) -> Scale:
+        if quick:
+            return Scale(
+                sac_updates=100,
+                seeds=(1, 8),
+                wall_seconds=10.0,
+                memory_seconds=10.0,
+                latency_calls=200,
+            )
+        return Scale(
+            sac_updates=600,
+            seeds=(1, 8, 30),
+            wall_seconds=60.0,
+            memory_seconds=60.0,
+            latency_calls=2000,
+        )
+
+
+def installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+# --------------------------------------------------------------------------- machine's limit
+def matmul_rate(n: int = 256, batch: int = 256, repeats: int = 256) -> float:
+    """float32 FLOP/s of chained ``(batch x n) @ (n x n)`` products, the networks' layer shape."""
+    import jax
+    import jax.numpy as jnp
+
+    w = jnp.full((n, n), 1.0 / n, jnp.float32)
+
+    @jax.jit
+    def chain(a: jax.Array) -> jax.Array:
+        for _ in range(16):
+            a = jnp.tanh(a @ w)
+        return a
+
+    a = chain(jnp.ones((batch, n), jnp.float32)).block_until_ready()
+    best = np.inf
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(repeats // 16):
+            a = chain(a)
+        a.block_until_ready()
+        best = min(best, time.perf_counter() - start)
+    return 2.0 * batch * n * n * (repeats // 16) * 16 / best
+
+
+# ------------------------------------------------------------------------------- ctco learner
+def filled_agent(agent: str, task: str, hz: float, seeds: int, rows: int = 600) -> Any:
+    """An off-policy ctco agent whose replay holds ``rows`` random decisions per seed."""
+    from ctco.agents import AGENTS
+    from ctco.executor import execute
+    from ctco.timing import gamma_step
+
+    model: Any = AGENTS[agent](
+        task, hz=hz, seeds=list(range(seeds)), batch_size=BATCH, hidden=HIDDEN
+    )
+    gamma = gamma_step(model.dt)
+    for s, env in enumerate(model.envs):
+        obs = env.reset()[0]
+        rng = np.random.default_rng(s)
+        for _ in range(rows):
+            decision = model.random_decision(rng)
+            segment = execute(env, decision, gamma)
+            model.observe(s, obs, decision, segment)
+            obs = segment.observation if not segment.episode_over else env.reset()[0]
+    return model
+
+
+def flops_per_update(model: Any) -> float:
+    """XLA's count of floating-point operations of one compiled update of one seed."""
+    import jax
+    import jax.numpy as jnp
+
+    state = jax.tree.map(lambda x: x[0], model.state)
+    batch = {k: jnp.asarray(v[0, :BATCH]) for k, v in model.replay.data.items()}
+    analysis: Any = jax.jit(model.update_step).lower(state, batch).compile().cost_analysis()
+    if isinstance(analysis, list):
+        analysis = analysis[0]
+    return float(analysis["flops"])
+
+
+def ctco_updates_per_second(model: Any, updates: int, chunk: int = 16) -> float:
+    """Seed-updates per second through the agent's ``update`` (sampling included)."""
+    import jax
+
+    owed = np.full(model.population, chunk)
+    model.update(owed)  # compiles
+    jax.block_until_ready(model.state)
+    calls = max(1, updates // chunk)
+    start = time.perf_counter()
+    for _ in range(calls):
+        model.update(owed)
+    jax.block_until_ready(model.state)
+    return model.population * chunk * calls / (time.perf_counter() - start)
+
+
+# ---------------------------------------------------------------------------- SB3 and SBX SAC
+def sb3_style_sac(library: str, env: Any, **kwargs: Any) -> Any:
+    """SB3's or SBX's SAC with ctco's network sizes, batch and temperature settings."""
+    module = importlib.import_module("stable_baselines3" if library == "sb3" else "sbx")
+    extra = {"device": "cpu"} if library == "sb3" else {}
+    return module.SAC(
+        "MlpPolicy",
+        env,
+        policy_kwargs={"net_arch": list(HIDDEN)},
+        batch_size=BATCH,
+        learning_rate=3e-4,
+        tau=0.005,
+        ent_coef="auto",
+        verbose=0,
+        seed=0,
+        **extra,
+        **kwargs,
+    )
+
+
+def library_updates_per_second(library: str, updates: int) -> float:
+    """Gradient updates per second of ``model.train`` on a replay of random transitions."""
+    from stable_baselines3.common.logger import configure
+
+    import ctco
+
+    env = ctco.make(WALL_TASK, hz=50, seed=0)
+    model = sb3_style_sac(library, env, learning_starts=0, buffer_size=10_000)
+    model.set_logger(configure(None, [""]))
+    obs, _ = env.reset(seed=0)
+    for _ in range(1000):
+        action = env.action_space.sample().astype(np.float64)
+        nxt, reward, terminated, truncated, info = env.step(action)
+        model.replay_buffer.add(
+            obs[None], nxt[None], action[None], np.array([reward]), np.array([terminated]), [info]
+        )
+        obs = env.reset()[0] if terminated or truncated else nxt
+    # SBX compiles its update loop for each number of gradient steps: warm up with the same one
+    model.train(gradient_steps=updates if library == "sbx" else 20, batch_size=BATCH)
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=BATCH)
+    return updates / (time.perf_counter() - start)
+
+
+# ------------------------------------------------------------------------- wall per task-min
+def ctco_wall_per_task_minute(agent: str, hz: float, measure_seconds: float) -> float:
+    """Wall seconds per task-minute of ``ctco train``, measured between the first episode end
+    after learning has started and ``measure_seconds`` of task time later."""
+    from ctco.agents import AGENTS
+
+    model: Any = AGENTS[agent](WALL_TASK, hz=hz, seed=0, batch_size=BATCH, hidden=HIDDEN)
+    marks: list[tuple[float, float]] = []
+
+    def stop_when_measured(event: dict[str, Any]) -> bool:
+        if event["kind"] != "episode" or model.updates[0] == 0:
+            return True
+        marks.append((float(event["row"]["task_seconds"]), time.perf_counter()))
+        return marks[-1][0] - marks[0][0] < measure_seconds
+
+    model.learn(
+        1e6, eval_every=None, checkpoint_every=None, progress=False, callback=stop_when_measured
+    )
+    (t0, w0), (t1, w1) = marks[0], marks[-1]
+    return 60.0 * (w1 - w0) / (t1 - t0)
+
+
+def sb3_wall_per_task_minute(hz: float, measure_seconds: float) -> float:
+    """The same for SB3's SAC with 50 gradient updates per task second: one update every
+    ``hz / 50`` environment steps, learning from the first 256 transitions on."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    import ctco
+
+    env = ctco.make(WALL_TASK, hz=hz, seed=0)
+    every = max(1, round(hz / UPDATE_RATE))
+    model = sb3_style_sac(
+        "sb3",
+        env,
+        learning_starts=BATCH,
+        train_freq=(every, "step"),
+        gradient_steps=1,
+        buffer_size=1_000_000,
+    )
+    measured_steps = round(measure_seconds * hz)
+
+    class Clock(BaseCallback):
+        start: float = 0.0
+        end: float = 0.0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 2 * BATCH:  # learning runs since 256 steps
+                self.start = time.perf_counter()
+            if self.num_timesteps == 2 * BATCH + measured_steps:
+                self.end = time.perf_counter()
+                return False
+            return True
+
+    clock = Clock()
+    model.learn(total_timesteps=2 * BATCH + measured_steps + 1, callback=clock)
+    return 60.0 * (clock.end - clock.start) / measure_seconds
+
+
+# ------------------------------------------------------------------------------------ memory
+def memory_probe(agent: str, hz: float, seconds: float) -> dict[str, float]:
+    """Runs in a child process: peak RSS before and after ``seconds`` of training at ``hz``."""
+    from ctco.agents import AGENTS
+
+    model: Any = AGENTS[agent](WALL_TASK, hz=hz, seed=0, batch_size=BATCH, hidden=HIDDEN)
+    before = _peak_rss_bytes()
+    model.learn(seconds, eval_every=None, checkpoint_every=None, progress=False)
+    return {
+        "rss_start": before,
+        "rss_end": _peak_rss_bytes(),
+        "rows": float(model.replay.size[0]),
+        "bytes_per_row": float(model.replay.nbytes_per_row),
+        "capacity": float(model.replay.capacity),
+        "seconds": seconds,
+    }
+
+
+def _peak_rss_bytes() -> float:
+    """This process's peak resident memory. On Linux from ``VmHWM``: ``ru_maxrss`` of a child
+    process started by ``subprocess`` also counts the parent's memory at the time of the fork."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    scale = 1.0 if sys.platform == "darwin" else 1024.0  # bytes on macOS, KiB elsewhere
+    return float(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * scale
+
+
+def memory_of_long_run(agent: str, hz: float, seconds: float, minutes: float = 400.0) -> dict:
+    """Peak memory of a ``minutes``-long run, extrapolated from a ``seconds``-long one:
+    ``peak(T) = peak(t) + bytes_per_row * (min(rows(T), capacity) - rows(t))``, with
+    ``rows(T) = rows(t) * T / t`` (decisions per task second stay about the same)."""
+    code = (
+        "import json, sys; from ctco.bench import memory_probe; "
+        f"print(json.dumps(memory_probe({agent!r}, {hz!r}, {seconds!r})))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    m = json.loads(done.stdout.strip().splitlines()[-1])
+    rows_long = min(m["rows"] * minutes * 60.0 / m["seconds"], m["capacity"])
+    m["rows_long"] = rows_long
+    m["peak_long"] = m["rss_end"] + m["bytes_per_row"] * (rows_long - m["rows"])
+    return m
+
+
+# ----------------------------------------------------------------------------------- latency
+def predict_latency(agent: str, calls: int) -> tuple[float, float]:
+    """p50 and p99 seconds of ``predict(obs)`` on one observation (deterministic)."""
+    from ctco.agents import AGENTS
+
+    model: Any = AGENTS[agent](WALL_TASK, hz=100, seed=0, batch_size=BATCH, hidden=HIDDEN)
+    obs = model.envs[0].reset(seed=0)[0]
+    for _ in range(20):
+        model.predict(obs)
+    times = np.empty(calls)
+    for i in range(calls):
+        start = time.perf_counter()
+        model.predict(obs)
+        times[i] = time.perf_counter() - start
+    return float(np.percentile(times, 50)), float(np.percentile(times, 99))
+
+
+# ------------------------------------------------------------------------------------ report
+def run(quick: bool, say: Callable[[str], None] = print) -> str:
+    """Measures everything and returns the markdown report (tables with their context)."""
+    import jax
+
+    scale = Scale.of(quick)
+    sections = [_header(quick)]
+
+    rate = matmul_rate()
+    say(f"matmul rate: {rate / 1e9:.1f} GFLOP/s")
+    sections.append(_sac_table(scale, say))
+    sections.append(_population_table(scale, rate, say))
+    sections.append(_wall_table(scale, say))
+    sections.append(_memory_table(scale, say))
+    sections.append(_latency_table(scale, say))
+    if jax.default_backend() == "cpu":
+        sections.append(
+            "No GPU was at hand for this run: the population table on a GPU (S = 30) is "
+            "measured only where one is."
+        )
+    return "\n\n".join(sections)
+
+
+def _header(quick: bool) -> str:
+    import jax
+    import mujoco
+
+    versions = [f"jax {jax.__version__}", f"mujoco {mujoco.__version__}"]
+    for module in ("stable_baselines3", "sbx", "torch"):
+        if installed(module):
+            versions.append(f"{module} {__import__(module).__version__}")
+    threads = os.environ.get("XLA_FLAGS") or "XLA and torch with their default threads"
+    return (
+        f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'} "
+        f"({os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}; "
+        f"{', '.join(versions)}); {threads}. `ctco bench{' --quick' if quick else ''}`."
+    )
+
+
+def _sac_table(scale: Scale, say: Callable[[str], None]) -> str:
+    ours = ctco_updates_per_second(filled_agent("sac", WALL_TASK, 50, 1), scale.sac_updates)
+    say(f"ctco SAC: {ours:.0f} updates/s")
+    rows = [("ctco SAC (JAX)", ours)]
+    for library, module, label in (
+        ("sb3", "stable_baselines3", "SB3 SAC (PyTorch)"),
+        ("sbx", "sbx", "SBX SAC (JAX)"),
+    ):
+        if not installed(module):
+            rows.append((label, float("nan")))
+            continue
+        rate = library_updates_per_second(library, scale.sac_updates)
+        say(f"{label}: {rate:.0f} updates/s")
+        rows.append((label, rate))
+    lines = [
+        "### SAC gradient updates per second (batch 256, 256x256 actor and twin critics)",
+        "",
+        "| learner | updates/s | ctco's rate / this |",
+        "|---|---:|---:|",
+    ]
+    for label, rate in rows:
+        shown = "not installed" if np.isnan(rate) else f"{rate:,.0f}"
+        ratio = "" if np.isnan(rate) else f"{ours / rate:.2f}x"
+        lines.append(f"| {label} | {shown} | {ratio} |")
+    return "\n".join(lines)
+
+
+def _population_table(scale: Scale, rate: float, say: Callable[[str], None]) -> str:
+    lines = [
+        "### ctco learners: populations of S seeds in one process (vmap)",
+        "",
+        f"float32 matmul rate of the layer shape (256x256, batch 256): {rate / 1e9:.1f} GFLOP/s.",
+        "",
+        "| agent | S | seed-updates/s | per seed | MFLOP per update | GFLOP/s | of matmul rate |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for agent in ("ctco", "sac"):
+        for seeds in scale.seeds:
+            model = filled_agent(agent, "point_mass", 50, seeds)
+            flops = flops_per_update(model)
+            ups = ctco_updates_per_second(model, max(64, scale.sac_updates // seeds))
+            say(f"{agent} S={seeds}: {ups:.0f} seed-updates/s")
+            lines.append(
+                f"| {agent} | {seeds} | {ups:,.0f} | {ups / seeds:,.0f} | {flops / 1e6:,.0f} "
+                f"| {ups * flops / 1e9:.1f} | {100 * ups * flops / rate:.0f}% |"
+            )
+    return "\n".join(lines)
+
+
+def _wall_table(scale: Scale, say: Callable[[str], None]) -> str:
+    lines = [
+        f"### Wall seconds per task-minute on {WALL_TASK}, learning at 50 updates per task second",
+        "",
+        f"Measured over {scale.wall_seconds:g} task seconds once learning runs.",
+        "",
+        "| learner | 50 Hz | 500 Hz | 500 Hz / 50 Hz |",
+        "|---|---:|---:|---:|",
+    ]
+    learners: list[tuple[str, Callable[[float], float]]] = [
+        ("ctco CTCO", lambda hz: ctco_wall_per_task_minute("ctco", hz, scale.wall_seconds)),
+        ("ctco SAC", lambda hz: ctco_wall_per_task_minute("sac", hz, scale.wall_seconds)),
+    ]
+    if installed("stable_baselines3"):
+        learners.append(("SB3 SAC", lambda hz: sb3_wall_per_task_minute(hz, scale.wall_seconds)))
+    for label, measure in learners:
+        low, high = measure(50.0), measure(500.0)
+        say(f"{label}: {low:.1f} s / task-min at 50 Hz, {high:.1f} at 500 Hz")
+        lines.append(f"| {label} | {low:.1f} | {high:.1f} | {high / low:.2f}x |")
+    return "\n".join(lines)
+
+
+def _memory_table(scale: Scale, say: Callable[[str], None]) -> str:
+    lines = [
+        "### Peak memory of a 400-task-minute run at 500 Hz (cheetah, one seed)",
+        "",
+        "`peak(400 min) = peak(t) + bytes_per_row * (min(rows(400 min), replay_size) - rows(t))`,"
+        f" from a {scale.memory_seconds:g}-task-second run (peak RSS of its process).",
+        "",
+        "| agent | rows after t | bytes per row | rows at 400 min (capped) | peak at t | "
+        "peak at 400 min |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for agent in ("ctco", "sac"):
+        m = memory_of_long_run(agent, 500.0, scale.memory_seconds)
+        say(f"{agent}: {m['peak_long'] / 2**30:.2f} GiB at 400 task-minutes")
+        lines.append(
+            f"| {agent} | {m['rows']:,.0f} | {m['bytes_per_row']:,.0f} | {m['rows_long']:,.0f} "
+            f"| {m['rss_end'] / 2**20:,.0f} MiB | {m['peak_long'] / 2**30:.2f} GiB |"
+        )
+    return "\n".join(lines)
+
+
+def _latency_table(scale: Scale, say: Callable[[str], None]) -> str:
+    lines = [
+        "### Decision latency: one `predict` on one state observation",
+        "",
+        "| agent | p50 (ms) | p99 (ms) | p99 / 2 ms (500 Hz) | p99 / 10 ms (100 Hz) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for agent in ("ctco", "sac"):
+        p50, p99 = predict_latency(agent, scale.latency_calls)
+        say(f"{agent} predict: p50 {1e3 * p50:.2f} ms, p99 {1e3 * p99:.2f} ms")
+        lines.append(
+            f"| {agent} | {1e3 * p50:.2f} | {1e3 * p99:.2f} | "
+            f"{p99 / CYCLE_TIMES['500 Hz']:.2f} | {p99 / CYCLE_TIMES['100 Hz']:.2f} |"
+        )
+    lines.append("")
+    lines.append("Image observations come with the visual reacher and its encoder (a later issue).")
+    return "\n".join(lines)
