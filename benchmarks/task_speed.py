@@ -26,6 +26,7 @@ import ctco
 
 TASKS = ["point_mass", "cheetah", "ball_in_cup", "point_mass_obstacle"]
 RATES = [50, 500]
+ROUNDS = 5
 
 
 def best_of(repeats: int, fn) -> float:
@@ -43,7 +44,7 @@ def raw_physics_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
         mujoco.mj_step(model, data, nstep=steps)
         return time.perf_counter() - start
 
-    return steps / best_of(3, run)
+    return steps / best_of(1, run)
 
 
 def wrapper_base_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
@@ -59,7 +60,7 @@ def wrapper_base_steps_per_second(env: ctco.ControlTask, steps: int) -> float:
                 env.reset()
         return time.perf_counter() - start
 
-    return steps / best_of(3, run)
+    return steps / best_of(1, run)
 
 
 def fast_path_base_steps_per_second(env: ctco.ControlTask, steps: int, segment: int) -> float:
@@ -74,7 +75,7 @@ def fast_path_base_steps_per_second(env: ctco.ControlTask, steps: int, segment: 
                 env.reset()
         return time.perf_counter() - start
 
-    return steps / best_of(3, run)
+    return steps / best_of(1, run)
 
 
 def measure(base_steps: int) -> list[dict[str, float]]:
@@ -82,14 +83,17 @@ def measure(base_steps: int) -> list[dict[str, float]]:
     for name in TASKS:
         for hz in RATES:
             env = ctco.make(name, hz=hz, seed=0)
-            raw = raw_physics_steps_per_second(env, 20000)
-            wrapped = wrapper_base_steps_per_second(env, base_steps)
-            raw_base = raw / env.n_sub_steps
             half_second = max(1, round(0.5 / env.dt))
-            fast = one = float("nan")
-            if env.has_fast_path:
-                fast = fast_path_base_steps_per_second(env, base_steps, half_second)
-                one = fast_path_base_steps_per_second(env, base_steps // 4, 1)
+            raw = wrapped = fast = one = 0.0
+            for _ in range(ROUNDS):  # interleaved, so that a busy moment hits every path alike
+                raw = max(raw, raw_physics_steps_per_second(env, 20000))
+                wrapped = max(wrapped, wrapper_base_steps_per_second(env, base_steps))
+                if env.has_fast_path:
+                    fast = max(fast, fast_path_base_steps_per_second(env, base_steps, half_second))
+                    one = max(one, fast_path_base_steps_per_second(env, base_steps // 4, 1))
+            if not env.has_fast_path:
+                fast = one = float("nan")
+            raw_base = raw / env.n_sub_steps
             rows.append(
                 {
                     "task": name,
@@ -119,7 +123,8 @@ def markdown(rows: list[dict[str, float]]) -> str:
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'}: "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-        f"mujoco {mujoco.__version__}; one process, best of 3. `python benchmarks/task_speed.py`.",
+        f"mujoco {mujoco.__version__}; one process, best of {ROUNDS} interleaved rounds. "
+        "`python benchmarks/task_speed.py`.",
         "",
         "| task | Hz | physics steps per base step | raw mj_step, base steps/s | "
         "env.step, base steps/s | raw / env.step | fast path, 0.5 s segments, base steps/s "

@@ -59,9 +59,9 @@ class Scale:
         if quick:
             return Scale(
                 sac_updates=100,
-                seeds=(1, 8),
+                seeds=(1,),
                 wall_seconds=10.0,
-                memory_seconds=10.0,
+                memory_seconds=5.0,
                 latency_calls=200,
             )
         return Scale(
