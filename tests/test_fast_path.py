@@ -1,4 +1,4 @@
-"""The executor's open-loop fast path gives the same segments as the step-by-step dm_control path."""
+"""The executor's open-loop fast path gives the same segments as the step-by-step path."""
 
 import mujoco
 import numpy as np
@@ -117,7 +117,7 @@ def test_a_segment_past_the_episode_end_stops_there():
     env = ctco.make("point_mass", hz=50, seed=0)
     env.reset()
     env.step_open_loop(np.zeros((990, 2)))
-    obs, rewards, terminated, truncated, info = env.step_open_loop(np.zeros((50, 2)))
+    _, rewards, terminated, truncated, info = env.step_open_loop(np.zeros((50, 2)))
     assert rewards.shape == (10,) and truncated and not terminated
     assert info["task_time"] == pytest.approx(20.0)
     with pytest.raises(RuntimeError, match="call reset"):

@@ -287,19 +287,23 @@ def _peak_rss_bytes() -> float:
 
 
 def memory_of_long_run(agent: str, hz: float, seconds: float, minutes: float = 400.0) -> dict:
-    """Peak memory of a ``minutes``-long run, extrapolated from a ``seconds``-long one:
-    ``peak(T) = peak(t) + bytes_per_row * (min(rows(T), capacity) - rows(t))``, with
-    ``rows(T) = rows(t) * T / t`` (decisions per task second stay about the same)."""
+    """Peak memory of a ``minutes``-long run, extrapolated from a ``seconds``-long one run in a
+    fresh process (see `extrapolate_peak`)."""
     code = (
         "import json, sys; from ctco.bench import memory_probe; "
         f"print(json.dumps(memory_probe({agent!r}, {hz!r}, {seconds!r})))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    m = json.loads(done.stdout.strip().splitlines()[-1])
-    rows_long = min(m["rows"] * minutes * 60.0 / m["seconds"], m["capacity"])
-    m["rows_long"] = rows_long
-    m["peak_long"] = m["rss_end"] + m["bytes_per_row"] * (rows_long - m["rows"])
-    return m
+    return extrapolate_peak(json.loads(done.stdout.strip().splitlines()[-1]), minutes)
+
+
+def extrapolate_peak(probe: dict[str, float], minutes: float) -> dict[str, float]:
+    """``peak(T) = peak(t) + bytes_per_row * (min(rows(T), capacity) - rows(t))`` with
+    ``rows(T) = rows(t) * T / t``: decisions per task second stay about the same, and the
+    replay's rows cost memory only once written."""
+    rows_long = min(probe["rows"] * minutes * 60.0 / probe["seconds"], probe["capacity"])
+    peak = probe["rss_end"] + probe["bytes_per_row"] * (rows_long - probe["rows"])
+    return {**probe, "rows_long": rows_long, "peak_long": peak}
 
 
 # ----------------------------------------------------------------------------------- latency
