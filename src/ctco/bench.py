@@ -323,6 +323,40 @@ def predict_latency(agent: str, calls: int) -> tuple[float, float]:
     return float(np.percentile(times, 50)), float(np.percentile(times, 99))
 
 
+def image_actor_latency(calls: int, height: int = 60, width: int = 80) -> tuple[float, float]:
+    """p50 and p99 seconds of an image policy's forward pass on one new uint8 image and 14
+    joint readings (the visual reacher's observation): `ImageEncoder` (4 convolutions of 32
+    channels, spatial softmax), then 256x256 Gaussian heads for 7 joint velocities."""
+    import jax
+    import jax.numpy as jnp
+
+    from ctco.agents.networks import GaussianHeads, ImageEncoder
+
+    encoder, heads = ImageEncoder(), GaussianHeads(HIDDEN, 7)
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, (1, height, width, 3), dtype=np.uint8)
+    joints = np.zeros((1, 14), np.float32)
+    key = jax.random.PRNGKey(0)
+    enc_params = encoder.init(key, jnp.asarray(image))
+    head_params = heads.init(key, jnp.zeros((1, 2 * encoder.channels + 14)))
+
+    @jax.jit
+    def act(image: jax.Array, joints: jax.Array) -> jax.Array:
+        keypoints: Any = encoder.apply(enc_params, image)
+        mean: Any = heads.apply(head_params, jnp.concatenate([keypoints, joints], axis=-1))[0]
+        return jnp.tanh(mean)
+
+    for _ in range(20):
+        np.asarray(act(image, joints))
+    times = np.empty(calls)
+    for i in range(calls):
+        image = rng.integers(0, 256, (1, height, width, 3), dtype=np.uint8)
+        start = time.perf_counter()
+        np.asarray(act(image, joints))
+        times[i] = time.perf_counter() - start
+    return float(np.percentile(times, 50)), float(np.percentile(times, 99))
+
+
 # ------------------------------------------------------------------------------------ report
 def run(quick: bool, say: Callable[[str], None] = print) -> str:
     """Measures everything and returns the markdown report (tables with their context)."""
@@ -456,18 +490,27 @@ def _memory_table(scale: Scale, say: Callable[[str], None]) -> str:
 
 def _latency_table(scale: Scale, say: Callable[[str], None]) -> str:
     lines = [
-        "### Decision latency: one `predict` on one state observation",
+        "### Decision latency: one decision on one observation",
         "",
-        "| agent | p50 (ms) | p99 (ms) | p99 / 2 ms (500 Hz) | p99 / 10 ms (100 Hz) |",
+        "| what | p50 (ms) | p99 (ms) | p99 / 2 ms (500 Hz) | p99 / 10 ms (100 Hz) |",
         "|---|---:|---:|---:|---:|",
     ]
-    for agent in ("ctco", "sac"):
-        p50, p99 = predict_latency(agent, scale.latency_calls)
-        say(f"{agent} predict: p50 {1e3 * p50:.2f} ms, p99 {1e3 * p99:.2f} ms")
+    measured = [
+        (f"{agent} `predict`, state", predict_latency(agent, scale.latency_calls))
+        for agent in ("ctco", "sac")
+    ]
+    measured.append(
+        ("image policy forward, 60x80 RGB + 14 joints", image_actor_latency(scale.latency_calls))
+    )
+    for label, (p50, p99) in measured:
+        say(f"{label}: p50 {1e3 * p50:.2f} ms, p99 {1e3 * p99:.2f} ms")
         lines.append(
-            f"| {agent} | {1e3 * p50:.2f} | {1e3 * p99:.2f} | "
+            f"| {label} | {1e3 * p50:.2f} | {1e3 * p99:.2f} | "
             f"{p99 / CYCLE_TIMES['500 Hz']:.2f} | {p99 / CYCLE_TIMES['100 Hz']:.2f} |"
         )
     lines.append("")
-    lines.append("Image observations come with the visual reacher and its encoder (a later issue).")
+    lines.append(
+        "The image row is the forward pass of the visual reacher's planned policy (`ImageEncoder` "
+        "and Gaussian heads, new image each call); the agents that use it come with that task."
+    )
     return "\n".join(lines)

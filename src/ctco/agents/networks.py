@@ -37,6 +37,37 @@ class MLP(nn.Module):
         return nn.Dense(self.out)(x)
 
 
+def spatial_softmax(features: jax.Array) -> jax.Array:
+    """Expected image coordinates in [-1, 1] of each channel's softmax over positions.
+
+    ``(..., H, W, C) -> (..., 2 C)``: for channel ``c``, ``p = softmax(features[..., c])`` over
+    the ``H x W`` positions and the output holds ``(sum p x, sum p y)``.
+    """
+    *batch, h, w, c = features.shape
+    p = jax.nn.softmax(features.reshape(*batch, h * w, c), axis=-2)
+    ys, xs = jnp.meshgrid(jnp.linspace(-1.0, 1.0, h), jnp.linspace(-1.0, 1.0, w), indexing="ij")
+    x = jnp.einsum("...pc,p->...c", p, xs.reshape(-1))
+    y = jnp.einsum("...pc,p->...c", p, ys.reshape(-1))
+    return jnp.concatenate([x, y], axis=-1)
+
+
+class ImageEncoder(nn.Module):
+    """uint8 images ``(..., H, W, 3)`` -> keypoints ``(..., 2 * channels)``: ``layers`` 3x3
+    ReLU convolutions of ``channels`` channels (the first with stride 2), then a spatial
+    softmax (the encoder of the thesis' visual reacher: 4 layers of 32 channels)."""
+
+    channels: int = 32
+    layers: int = 4
+
+    @nn.compact
+    def __call__(self, image: jax.Array) -> jax.Array:
+        x = image.astype(jnp.float32) / 255.0
+        for i in range(self.layers):
+            x = nn.Conv(self.channels, (3, 3), strides=2 if i == 0 else 1, padding="VALID")(x)
+            x = nn.relu(x) if i < self.layers - 1 else x
+        return spatial_softmax(x)
+
+
 class GaussianHeads(nn.Module):
     """A torso and, per output, a mean and a log-std in [LOG_STD_MIN, LOG_STD_MAX]."""
 
