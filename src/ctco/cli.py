@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 import time
 from collections.abc import Sequence
@@ -209,6 +210,40 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
+    from ctco.experiments import experiment
+    from ctco.sweep import run_sweep, status_of
+
+    spec = experiment(args.name)
+    runs = spec.runs(seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks)
+    out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
+    if args.dry_run:
+        print(f"{spec.title}: {len(runs)} runs in {out}")
+        for run in runs:
+            state = status_of(run, out).state
+            print(
+                f"  {run.folder:<48} {run.label:<28} seeds {list(run.seeds)}, "
+                f"{run.minutes:g} task-min  [{state}]"
+            )
+        return 0
+    if not runs:
+        print(f"{spec.title}: nothing to train; `ctco report {out}` draws it")
+        return 0
+    result = run_sweep(
+        runs,
+        out,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        retry_failed=args.retry_failed,
+    )
+    print(f"{len(result.done)} of {len(runs)} runs done in {out}")
+    for name, error in result.failed.items():
+        print(f"  failed: {name}: {error} (see {out / name / 'error.txt'})")
+    return 1 if result.failed or result.skipped_failed else 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ctco import bench
     from ctco.markdown import replace_block
@@ -262,6 +297,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_positive_int, default=10)
     p.set_defaults(func=cmd_eval)
 
+    p = sub.add_parser("sweep", help="run a named experiment of the thesis (see --dry-run)")
+    p.add_argument("name", help="table5_1, table5_2, table5_3, fig5_3, fig5_4, fig5_5, fig4_2")
+    p.add_argument("--seeds", type=parse_seeds, help="e.g. 0-4 (default: the thesis' 30)")
+    p.add_argument("--minutes", type=_positive_float, help="task minutes (default: 400)")
+    p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
+    p.add_argument("--tasks", nargs="+", help="a subset of the tasks")
+    p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")
+    p.add_argument("--address", help="Ray cluster address (default: a local Ray instance)")
+    p.add_argument("--retry-failed", action="store_true", help="retry runs that raised")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and their state")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")
     p.add_argument("--quick", action="store_true", help="short measurements (under 2 minutes)")
     p.add_argument(
@@ -281,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command in ("train", "eval", "bench"):
+    if args.command in ("train", "eval", "bench", "sweep"):
         from ctco.jax_cache import enable_compilation_cache
 
         enable_compilation_cache()

@@ -1,0 +1,262 @@
+"""The thesis' experiments as named specs: each is a list of runs, each run one `ctco train`.
+
+A run is one agent configuration on one task at one frequency, with all its seeds trained as
+one population (``vmap`` over seeds is faster on one core than seeds one after another). Every
+experiment takes overrides for a reduced version: fewer seeds, fewer task-minutes, a subset of
+the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
+
+| name | what (thesis) |
+|---|---|
+| table5_1, table5_2, table5_3 | CTCO on point_mass / cheetah / ball_in_cup: beta_h x N_RBF x F |
+| fig5_3 | CTCO (N_RBF 3; beta_h 0.005 and the caption's 0.05), SAC, FiGAR-SAC, DAC-PPO |
+| fig5_4 | point_mass_obstacle at 50 Hz: CTCO beta_h x N_RBF, SAC, FiGAR-SAC |
+| fig5_5 | the runs of fig5_4 whose trajectories the figure shows (FiGAR, CTCO N_RBF 2, 3) |
+| fig4_2 | no runs: the RBF basis and sampled options, drawn by ``ctco report`` |
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+THESIS_FREQUENCIES = (50.0, 100.0, 250.0, 500.0)
+THESIS_SEEDS = 30
+THESIS_MINUTES = 400.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One `ctco train`: an agent configuration, a task, a frequency, seeds and a budget."""
+
+    agent: str
+    task: str
+    hz: float
+    seeds: tuple[int, ...]
+    minutes: float
+    settings: tuple[tuple[str, Any], ...] = ()
+    label: str = ""
+    """How the report names the configuration (e.g. ``ctco beta_h=0.005 N_RBF=3``)."""
+
+    @property
+    def folder(self) -> str:
+        """The run's folder name inside the sweep's folder; unique per configuration."""
+        parts = [self.agent, self.task, f"{self.hz:g}hz"]
+        parts += [f"{key}{setting_text(value)}" for key, value in self.settings]
+        return "_".join(parts)
+
+    def setting_strings(self) -> list[str]:
+        """The settings as ``ctco train --set`` takes them."""
+        return [f"{key}={setting_text(value)}" for key, value in self.settings]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "agent": self.agent,
+            "task": self.task,
+            "hz": self.hz,
+            "seeds": list(self.seeds),
+            "minutes": self.minutes,
+            "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in self.settings},
+            "label": self.label,
+        }
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> RunSpec:
+        return RunSpec(
+            d["agent"],
+            d["task"],
+            float(d["hz"]),
+            tuple(int(s) for s in d["seeds"]),
+            float(d["minutes"]),
+            tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["settings"].items()),
+            d.get("label", ""),
+        )
+
+
+def setting_text(value: Any) -> str:
+    """``0.005 -> "0.005"``, ``(64, 64) -> "64x64"``: how a setting reads in names and --set."""
+    if isinstance(value, tuple | list):
+        return "x".join(setting_text(v) for v in value)
+    return f"{value:g}" if isinstance(value, int | float) else str(value)
+
+
+Grid = Callable[[Sequence[float], tuple[int, ...], float], list[RunSpec]]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A named experiment: its runs for given frequencies, seeds and budget."""
+
+    name: str
+    title: str
+    grid: Grid
+    frequencies: tuple[float, ...] = THESIS_FREQUENCIES
+    seeds: int = THESIS_SEEDS
+    minutes: float = THESIS_MINUTES
+    notes: str = ""
+    needs: str = field(default="")
+    """A capability the experiment needs that ctco does not have yet (empty: none)."""
+
+    def runs(
+        self,
+        seeds: Sequence[int] | None = None,
+        minutes: float | None = None,
+        hz: Sequence[float] | None = None,
+        tasks: Sequence[str] | None = None,
+    ) -> list[RunSpec]:
+        """The runs, at the thesis' scale unless reduced by the overrides."""
+        if self.needs:
+            raise ValueError(f"experiment {self.name!r} needs {self.needs}")
+        chosen_hz = tuple(self.frequencies if hz is None else hz)
+        unknown = sorted(set(chosen_hz) - set(self.frequencies))
+        if unknown:
+            allowed = ", ".join(f"{f:g}" for f in self.frequencies)
+            raise ValueError(
+                f"experiment {self.name!r} runs at {allowed} Hz, not at {unknown[0]:g} Hz"
+            )
+        seed_list = tuple(range(self.seeds)) if seeds is None else tuple(seeds)
+        if not seed_list:
+            raise ValueError("an experiment needs at least one seed")
+        budget = self.minutes if minutes is None else float(minutes)
+        if budget <= 0:
+            raise ValueError(f"minutes must be > 0, got {budget}")
+        runs = self.grid(chosen_hz, seed_list, budget)
+        if tasks is not None:
+            known = sorted({r.task for r in runs})
+            unknown_tasks = sorted(set(tasks) - set(known))
+            if unknown_tasks:
+                raise ValueError(
+                    f"experiment {self.name!r} has no task {unknown_tasks[0]!r}; "
+                    f"its tasks: {', '.join(known)}"
+                )
+            runs = [r for r in runs if r.task in tasks]
+        return runs
+
+
+def ctco_label(beta_h: float, n_rbf: int) -> str:
+    return f"ctco beta_h={beta_h:g} N_RBF={n_rbf}"
+
+
+def sensitivity_grid(task: str) -> Grid:
+    """Tables 5.1-5.3: CTCO with beta_h in {0, 0.005, 0.01} x N_RBF in {1, 2, 3} x F."""
+
+    def grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+        return [
+            RunSpec(
+                "ctco", task, f, seeds, minutes, (("beta_h", b), ("n_rbf", n)), ctco_label(b, n)
+            )
+            for b in (0.0, 0.005, 0.01)
+            for n in (1, 2, 3)
+            for f in hz
+        ]
+
+    return grid
+
+
+def comparison_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.3: the four methods on the three tasks at each frequency. Its caption says
+    beta_h = 0.05, ten times the tables' middle value; CTCO runs with both."""
+    runs = []
+    for task in ("point_mass", "cheetah", "ball_in_cup"):
+        for f in hz:
+            for b in (0.005, 0.05):
+                runs.append(
+                    RunSpec(
+                        "ctco",
+                        task,
+                        f,
+                        seeds,
+                        minutes,
+                        (("beta_h", b), ("n_rbf", 3)),
+                        ctco_label(b, 3),
+                    )
+                )
+            for agent in ("sac", "figar", "dac"):
+                runs.append(RunSpec(agent, task, f, seeds, minutes, (), agent))
+    return runs
+
+
+def obstacle_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.4: point_mass_obstacle, CTCO beta_h in {0, 0.005} x N_RBF in {1, 2, 3}, SAC,
+    FiGAR-SAC."""
+    runs = []
+    for f in hz:
+        for b in (0.0, 0.005):
+            for n in (1, 2, 3):
+                runs.append(
+                    RunSpec(
+                        "ctco",
+                        "point_mass_obstacle",
+                        f,
+                        seeds,
+                        minutes,
+                        (("beta_h", b), ("n_rbf", n)),
+                        ctco_label(b, n),
+                    )
+                )
+        for agent in ("sac", "figar"):
+            runs.append(RunSpec(agent, "point_mass_obstacle", f, seeds, minutes, (), agent))
+    return runs
+
+
+def trajectory_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.5 draws trajectories of trained FiGAR-SAC and CTCO (N_RBF 2, 3) from fig5_4."""
+    wanted = {"figar", ctco_label(0.005, 2), ctco_label(0.005, 3)}
+    return [r for r in obstacle_grid(hz, seeds, minutes) if r.label in wanted]
+
+
+def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    return []
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "table5_1": Experiment(
+        "table5_1",
+        "Table 5.1: CTCO on point_mass, beta_h x N_RBF x F",
+        sensitivity_grid("point_mass"),
+    ),
+    "table5_2": Experiment(
+        "table5_2", "Table 5.2: CTCO on cheetah, beta_h x N_RBF x F", sensitivity_grid("cheetah")
+    ),
+    "table5_3": Experiment(
+        "table5_3",
+        "Table 5.3: CTCO on ball_in_cup, beta_h x N_RBF x F",
+        sensitivity_grid("ball_in_cup"),
+    ),
+    "fig5_3": Experiment(
+        "fig5_3", "Figure 5.3: CTCO, SAC, FiGAR-SAC, DAC-PPO vs frequency", comparison_grid
+    ),
+    "fig5_4": Experiment(
+        "fig5_4",
+        "Figure 5.4: learning curves on point_mass_obstacle, 50 Hz",
+        obstacle_grid,
+        frequencies=(50.0,),
+    ),
+    "fig5_5": Experiment(
+        "fig5_5",
+        "Figure 5.5: action trajectories on point_mass_obstacle",
+        trajectory_grid,
+        frequencies=(50.0,),
+        notes="the same runs as fig5_4's FiGAR and CTCO N_RBF 2, 3",
+    ),
+    "fig4_2": Experiment(
+        "fig4_2",
+        "Figure 4.2: the RBF basis (N_RBF 3) and sampled options",
+        no_runs,
+        frequencies=(50.0,),
+    ),
+    "fig5_6": Experiment(
+        "fig5_6",
+        "Figure 5.6: learning on the visual reacher",
+        no_runs,
+        frequencies=(25.0, 50.0, 100.0),
+        needs="the visual_reacher task, which comes in a later issue",
+    ),
+}
+
+
+def experiment(name: str) -> Experiment:
+    """The experiment ``name``, or a ValueError listing them."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    return EXPERIMENTS[name]

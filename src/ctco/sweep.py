@@ -1,0 +1,217 @@
+"""Running a set of runs (a sweep) on this machine or on a Ray cluster, without losing any.
+
+A sweep lives in one folder: ``sweep.json`` (its runs) and one sub-folder per run, as
+`ctco train` writes it. Before doing anything the sweep reads each run's folder:
+
+- finished (``summary.json`` says completed): kept and skipped, never redone;
+- half-finished (a ``checkpoint.npz``): resumed from its checkpoint;
+- failed (an ``error.txt`` with the exception): reported and skipped, or retried from its
+  checkpoint with ``retry_failed``;
+- new: started.
+
+A run that raises writes ``error.txt`` and the sweep goes on with the others. Stopping a sweep
+(Ctrl-C) checkpoints the runs in progress; starting it again continues them.
+
+Backends: ``local`` runs ``workers`` runs at once in worker processes with single-threaded XLA
+(one run per core); ``ray`` sends each run as a Ray task asking for one CPU to the cluster at
+``address`` (a local Ray instance if None), writing to the same folder (a shared file system
+on a real cluster).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import multiprocessing
+import os
+import pathlib
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ctco.experiments import RunSpec
+
+SINGLE_THREADED_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+@dataclass(frozen=True)
+class RunStatus:
+    spec: RunSpec
+    folder: pathlib.Path
+    state: str
+    """``done``, ``partial``, ``failed`` or ``new``."""
+    error: str = ""
+
+
+def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
+    """What the run's folder says about it."""
+    folder = root / spec.folder
+    summary = folder / "summary.json"
+    if summary.exists() and json.loads(summary.read_text()).get("completed"):
+        return RunStatus(spec, folder, "done")
+    if (folder / "error.txt").exists():
+        last = (folder / "error.txt").read_text().strip().splitlines()
+        return RunStatus(spec, folder, "failed", last[-1] if last else "")
+    if (folder / "checkpoint.npz").exists():
+        return RunStatus(spec, folder, "partial")
+    return RunStatus(spec, folder, "new")
+
+
+def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
+    """Trains one run into ``folder`` (resuming it if it has a checkpoint); never raises:
+    an exception is written to ``folder/error.txt`` and returned as ``{"error": ...}``."""
+    from ctco.agents import AGENTS
+    from ctco.config import parse_settings
+    from ctco.jax_cache import enable_compilation_cache
+
+    path = pathlib.Path(folder)
+    path.mkdir(parents=True, exist_ok=True)
+    spec = RunSpec.from_dict(spec_dict)
+    try:
+        enable_compilation_cache()
+        cls = AGENTS[spec.agent]
+        settings = parse_settings(cls.config_class, spec.setting_strings())
+        agent = cls(spec.task, hz=spec.hz, seeds=list(spec.seeds), **settings)
+        result = agent.learn(
+            spec.minutes * 60.0,
+            run_dir=path,
+            resume=(path / "checkpoint.npz").exists(),
+            progress=False,
+        )
+        return {"completed": bool(result.summary["completed"])}
+    except Exception as error:  # reported in error.txt, never fatal to the sweep
+        (path / "error.txt").write_text(traceback.format_exc())
+        return {"error": f"{type(error).__name__}: {error}"}
+
+
+@dataclass
+class SweepResult:
+    done: list[str]
+    failed: dict[str, str]
+    skipped_failed: list[str]
+
+
+class Progress:
+    """Counts of runs done / running / failed / waiting, with an estimate of the time left."""
+
+    def __init__(self, total: int, done: int, workers: int, say: Callable[[str], None]):
+        self.total, self.done, self.failed, self.running = total, done, 0, 0
+        self.workers, self.say = max(1, workers), say
+        self.start = time.monotonic()
+        self.finished_here = 0
+
+    def report(self) -> None:
+        waiting = max(0, self.total - self.done - self.failed - self.running)
+        eta = ""
+        if self.finished_here:
+            per_run = (time.monotonic() - self.start) / self.finished_here
+            left = per_run * (waiting + self.running) / self.workers
+            eta = f", about {left / 60:.0f} min left"
+        self.say(
+            f"sweep: {self.done}/{self.total} done, {self.running} running, {self.failed} failed, "
+            f"{waiting} waiting{eta}"
+        )
+
+
+def run_sweep(
+    runs: Sequence[RunSpec],
+    root: str | pathlib.Path,
+    *,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    retry_failed: bool = False,
+    say: Callable[[str], None] = print,
+) -> SweepResult:
+    """Runs what is not finished yet; returns what finished and what failed."""
+    root = pathlib.Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    _check_same_sweep(root, runs)
+    statuses = [status_of(spec, root) for spec in runs]
+    skipped, retried = [], set()
+    for s in (s for s in statuses if s.state == "failed"):
+        if retry_failed:
+            (s.folder / "error.txt").unlink()
+            retried.add(s.folder.name)
+        else:
+            skipped.append(s.spec.folder)
+            say(f"sweep: {s.spec.folder} failed before ({s.error}); --retry-failed to retry")
+    todo = [s for s in statuses if s.state in ("new", "partial") or s.folder.name in retried]
+    done = [s.spec.folder for s in statuses if s.state == "done"]
+    workers = workers or max(1, (os.cpu_count() or 1))
+    progress = Progress(len(runs), len(done), workers, say)
+    progress.failed = len(skipped)
+    failed: dict[str, str] = {}
+    run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
+    if run_all is None:
+        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    progress.report()
+    for status, outcome in run_all(todo, workers, address, progress):
+        progress.running -= 1
+        progress.finished_here += 1
+        if "error" in outcome:
+            failed[status.spec.folder] = outcome["error"]
+            progress.failed += 1
+            say(f"sweep: {status.spec.folder} failed: {outcome['error']}")
+        elif outcome.get("completed"):
+            done.append(status.spec.folder)
+            progress.done += 1
+        progress.report()
+    return SweepResult(done, failed, skipped)
+
+
+Outcomes = Any  # an iterator of (RunStatus, outcome dict) as runs finish
+
+
+def _run_local(
+    todo: list[RunStatus], workers: int, address: str | None, progress: Progress
+) -> Outcomes:
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_single_threaded_xla
+    ) as pool:
+        futures = {pool.submit(train_run, s.spec.as_dict(), str(s.folder)): s for s in todo}
+        progress.running = min(workers, len(todo))
+        for future in concurrent.futures.as_completed(futures):
+            yield futures[future], future.result()
+            progress.running = min(workers, sum(not f.done() for f in futures))
+
+
+def _run_ray(
+    todo: list[RunStatus], workers: int, address: str | None, progress: Progress
+) -> Outcomes:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("the ray backend needs Ray: pip install 'ctco[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, runtime_env={"env_vars": {"XLA_FLAGS": SINGLE_THREADED_XLA}})
+    remote = ray.remote(num_cpus=1)(train_run)
+    pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
+    progress.running = min(len(pending), int(ray.cluster_resources().get("CPU", 1)))
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        status = pending.pop(ready[0])
+        yield status, ray.get(ready[0])
+
+
+def _single_threaded_xla() -> None:
+    os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
+
+
+def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
+    """``sweep.json`` records the runs; a folder holds one sweep (more runs may be added)."""
+    path = root / "sweep.json"
+    mine = {r.folder: r.as_dict() for r in runs}
+    if path.exists():
+        stored = json.loads(path.read_text())
+        for name, spec in mine.items():
+            if name in stored and stored[name] != spec:
+                raise ValueError(
+                    f"{root} already holds run {name} with other settings ({stored[name]}); "
+                    "use another folder for a sweep with another budget or seeds"
+                )
+        mine = {**stored, **mine}
+    path.write_text(json.dumps(mine, indent=2))

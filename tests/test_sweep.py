@@ -1,0 +1,135 @@
+"""Sweeps: named experiments, the local and Ray backends, and nothing lost or redone."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ctco.experiments import EXPERIMENTS, RunSpec, experiment
+from ctco.run_log import EPISODE_COLUMNS, read_csv
+from ctco.sweep import run_sweep, status_of
+
+SECONDS = 0.5  # task-minutes per run: a 30-second run of point_mass_dense, learning included
+COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
+
+
+def tiny(beta_h, n_rbf=1, seeds=(0, 1)):
+    """Configurations of the same network shapes, so that they share compiled programs."""
+    options = (("beta_h", beta_h), ("n_rbf", n_rbf), ("batch_size", 16), ("hidden", (32, 32)))
+    return RunSpec("ctco", "point_mass_dense", 50.0, seeds, SECONDS, options, f"beta_h {beta_h}")
+
+
+def episodes(folder):
+    m = read_csv(folder / "metrics.csv")
+    order = np.lexsort((m["episode"], m["seed"]))
+    return {c: m[c][order] for c in COMPARED}
+
+
+def test_experiments_list_the_thesis_grids():
+    table = experiment("table5_1").runs()
+    assert len(table) == 36 and {r.task for r in table} == {"point_mass"}
+    assert {(dict(r.settings)["beta_h"], dict(r.settings)["n_rbf"]) for r in table} == {
+        (b, n) for b in (0.0, 0.005, 0.01) for n in (1, 2, 3)
+    }
+    assert all(r.seeds == tuple(range(30)) and r.minutes == 400 for r in table)
+    fig = experiment("fig5_3").runs(seeds=[0, 1], minutes=5, hz=[50, 500], tasks=["point_mass"])
+    assert sorted({r.agent for r in fig}) == ["ctco", "dac", "figar", "sac"]
+    assert {dict(r.settings).get("beta_h") for r in fig if r.agent == "ctco"} == {0.005, 0.05}
+    assert len(fig) == 10 and len({r.folder for r in fig}) == 10
+    assert len(experiment("fig5_4").runs()) == 8
+    assert {r.label for r in experiment("fig5_5").runs()} == {
+        "figar",
+        "ctco beta_h=0.005 N_RBF=2",
+        "ctco beta_h=0.005 N_RBF=3",
+    }
+    assert set(EXPERIMENTS) >= {"table5_2", "table5_3", "fig4_2", "fig5_6"}
+
+
+def test_bad_overrides_are_named():
+    with pytest.raises(ValueError, match="not at 60 Hz"):
+        experiment("table5_1").runs(hz=[60])
+    with pytest.raises(ValueError, match="no task 'cartpole'"):
+        experiment("fig5_3").runs(tasks=["cartpole"])
+    with pytest.raises(ValueError, match="needs the visual_reacher task"):
+        experiment("fig5_6").runs()
+    with pytest.raises(ValueError, match="unknown experiment 'table9'"):
+        experiment("table9")
+
+
+def test_a_sweep_keeps_what_is_done_resumes_what_is_not_and_survives_a_failure(tmp_path):
+    first, second = tiny(0.0), tiny(0.01)
+    broken = tiny(0.0, n_rbf=0)  # refused by the config
+    result = run_sweep([first], tmp_path, workers=1, say=lambda _: None)
+    assert result.done == [first.folder]
+    finished = (tmp_path / first.folder / "summary.json").stat().st_mtime_ns
+
+    # a half-finished run: stopped after its first episode, with a checkpoint
+    from ctco.agents import CTCO
+
+    half = CTCO(
+        "point_mass_dense",
+        hz=50,
+        seeds=[0, 1],
+        beta_h=0.01,
+        n_rbf=1,
+        batch_size=16,
+        hidden=(32, 32),
+    )
+    stop_after_an_episode = lambda event: event["kind"] != "episode"  # noqa: E731
+    half.learn(
+        30.0, run_dir=tmp_path / second.folder, progress=False, callback=stop_after_an_episode
+    )
+    assert status_of(second, tmp_path).state == "partial"
+    before = read_csv(tmp_path / second.folder / "metrics.csv")
+
+    lines = []
+    result = run_sweep([first, second, broken], tmp_path, workers=2, say=lines.append)
+    assert sorted(result.done) == sorted([first.folder, second.folder])
+    assert list(result.failed) == [broken.folder]
+    assert "n_rbf" in result.failed[broken.folder]
+    assert "ValueError" in (tmp_path / broken.folder / "error.txt").read_text()
+    assert any("1 failed" in line for line in lines)
+    # nothing redone: the finished run was not touched, the partial one kept its first rows
+    assert (tmp_path / first.folder / "summary.json").stat().st_mtime_ns == finished
+    after = read_csv(tmp_path / second.folder / "metrics.csv")
+    for column in COMPARED:
+        np.testing.assert_array_equal(after[column][: len(before["seed"])], before[column])
+    assert 0 < len(before["seed"]) < len(after["seed"])
+    assert len(after["seed"]) == len(read_csv(tmp_path / first.folder / "metrics.csv")["seed"])
+
+    # starting again: the failure is reported and skipped, nothing else runs
+    lines = []
+    result = run_sweep([first, second, broken], tmp_path, workers=2, say=lines.append)
+    assert result.skipped_failed == [broken.folder] and not result.failed
+    assert any("failed before" in line for line in lines)
+    assert json.loads((tmp_path / "sweep.json").read_text()).keys() == {
+        first.folder,
+        second.folder,
+        broken.folder,
+    }
+
+
+def test_a_folder_refuses_the_same_run_with_another_budget(tmp_path):
+    run_sweep([], tmp_path, say=lambda _: None)
+    (tmp_path / "sweep.json").write_text(json.dumps({tiny(0.0).folder: {"minutes": 99}}))
+    with pytest.raises(ValueError, match=r"already holds run .* with other settings"):
+        run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
+
+
+def test_the_ray_backend_gives_the_same_run_folders(tmp_path):
+    ray = pytest.importorskip("ray")
+    runs = [tiny(0.0), tiny(0.01)]
+    run_sweep(runs, tmp_path / "local", workers=2, say=lambda _: None)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        result = run_sweep(runs, tmp_path / "ray", backend="ray", say=lambda _: None)
+    finally:
+        ray.shutdown()
+    assert sorted(result.done) == sorted(r.folder for r in runs)
+    for run in runs:
+        local, remote = (
+            episodes(tmp_path / "local" / run.folder),
+            episodes(tmp_path / "ray" / run.folder),
+        )
+        for column in COMPARED:
+            np.testing.assert_array_equal(remote[column], local[column], err_msg=column)
