@@ -244,6 +244,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 1 if result.failed or result.skipped_failed else 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """Turns a sweep folder into the thesis' tables and figures (report.md, PNG, PDF)."""
+    from ctco.report import write_report
+
+    path = write_report(args.sweep)
+    print(path.read_text())
+    print(f"wrote {path} and its figures")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ctco import bench
     from ctco.markdown import replace_block
@@ -310,6 +320,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="retry runs that raised")
     p.add_argument("--dry-run", action="store_true", help="list the runs and their state")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("report", help="a sweep's tables and figures, next to the thesis'")
+    p.add_argument("sweep", help="the sweep folder (as ctco sweep wrote it)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")
     p.add_argument("--quick", action="store_true", help="short measurements (under 2 minutes)")

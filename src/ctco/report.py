@@ -1,0 +1,255 @@
+"""`ctco report SWEEP_DIR`: a sweep's runs as the thesis' tables and figures, next to its numbers.
+
+For every run it reads ``metrics.csv`` and computes the thesis' final performance: per seed, the
+mean discounted return (eq. 5.1) of the training episodes in the last 10% of the run's budget;
+over seeds, the mean and its 95% interval (1.96 standard errors, as Tables 5.1-5.3 print them).
+A half-finished run is reported at the budget it has reached, marked as such.
+
+Outputs in the sweep folder: ``report.md`` (the tables; for Tables 5.1-5.3 each cell next to
+the thesis' value, marked where the two intervals overlap), ``final_vs_frequency.png/.pdf``
+(final performance against F per configuration and task) and ``learning_curves.png/.pdf``.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ctco.evaluate import mean_and_interval
+from ctco.experiments import RunSpec
+from ctco.run_log import final_performance, read_csv
+from ctco.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run's final performance over its seeds."""
+
+    spec: RunSpec
+    per_seed: list[float]
+    mean: float
+    ci: float
+    minutes: float
+    """The budget the numbers are for: the run's own, or what a half-finished run reached."""
+    completed: bool
+    episodes: dict[str, np.ndarray]
+
+
+def load_results(root: str | pathlib.Path) -> list[RunResult]:
+    """The runs of ``root/sweep.json`` that have episodes, in the sweep's order."""
+    root = pathlib.Path(root)
+    path = root / "sweep.json"
+    if not path.exists():
+        raise ValueError(f"{root} is not a sweep folder (no sweep.json); see ctco sweep --help")
+    results = []
+    for name, spec_dict in json.loads(path.read_text()).items():
+        metrics = root / name / "metrics.csv"
+        if not metrics.exists():
+            continue
+        episodes = read_csv(metrics)
+        if not episodes or len(episodes["seed"]) == 0:
+            continue
+        results.append(_result(RunSpec.from_dict(spec_dict), episodes))
+    return results
+
+
+def _result(spec: RunSpec, episodes: dict[str, np.ndarray]) -> RunResult:
+    budget = 60.0 * spec.minutes
+    reached = min(
+        float(episodes["task_seconds"][episodes["seed"] == s].max())
+        for s in spec.seeds
+        if (episodes["seed"] == s).any()
+    )
+    completed = reached >= budget - 1e-9
+    final = final_performance(episodes, list(spec.seeds), min(budget, reached))
+    values = [v for v in final["per_seed"].values() if v is not None]
+    mean, ci = mean_and_interval(values) if values else (float("nan"), float("nan"))
+    return RunResult(spec, values, mean, ci, min(budget, reached) / 60.0, completed, episodes)
+
+
+def intervals_overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether ``mean +- half-width`` intervals overlap."""
+    return abs(a[0] - b[0]) <= a[1] + b[1]
+
+
+def _cell(r: RunResult) -> str:
+    mark = "" if r.completed else f" (at {r.minutes:.0f} min)"
+    ci = "" if np.isnan(r.ci) else f" +- {r.ci:.2f}"
+    return f"{r.mean:.2f}{ci}{mark}"
+
+
+def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
+    """Tables 5.1-5.3: rows beta_h x N_RBF, columns F; each cell ours / the thesis'."""
+    tables = []
+    ctco = [r for r in results if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS]
+    for task in sorted({r.spec.task for r in ctco}):
+        mine = {
+            (
+                dict(r.spec.settings).get("beta_h", 0.005),
+                dict(r.spec.settings).get("n_rbf", 3),
+                r.spec.hz,
+            ): r
+            for r in ctco
+            if r.spec.task == task
+        }
+        hz = sorted({k[2] for k in mine})
+        rows = sorted({k[:2] for k in mine})
+        seeds = sorted({len(r.per_seed) for r in mine.values()})
+        minutes = sorted({r.spec.minutes for r in mine.values()})
+        lines = [
+            f"### Table {TABLE_NUMBERS[task]}: CTCO on {task} (ours: {'/'.join(map(str, seeds))} "
+            f"seeds, {'/'.join(f'{m:g}' for m in minutes)} task-minutes; thesis: 30 seeds, 400)",
+            "",
+            "| beta_h | N_RBF | " + " | ".join(f"F = {f:g} Hz: ours / thesis" for f in hz) + " |",
+            "|---:|---:|" + "---|" * len(hz),
+        ]
+        for beta_h, n_rbf in rows:
+            cells = []
+            for f in hz:
+                r = mine.get((beta_h, n_rbf, f))
+                thesis = SENSITIVITY_TABLES[task].get((beta_h, n_rbf, f))
+                if r is None:
+                    cells.append("")
+                    continue
+                text = _cell(r)
+                if thesis is not None:
+                    agree = intervals_overlap((r.mean, 0.0 if np.isnan(r.ci) else r.ci), thesis)
+                    text += f" / {thesis[0]:.2f} +- {thesis[1]:.2f}{' (agree)' if agree else ''}"
+                cells.append(text)
+            lines.append(f"| {beta_h:g} | {n_rbf} | " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    return tables
+
+
+def comparison_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task: a row per configuration (label), a column per frequency."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        mine = [r for r in results if r.spec.task == task]
+        hz = sorted({r.spec.hz for r in mine})
+        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        lines = [
+            f"### {task}: final performance (mean +- 95% over seeds)",
+            "",
+            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " | seeds |",
+            "|---|" + "---:|" * len(hz) + "---:|",
+        ]
+        for label in labels:
+            by_hz = {r.spec.hz: r for r in mine if (r.spec.label or r.spec.agent) == label}
+            cells = [_cell(by_hz[f]) if f in by_hz else "" for f in hz]
+            seeds = max(len(r.per_seed) for r in by_hz.values())
+            lines.append(f"| {label} | " + " | ".join(cells) + f" | {seeds} |")
+        tables.append("\n".join(lines))
+    return tables
+
+
+def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
+    """Final performance against F (log axis) per configuration, one panel per task."""
+    plt = _pyplot()
+    tasks = sorted({r.spec.task for r in results})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks), 3.8), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=True):
+        mine = [r for r in results if r.spec.task == task]
+        for label in dict.fromkeys(r.spec.label or r.spec.agent for r in mine):
+            points = sorted(
+                (r.spec.hz, r.mean, r.ci) for r in mine if (r.spec.label or r.spec.agent) == label
+            )
+            f, m, c = (np.array(v) for v in zip(*points, strict=True))
+            ax.errorbar(f, m, yerr=np.nan_to_num(c), marker="o", capsize=3, label=label)
+        ax.set_xscale("log")
+        ax.set_xticks(
+            sorted({r.spec.hz for r in mine}), [f"{f:g}" for f in sorted({r.spec.hz for r in mine})]
+        )
+        ax.set_xlabel("interaction frequency (Hz)")
+        ax.set_ylabel("final performance (eq. 5.1)")
+        ax.set_title(task)
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, out / "final_vs_frequency")
+
+
+def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
+    """Discounted return of training episodes against task minutes: mean over seeds in 1-minute
+    bins with a 95% band, one panel per task and frequency."""
+    plt = _pyplot()
+    panels = sorted({(r.spec.task, r.spec.hz) for r in results})
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.8), squeeze=False)
+    for ax, (task, hz) in zip(axes[0], panels, strict=True):
+        for r in (r for r in results if (r.spec.task, r.spec.hz) == (task, hz)):
+            minutes, mean, half = binned_curve(r.episodes)
+            ax.plot(minutes, mean, label=r.spec.label or r.spec.agent)
+            ax.fill_between(minutes, mean - half, mean + half, alpha=0.2)
+        ax.set_title(f"{task}, {hz:g} Hz")
+        ax.set_xlabel("task time (minutes)")
+        ax.set_ylabel("discounted return (eq. 5.1)")
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, out / "learning_curves")
+
+
+def binned_curve(episodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bin end in minutes, mean over seeds, 95% half-width) of per-seed 1-minute means."""
+    bins = np.floor(episodes["task_seconds"] / 60.0 - 1e-9).astype(int)
+    seeds = np.unique(episodes["seed"])
+    table = np.full((seeds.size, bins.max() + 1), np.nan)
+    for i, s in enumerate(seeds):
+        for b in np.unique(bins[episodes["seed"] == s]):
+            pick = (episodes["seed"] == s) & (bins == b)
+            table[i, b] = episodes["discounted_return"][pick].mean()
+    count = np.sum(np.isfinite(table), axis=0)
+    with warnings.catch_warnings():  # a bin that only one seed reached has no spread
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(table, axis=0)
+        std = np.where(count > 1, np.nanstd(table, axis=0, ddof=1), 0.0)
+    return np.arange(1, table.shape[1] + 1), mean, 1.96 * std / np.sqrt(np.maximum(count, 1))
+
+
+def write_report(root: str | pathlib.Path) -> pathlib.Path:
+    """Writes ``report.md`` and the figures into the sweep folder; returns the report's path."""
+    root = pathlib.Path(root)
+    results = load_results(root)
+    if not results:
+        raise ValueError(f"{root}: no run has finished an episode yet")
+    figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
+    parts = [f"# Report of {root.name}", _method_note(results)]
+    parts += sensitivity_tables(results) + comparison_tables(results)
+    parts += [f"![{p.stem}]({p.name})" for p in figures if p.suffix == ".png"]
+    path = root / "report.md"
+    path.write_text("\n\n".join(parts) + "\n")
+    return path
+
+
+def _method_note(results: Sequence[RunResult]) -> str:
+    unfinished = [r.spec.folder for r in results if not r.completed]
+    note = (
+        "Final performance: per seed, the mean discounted return (eq. 5.1) of the training "
+        "episodes in the last 10% of the budget; mean over seeds +- 1.96 standard errors. "
+        "'(agree)' marks a cell whose interval overlaps the thesis'."
+    )
+    if unfinished:
+        note += f" Not finished (reported where they are): {', '.join(unfinished)}."
+    return note
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, stem: pathlib.Path) -> list[pathlib.Path]:
+    fig.tight_layout()
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    for p in paths:
+        fig.savefig(p, dpi=110)
+    _pyplot().close(fig)
+    return paths

@@ -1,0 +1,76 @@
+"""`ctco report`: final performance and its interval from a sweep's episodes, next to the thesis."""
+
+import csv
+import json
+
+import pytest
+
+from ctco.experiments import RunSpec
+from ctco.report import intervals_overlap, load_results, sensitivity_tables, write_report
+from ctco.run_log import EPISODE_COLUMNS
+
+
+def fake_sweep(root, finals, minutes=1.0):
+    """One CTCO run (Table 5.1's beta_h 0.005, N_RBF 3 at 50 Hz) whose seeds end with the given
+    returns; earlier episodes return 9.0, outside the final 10% and so never counted."""
+    spec = RunSpec(
+        "ctco",
+        "point_mass",
+        50.0,
+        tuple(range(len(finals))),
+        minutes,
+        (("beta_h", 0.005), ("n_rbf", 3)),
+        "ctco beta_h=0.005 N_RBF=3",
+    )
+    (root / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
+    folder = root / spec.folder
+    folder.mkdir()
+    with open(folder / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, EPISODE_COLUMNS)
+        writer.writeheader()
+        for seed, final in enumerate(finals):
+            for episode, t in enumerate((20.0, 40.0, 60.0 * minutes)):
+                row = dict.fromkeys(EPISODE_COLUMNS, 0.0)
+                row.update(
+                    seed=seed,
+                    episode=episode,
+                    task_seconds=t,
+                    discounted_return=final if t == 60.0 * minutes else 9.0,
+                )
+                writer.writerow(row)
+    return spec
+
+
+def test_mean_and_95_percent_interval_of_known_numbers(tmp_path):
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8])
+    (result,) = load_results(tmp_path)
+    assert result.per_seed == [1.0, 1.2, 0.8]
+    assert result.mean == pytest.approx(1.0)
+    assert result.ci == pytest.approx(1.96 * 0.2 / 3**0.5)  # sample std 0.2 over 3 seeds
+    assert result.completed
+    (table,) = sensitivity_tables([result])
+    assert "| 0.005 | 3 | 1.00 +- 0.23 / 1.04 +- 0.08 (agree) |" in table
+
+
+def test_a_cell_outside_the_thesis_interval_is_not_marked(tmp_path):
+    fake_sweep(tmp_path, [0.1, 0.2, 0.15])
+    (table,) = sensitivity_tables(load_results(tmp_path))
+    assert "/ 1.04 +- 0.08 |" in table and "agree" not in table
+    assert intervals_overlap((1.0, 0.1), (1.15, 0.06)) and not intervals_overlap(
+        (1.0, 0.1), (1.2, 0.06)
+    )
+
+
+def test_the_report_has_tables_and_figures(tmp_path):
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8])
+    path = write_report(tmp_path)
+    text = path.read_text()
+    assert "Table 5.1" in text and "![final_vs_frequency](final_vs_frequency.png)" in text
+    for name in ("final_vs_frequency", "learning_curves"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 1000
+        assert (tmp_path / f"{name}.pdf").stat().st_size > 1000
+
+
+def test_a_folder_without_a_sweep_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="not a sweep folder"):
+        load_results(tmp_path)
