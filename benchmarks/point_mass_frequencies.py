@@ -24,13 +24,13 @@ import numpy as np
 from _docs import replace_block
 
 from ctco.run_log import final_performance, read_csv
+from ctco.thesis import SENSITIVITY_TABLES
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 THESIS_TABLE_5_1 = {  # beta_h = 0.005, N_RBF = 3, 400 task-minutes, 30 seeds
-    50: (1.04, 0.08),
-    100: (1.05, 0.08),
-    250: (1.02, 0.08),
-    500: (1.00, 0.10),
+    int(hz): cell
+    for (beta_h, n_rbf, hz), cell in SENSITIVITY_TABLES["point_mass"].items()
+    if (beta_h, n_rbf) == (0.005, 3)
 }
 
 

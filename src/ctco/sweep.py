@@ -187,8 +187,8 @@ def _run_ray(
     except ImportError:
         raise ValueError("the ray backend needs Ray: pip install 'ctco[ray]'") from None
     if not ray.is_initialized():
-        ray.init(address=address, runtime_env={"env_vars": {"XLA_FLAGS": SINGLE_THREADED_XLA}})
-    remote = ray.remote(num_cpus=1)(train_run)
+        ray.init(address=address)
+    remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
     pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
     progress.running = min(len(pending), int(ray.cluster_resources().get("CPU", 1)))
     while pending:
@@ -198,7 +198,13 @@ def _run_ray(
 
 
 def _single_threaded_xla() -> None:
+    """One run per core: with XLA's own thread pool every run would use every core."""
     os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
+
+
+def _train_run_single_threaded(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
+    _single_threaded_xla()  # before this worker process first uses JAX
+    return train_run(spec_dict, folder)
 
 
 def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
