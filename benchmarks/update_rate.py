@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import multiprocessing
 import os
 import platform
 import sys
@@ -49,7 +50,7 @@ def main() -> None:
     args = parser.parse_args()
     jobs = [(r, s) for r in sorted(args.rates, reverse=True) for s in range(args.seeds)]
     results: dict[float, list[tuple[float, float]]] = {r: [] for r in args.rates}
-    with ProcessPoolExecutor(args.workers) as pool:
+    with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(one_run, r, s, args.minutes) for r, s in jobs]
         for f in futures:
             rate, seed, score, wall = f.result()
