@@ -74,3 +74,10 @@ def test_the_report_has_tables_and_figures(tmp_path):
 def test_a_folder_without_a_sweep_is_refused(tmp_path):
     with pytest.raises(ValueError, match="not a sweep folder"):
         load_results(tmp_path)
+
+
+def test_figure_4_2_is_drawn_without_training(tmp_path):
+    from ctco.cli import main
+
+    assert main(["sweep", "fig4_2", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig4_2_rbf_basis.png").stat().st_size > 1000

@@ -228,7 +228,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             )
         return 0
     if not runs:
-        print(f"{spec.title}: nothing to train; `ctco report {out}` draws it")
+        from ctco.report import plot_rbf_basis
+
+        out.mkdir(parents=True, exist_ok=True)
+        figures = plot_rbf_basis(out) if spec.name == "fig4_2" else []
+        print(f"{spec.title}: nothing to train; drew {', '.join(map(str, figures)) or 'nothing'}")
         return 0
     result = run_sweep(
         runs,

@@ -210,6 +210,38 @@ def binned_curve(episodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarra
     return np.arange(1, table.shape[1] + 1), mean, 1.96 * std / np.sqrt(np.maximum(count, 1))
 
 
+def plot_rbf_basis(out: pathlib.Path, n_rbf: int = 3, seed: int = 0) -> list[pathlib.Path]:
+    """Figure 4.2: the normalized RBF basis of eq. 4.6 over normalized time, and three options
+    with random weights in [-1, 1] and durations in (0, 1 s], sampled at 50 Hz (eq. 4.5)."""
+    from ctco.options import option_actions, rbf_centres, rbf_features
+
+    plt = _pyplot()
+    fig, (basis, options) = plt.subplots(1, 2, figsize=(10, 3.6))
+    x = np.linspace(0.0, 1.0, 201)
+    for j, column in enumerate(rbf_features(x, n_rbf).T):
+        basis.plot(x, column, label=f"phi_{j + 1} (centre {rbf_centres(n_rbf)[j]:.2f})")
+    basis.set_xlabel("normalized time t / d")
+    basis.set_title(f"normalized RBF basis, N_RBF = {n_rbf}")
+    basis.legend(fontsize=7)
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        omega, d = rng.uniform(-1.0, 1.0, (1, n_rbf)), rng.uniform(0.2, 1.0)
+        actions = option_actions(omega, d, 0.02)
+        options.step(
+            np.arange(len(actions)) * 0.02,
+            actions[:, 0],
+            where="post",
+            label=f"d = {d:.2f} s, omega = {np.round(omega[0], 2).tolist()}",
+        )
+    options.set_xlabel("time since the decision (s)")
+    options.set_ylabel("action")
+    options.set_title("sampled options at 50 Hz")
+    options.legend(fontsize=7)
+    for ax in (basis, options):
+        ax.grid(alpha=0.3)
+    return _save(fig, out / "fig4_2_rbf_basis")
+
+
 def write_report(root: str | pathlib.Path) -> pathlib.Path:
     """Writes ``report.md`` and the figures into the sweep folder; returns the report's path."""
     root = pathlib.Path(root)
