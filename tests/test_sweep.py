@@ -116,8 +116,9 @@ def test_a_folder_refuses_the_same_run_with_another_budget(tmp_path):
         run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
 
 
-def test_the_ray_backend_gives_the_same_run_folders(tmp_path):
+def test_the_ray_backend_gives_the_same_run_folders(tmp_path, monkeypatch):
     ray = pytest.importorskip("ray")
+    monkeypatch.setenv("RAY_worker_niceness", "0")  # Ray's default, 15, starves on a busy machine
     runs = [tiny(0.0), tiny(0.01)]
     run_sweep(runs, tmp_path / "local", workers=2, say=lambda _: None)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

@@ -187,6 +187,8 @@ def _run_ray(
     except ImportError:
         raise ValueError("the ray backend needs Ray: pip install 'ctco[ray]'") from None
     if not ray.is_initialized():
+        if address is None:  # Ray's workers run at nice 15 by default: starved on a busy machine
+            os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address=address)
     remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
     pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
