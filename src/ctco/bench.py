@@ -50,6 +50,7 @@ class Scale:
 
     sac_updates: int
     seeds: tuple[int, ...]
+    population_agents: tuple[str, ...]
     wall_seconds: float
     memory_seconds: float
     latency_calls: int
@@ -60,12 +61,14 @@ class Scale:
             return Scale(
                 sac_updates=100,
                 seeds=(1,),
-                wall_seconds=10.0,
-                memory_seconds=5.0,
+                population_agents=("ctco",),
+                wall_seconds=5.0,
+                memory_seconds=2.0,
                 latency_calls=200,
             )
         return Scale(
             sac_updates=600,
+            population_agents=("ctco", "sac"),
             seeds=(1, 8, 30),
             wall_seconds=60.0,
             memory_seconds=60.0,
@@ -388,7 +391,15 @@ def _header(quick: bool) -> str:
     for module in ("stable_baselines3", "sbx", "torch"):
         if installed(module):
             versions.append(f"{module} {__import__(module).__version__}")
-    threads = os.environ.get("XLA_FLAGS") or "XLA and torch with their default threads"
+    threads = (
+        f"XLA_FLAGS={os.environ['XLA_FLAGS']!r}"
+        if "XLA_FLAGS" in os.environ
+        else ("XLA with its default threads")
+    )
+    if installed("torch"):
+        import torch
+
+        threads += f", torch with {torch.get_num_threads()} thread(s)"
     return (
         f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'} "
         f"({os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}; "
@@ -432,7 +443,7 @@ def _population_table(scale: Scale, rate: float, say: Callable[[str], None]) -> 
         "| agent | S | seed-updates/s | per seed | MFLOP per update | GFLOP/s | of matmul rate |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for agent in ("ctco", "sac"):
+    for agent in scale.population_agents:
         for seeds in scale.seeds:
             model = filled_agent(agent, "point_mass", 50, seeds)
             flops = flops_per_update(model)
