@@ -31,5 +31,6 @@ def test_a_full_replay_stops_the_growth():
 
 def test_peak_memory_sees_a_new_allocation():
     before = _peak_rss_bytes()
-    block = np.ones(40_000_000, dtype=np.uint8)  # 40 MB, touched
-    assert _peak_rss_bytes() >= before + 30e6 or before > 2 * block.nbytes
+    block = np.ones(int(before) + 50_000_000, dtype=np.uint8)  # more than the peak so far, touched
+    assert _peak_rss_bytes() >= before + 40e6
+    del block

@@ -381,9 +381,7 @@ class OffPolicyAgent(Agent):
         return out
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        template = serialization.to_state_dict(self.state)
-        loaded = fill_like(template, flatten(state["learner"]))
-        self.state = jax.tree.map(jnp.asarray, serialization.from_state_dict(self.state, loaded))
+        self.state = restore_learner_state(self.state, state["learner"])
         self._act_keys = jnp.asarray(state["act_keys"])
         self.decisions = np.asarray(state["decisions"]).copy()
         self.updates = np.asarray(state["updates"]).copy()
@@ -414,6 +412,12 @@ def unflatten(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
             node = node.setdefault(p, {})
         node[leaf] = value
     return root
+
+
+def restore_learner_state(current: Any, saved: Any) -> Any:
+    """``saved`` (nested arrays as ``state_dict`` wrote them) in the structure of ``current``."""
+    loaded = fill_like(serialization.to_state_dict(current), flatten(saved))
+    return jax.tree.map(jnp.asarray, serialization.from_state_dict(current, loaded))
 
 
 def fill_like(template: Any, arrays: dict[str, np.ndarray], prefix: str = "") -> Any:

@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ctco.agents import networks
 from ctco.agents.base import Agent, EnvLike
 from ctco.agents.networks import normal_log_prob
 from ctco.config import field, fraction, layer_sizes, non_negative, positive, positive_int, validate
@@ -70,15 +71,9 @@ class DACConfig:
         validate(self)
 
 
-class MLP(nn.Module):
-    hidden: Sequence[int]
-    out: int
-
-    @nn.compact
-    def __call__(self, x: jax.Array) -> jax.Array:
-        for width in self.hidden:
-            x = nn.tanh(nn.Dense(width)(x))
-        return nn.Dense(self.out)(x)
+def MLP(hidden: Sequence[int], out: int) -> networks.MLP:  # noqa: N802  (a module factory)
+    """DAC's networks use tanh hidden layers, as in the paper's continuous-control setting."""
+    return networks.MLP(hidden, out, activation=nn.tanh)
 
 
 class DACNetwork(nn.Module):
@@ -511,13 +506,9 @@ class DAC(Agent):
         return out
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        from flax import serialization
+        from ctco.agents.base import restore_learner_state
 
-        from ctco.agents.base import fill_like, flatten
-
-        template = serialization.to_state_dict(self.state)
-        loaded = fill_like(template, flatten(state["learner"]))
-        self.state = jax.tree.map(jnp.asarray, serialization.from_state_dict(self.state, loaded))
+        self.state = restore_learner_state(self.state, state["learner"])
         self._act_keys = jnp.asarray(state["act_keys"])
         self.norm_count = np.asarray(state["norm"]["count"], np.float64).copy()
         self.norm_mean = np.asarray(state["norm"]["mean"], np.float64).copy()

@@ -13,7 +13,7 @@ Both are written with softplus so that they stay finite far into the tails.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import flax.linen as nn
 import jax
@@ -25,15 +25,16 @@ _LOG_SQRT_2PI = 0.5 * jnp.log(2.0 * jnp.pi)
 
 
 class MLP(nn.Module):
-    """ReLU multilayer perceptron with a linear output layer."""
+    """Multilayer perceptron (ReLU hidden layers unless told otherwise), linear output layer."""
 
     hidden: Sequence[int]
     out: int
+    activation: Callable[[jax.Array], jax.Array] = nn.relu
 
     @nn.compact
     def __call__(self, x: jax.Array) -> jax.Array:
         for width in self.hidden:
-            x = nn.relu(nn.Dense(width)(x))
+            x = self.activation(nn.Dense(width)(x))
         return nn.Dense(self.out)(x)
 
 
