@@ -36,6 +36,8 @@ def test_experiments_list_the_thesis_grids():
     assert sorted({r.agent for r in fig}) == ["ctco", "dac", "figar", "sac"]
     assert {dict(r.settings).get("beta_h") for r in fig if r.agent == "ctco"} == {0.005, 0.05}
     assert len(fig) == 10 and len({r.folder for r in fig}) == 10
+    baselines = experiment("fig5_3").runs(hz=[50], tasks=["point_mass"], agents=["sac", "dac"])
+    assert [r.agent for r in baselines] == ["sac", "dac"]
     assert len(experiment("fig5_4").runs()) == 8
     assert {r.label for r in experiment("fig5_5").runs()} == {
         "figar",
@@ -50,6 +52,8 @@ def test_bad_overrides_are_named():
         experiment("table5_1").runs(hz=[60])
     with pytest.raises(ValueError, match="no task 'cartpole'"):
         experiment("fig5_3").runs(tasks=["cartpole"])
+    with pytest.raises(ValueError, match="no agent 'ppo'; its agents: ctco, dac, figar, sac"):
+        experiment("fig5_3").runs(agents=["ppo"])
     with pytest.raises(ValueError, match="needs the visual_reacher task"):
         experiment("fig5_6").runs()
     with pytest.raises(ValueError, match="unknown experiment 'table9'"):

@@ -216,7 +216,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ctco.sweep import run_sweep, status_of
 
     spec = experiment(args.name)
-    runs = spec.runs(seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks)
+    runs = spec.runs(
+        seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks, agents=args.agents
+    )
     out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
@@ -317,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--minutes", type=_positive_float, help="task minutes (default: 400)")
     p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
     p.add_argument("--tasks", nargs="+", help="a subset of the tasks")
+    p.add_argument("--agents", nargs="+", help="a subset of the agents (ctco, sac, figar, dac)")
     p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")

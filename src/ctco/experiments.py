@@ -103,6 +103,7 @@ class Experiment:
         minutes: float | None = None,
         hz: Sequence[float] | None = None,
         tasks: Sequence[str] | None = None,
+        agents: Sequence[str] | None = None,
     ) -> list[RunSpec]:
         """The runs, at the thesis' scale unless reduced by the overrides."""
         if self.needs:
@@ -121,16 +122,23 @@ class Experiment:
         if budget <= 0:
             raise ValueError(f"minutes must be > 0, got {budget}")
         runs = self.grid(chosen_hz, seed_list, budget)
-        if tasks is not None:
-            known = sorted({r.task for r in runs})
-            unknown_tasks = sorted(set(tasks) - set(known))
-            if unknown_tasks:
-                raise ValueError(
-                    f"experiment {self.name!r} has no task {unknown_tasks[0]!r}; "
-                    f"its tasks: {', '.join(known)}"
-                )
-            runs = [r for r in runs if r.task in tasks]
-        return runs
+        runs = self._subset(runs, "task", tasks)
+        return self._subset(runs, "agent", agents)
+
+    def _subset(
+        self, runs: list[RunSpec], field_name: str, wanted: Sequence[str] | None
+    ) -> list[RunSpec]:
+        """The runs whose ``field_name`` (task or agent) is one of ``wanted`` (None: all)."""
+        if wanted is None:
+            return runs
+        known = sorted({getattr(r, field_name) for r in runs})
+        unknown = sorted(set(wanted) - set(known))
+        if unknown:
+            raise ValueError(
+                f"experiment {self.name!r} has no {field_name} {unknown[0]!r}; "
+                f"its {field_name}s: {', '.join(known)}"
+            )
+        return [r for r in runs if getattr(r, field_name) in wanted]
 
 
 def ctco_label(beta_h: float, n_rbf: int) -> str:
