@@ -175,3 +175,26 @@ def test_a_saved_model_loads_and_acts_the_same(tmp_path):
     assert at_500.envs[0].dt == 0.002
     np.testing.assert_allclose(at_500.predict(obs).omega, agent.predict(obs).omega, rtol=1e-6)
     assert at_500.predict(obs).actions.shape[0] > 5 * agent.predict(obs).actions.shape[0]
+
+
+def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(tmp_path):
+    events = []
+
+    def record(event):
+        events.append(event)
+
+    whole = short_run(tmp_path / "whole", seconds=40.0, callback=record)
+    decided = [e["row"] for e in events if e["kind"] == "decision"]
+    assert len(decided) == sum(whole.episodes["decisions"])
+    times = np.array([row["task_seconds"] for row in decided])
+    steps = np.array([row["steps"] for row in decided])
+    np.testing.assert_allclose(np.diff(times), steps[1:] * 0.02, atol=1e-9)
+
+    def stop_after_five_task_seconds(event):
+        return not (event["kind"] == "decision" and event["row"]["task_seconds"] > 5.0)
+
+    stopped = short_run(tmp_path / "stopped", seconds=40.0, callback=stop_after_five_task_seconds)
+    assert not stopped.summary["completed"] and len(stopped.episodes.get("episode", [])) == 0
+    resumed = short_run(tmp_path / "stopped", seconds=40.0, resume=True)
+    for column in COMPARED:
+        np.testing.assert_array_equal(resumed.episodes[column], whole.episodes[column])

@@ -2,11 +2,19 @@
 
 import csv
 import json
+import re
 
+import numpy as np
 import pytest
 
 from ctco.experiments import RunSpec
-from ctco.report import intervals_overlap, load_results, sensitivity_tables, write_report
+from ctco.report import (
+    intervals_overlap,
+    iqm_tables,
+    load_results,
+    sensitivity_tables,
+    write_report,
+)
 from ctco.run_log import EPISODE_COLUMNS
 
 
@@ -81,3 +89,60 @@ def test_figure_4_2_is_drawn_without_training(tmp_path):
 
     assert main(["sweep", "fig4_2", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig4_2_rbf_basis.png").stat().st_size > 1000
+
+
+def test_the_interquartile_mean_and_its_bootstrap_interval_come_from_rliable(tmp_path):
+    pytest.importorskip("rliable")
+    # ten seeds scoring 0..9: the IQM is the mean of the middle half (2.5 of 10 cut at each
+    # end, the two boundary values weighted by a half) = 4.5, and the interval must hold it
+    fake_sweep(tmp_path, [float(v) for v in range(10)])
+    (table,) = iqm_tables(load_results(tmp_path), reps=500)
+    cell = table.splitlines()[-1].split("|")[2]
+    iqm, low, high = (float(x) for x in re.findall(r"[-\d.]+", cell))
+    assert iqm == 4.5 and 1.0 < low < 4.5 < high < 8.0
+
+
+def test_no_interval_estimates_for_a_handful_of_seeds(tmp_path):
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8])
+    assert iqm_tables(load_results(tmp_path)) == []
+
+
+def test_figure_5_5_draws_the_commands_of_trained_agents_step_by_step(tmp_path):
+    from ctco.agents import AGENTS
+    from ctco.envs import make
+    from ctco.evaluate import record_episode
+    from ctco.report import plot_trajectories
+
+    specs = [
+        RunSpec("figar", "point_mass_obstacle", 50.0, (0,), 20 / 60, (), "figar"),
+        RunSpec(
+            "ctco",
+            "point_mass_obstacle",
+            50.0,
+            (0,),
+            20 / 60,
+            (("n_rbf", 2),),
+            "ctco beta_h=0.005 N_RBF=2",
+        ),
+    ]
+    (tmp_path / "sweep.json").write_text(json.dumps({s.folder: s.as_dict() for s in specs}))
+    for spec in specs:
+        agent = AGENTS[spec.agent](
+            spec.task, hz=spec.hz, seed=0, hidden=(16, 16), batch_size=8, **dict(spec.settings)
+        )
+        agent.learn(20.0, run_dir=tmp_path / spec.folder, eval_every=None, progress=False)
+    figures = plot_trajectories(load_results(tmp_path), tmp_path, tmp_path)
+    assert [p.name for p in figures] == ["fig5_5_trajectories.png", "fig5_5_trajectories.pdf"]
+    assert figures[0].stat().st_size > 1000
+
+    # the recording is the episode the executor would run: every decision's actions in order
+    agent = AGENTS["ctco"].load(tmp_path / specs[1].folder / "model.npz")
+    policy = agent.deterministic_policy(0)
+    path = record_episode(make("point_mass_obstacle", hz=50, seed=0), policy, seed=7)
+    assert path.actions.shape == (1000, 2) and path.observations.shape == (1001, 6)
+    assert path.decision_starts[0] == 0 and (np.diff(path.decision_starts) >= 1).all()
+    env = make("point_mass_obstacle", hz=50, seed=0)
+    obs, _ = env.reset(seed=7)
+    first = policy.decide(obs)
+    np.testing.assert_array_equal(path.actions[: first.steps], first.actions)
+    np.testing.assert_array_equal(path.observations[0], obs)

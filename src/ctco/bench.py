@@ -201,15 +201,15 @@ def library_updates_per_second(library: str, updates: int) -> float:
 
 # ------------------------------------------------------------------------- wall per task-min
 def ctco_wall_per_task_minute(agent: str, hz: float, measure_seconds: float) -> float:
-    """Wall seconds per task-minute of ``ctco train``, measured between the first episode end
-    after learning has started and ``measure_seconds`` of task time later."""
+    """Wall seconds per task-minute of ``ctco train``, measured from the first decision after
+    learning has started until ``measure_seconds`` of task time later."""
     from ctco.agents import AGENTS
 
     model: Any = AGENTS[agent](WALL_TASK, hz=hz, seed=0, batch_size=BATCH, hidden=HIDDEN)
     marks: list[tuple[float, float]] = []
 
     def stop_when_measured(event: dict[str, Any]) -> bool:
-        if event["kind"] != "episode" or model.updates[0] == 0:
+        if event["kind"] != "decision" or event["row"]["updates"] == 0:
             return True
         marks.append((float(event["row"]["task_seconds"]), time.perf_counter()))
         return marks[-1][0] - marks[0][0] < measure_seconds
@@ -370,7 +370,7 @@ def run(quick: bool, say: Callable[[str], None] = print) -> str:
 
     rate = matmul_rate()
     say(f"matmul rate: {rate / 1e9:.1f} GFLOP/s")
-    sections.append(_sac_table(scale, say))
+    sections.append(_sac_table(scale, rate, say))
     sections.append(_population_table(scale, rate, say))
     sections.append(_wall_table(scale, say))
     sections.append(_memory_table(scale, say))
@@ -407,8 +407,10 @@ def _header(quick: bool) -> str:
     )
 
 
-def _sac_table(scale: Scale, say: Callable[[str], None]) -> str:
-    ours = ctco_updates_per_second(filled_agent("sac", WALL_TASK, 50, 1), scale.sac_updates)
+def _sac_table(scale: Scale, matmul: float, say: Callable[[str], None]) -> str:
+    model = filled_agent("sac", WALL_TASK, 50, 1)
+    flops = flops_per_update(model)
+    ours = ctco_updates_per_second(model, scale.sac_updates)
     say(f"ctco SAC: {ours:.0f} updates/s")
     rows = [("ctco SAC (JAX)", ours)]
     for library, module, label in (
@@ -431,7 +433,26 @@ def _sac_table(scale: Scale, say: Callable[[str], None]) -> str:
         shown = "not installed" if np.isnan(rate) else f"{rate:,.0f}"
         ratio = "" if np.isnan(rate) else f"{ours / rate:.2f}x"
         lines.append(f"| {label} | {shown} | {ratio} |")
+    lines += ["", _limit_text(flops, matmul, rows)]
     return "\n".join(lines)
+
+
+def _limit_text(flops: float, rate: float, rows: list[tuple[str, float]]) -> str:
+    """What the machine allows: the update's FLOPs at the matmul rate of the layer shape."""
+    text = (
+        f"One update is {flops / 1e6:,.0f} MFLOP (XLA's count for ctco's compiled update; the "
+        f"algorithm and networks are the same in all three). At the float32 matmul rate of the "
+        f"layer shape, {rate / 1e9:.1f} GFLOP/s, no implementation can do more than "
+        f"**{rate / flops:,.0f} updates/s**; ctco runs at {100 * rows[0][1] * flops / rate:.0f}% "
+        "of that."
+    )
+    sb3 = dict(rows).get("SB3 SAC (PyTorch)", float("nan"))
+    if not np.isnan(sb3):
+        text += (
+            f" Three times SB3's rate would need {3 * sb3 * flops / 1e9:.0f} GFLOP/s "
+            f"({3 * sb3 * flops / rate:.1f}x the matmul rate)."
+        )
+    return text
 
 
 def _population_table(scale: Scale, rate: float, say: Callable[[str], None]) -> str:

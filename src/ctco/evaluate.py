@@ -66,6 +66,46 @@ def run_episode(
     return EpisodeResult(discounted, integral, steps * env.dt, np.asarray(durations))
 
 
+@dataclass(frozen=True)
+class Trajectory:
+    """One episode base step by base step: what a figure of action trajectories shows."""
+
+    times: np.ndarray
+    """(N,) task time at the start of each base step (s)."""
+    actions: np.ndarray
+    """(N, action_dim) the action applied in each base step."""
+    observations: np.ndarray
+    """(N + 1, obs_dim) the observation before each base step, and the last one after it."""
+    decision_starts: np.ndarray
+    """Indices of the base steps where a decision began."""
+
+
+def record_episode(env: ControlTask, policy: Policy, seed: int | None = None) -> Trajectory:
+    """Runs one episode of ``policy`` one ``env.step`` at a time, recording every step."""
+    obs, _ = env.reset(seed=seed)
+    reset = getattr(policy, "reset", None)
+    if reset is not None:
+        reset()
+    actions: list[np.ndarray] = []
+    observations, starts = [obs], []
+    over = False
+    while not over:
+        starts.append(len(actions))
+        for action in policy.decide(obs).actions:
+            obs, _, terminated, truncated, _ = env.step(action)
+            actions.append(action)
+            observations.append(obs)
+            over = terminated or truncated
+            if over:
+                break
+    return Trajectory(
+        np.arange(len(actions)) * env.dt,
+        np.asarray(actions),
+        np.asarray(observations),
+        np.asarray(starts),
+    )
+
+
 def mean_and_interval(values: Any) -> tuple[float, float]:
     """Mean and the half-width of its normal-approximation 95% interval (1.96 standard errors)."""
     x = np.asarray(values, dtype=np.float64)

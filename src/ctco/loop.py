@@ -85,8 +85,9 @@ def train(
         checkpoint_every: seconds of task time between checkpoints (None: only at the end).
         resume: continue the run in ``run_dir`` from its checkpoint.
         progress: show a progress bar in task time.
-        callback: called with a dict after every training episode and evaluation
-            (``kind``, ``row``, ``agent``); returning False stops the run (with a checkpoint).
+        callback: called with a dict (``kind``, ``row``, ``agent``) after every decision
+            (``kind`` "decision", like SB3's ``on_step``), training episode ("episode") and
+            evaluation ("eval"); returning False stops the run (with a checkpoint).
     """
     loop = _Loop(
         agent, task_seconds, run_dir, eval_every, eval_episodes, checkpoint_every, callback
@@ -248,9 +249,21 @@ class _Loop:
             self.ep_durations[s].append(decision.duration)
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
+            if self.callback is not None:
+                self._notify("decision", self._decision_row(int(s), decision.duration, segment))
             if segment.episode_over:
                 self._end_episode(int(s))
                 self.obs[s] = self.envs[s].reset()[0]
+
+    def _decision_row(self, s: int, duration: float, segment: Any) -> dict[str, Any]:
+        return {
+            "seed": self.agent.seeds[s],
+            "task_seconds": float(self.base_steps[s] * self.dt),
+            "duration": float(duration),
+            "steps": int(segment.steps),
+            "reward": float(segment.reward),
+            "updates": int(self._updates()[s]),
+        }
 
     def _end_episode(self, s: int) -> None:
         durations = np.asarray(self.ep_durations[s])

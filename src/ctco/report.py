@@ -5,6 +5,9 @@ mean discounted return (eq. 5.1) of the training episodes in the last 10% of the
 over seeds, the mean and its 95% interval (1.96 standard errors, as Tables 5.1-5.3 print them).
 A half-finished run is reported at the budget it has reached, marked as such.
 
+Where a run has at least five seeds, ``report.md`` also gives the interquartile mean with a 95%
+stratified-bootstrap interval from rliable (``pip install 'ctco[stats]'``).
+
 Outputs in the sweep folder: ``report.md`` (the tables; for Tables 5.1-5.3 each cell next to
 the thesis' value, marked where the two intervals overlap), ``final_vs_frequency.png/.pdf``
 (final performance against F per configuration and task) and ``learning_curves.png/.pdf``.
@@ -149,6 +152,59 @@ def comparison_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
+IQM_MIN_SEEDS = 5
+"""Interval estimates with rliable only where a run has at least this many seeds."""
+
+
+def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
+    """Per task: the interquartile mean over seeds with its 95% stratified-bootstrap interval
+    (rliable; Agarwal et al. 2021), for every run of at least ``IQM_MIN_SEEDS`` seeds."""
+    enough = [r for r in results if len(r.per_seed) >= IQM_MIN_SEEDS]
+    if not enough:
+        return []
+    try:
+        from rliable import library, metrics
+    except ImportError:
+        return ["Interval estimates with rliable: pip install 'ctco[stats]'."]
+    tables = []
+    for task in sorted({r.spec.task for r in enough}):
+        mine = [r for r in enough if r.spec.task == task]
+        hz = sorted({r.spec.hz for r in mine})
+        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        lines = [
+            f"### {task}: IQM over seeds [95% stratified bootstrap interval] (rliable)",
+            "",
+            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " |",
+            "|---|" + "---:|" * len(hz),
+        ]
+        for label in labels:
+            cells = []
+            for f in hz:
+                run = next(
+                    (r for r in mine if r.spec.hz == f and (r.spec.label or r.spec.agent) == label),
+                    None,
+                )
+                if run is None:
+                    cells.append("")
+                    continue
+                iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
+                cells.append(f"{iqm:.2f} [{low:.2f}, {high:.2f}]")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    return tables
+
+
+def iqm_interval(
+    values: Sequence[float], reps: int, library: Any, metrics: Any
+) -> tuple[float, tuple[float, float]]:
+    """rliable's IQM of ``values`` (one task, one score per seed) and its 95% interval."""
+    scores = {"run": np.asarray(values, dtype=float).reshape(-1, 1)}
+    point, interval = library.get_interval_estimates(
+        scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps
+    )
+    return float(point["run"][0]), (float(interval["run"][0, 0]), float(interval["run"][1, 0]))
+
+
 def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
     """Final performance against F (log axis) per configuration, one panel per task."""
     plt = _pyplot()
@@ -191,6 +247,61 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7)
     return _save(fig, out / "learning_curves")
+
+
+TRAJECTORY_LABELS = ("figar", "ctco beta_h=0.005 N_RBF=2", "ctco beta_h=0.005 N_RBF=3")
+"""The trained agents whose action trajectories Figure 5.5 shows (point_mass_obstacle)."""
+
+
+def plot_trajectories(
+    results: Sequence[RunResult], root: pathlib.Path, out: pathlib.Path
+) -> list[pathlib.Path]:
+    """Figure 5.5: one evaluation episode of each trained FiGAR-SAC and CTCO (N_RBF 2, 3) run
+    on point_mass_obstacle (its first seed, from ``model.npz``): the desired positions it
+    commanded and the path of the mass in the plane (top), and the commands against time with
+    a tick at every decision (bottom). Nothing is drawn if no such run has a saved model."""
+    from ctco.agents import AGENTS
+    from ctco.envs import point_mass_obstacle as pmo
+    from ctco.evaluate import record_episode
+    from ctco.loop import EVAL_SEED_OFFSET
+
+    runs = [
+        r
+        for label in TRAJECTORY_LABELS
+        for r in results
+        if r.spec.task == "point_mass_obstacle"
+        and (r.spec.label or r.spec.agent) == label
+        and (root / r.spec.folder / "model.npz").exists()
+    ]
+    if not runs:
+        return []
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, len(runs), figsize=(4.2 * len(runs), 7.0), squeeze=False)
+    for column, run in enumerate(runs):
+        agent = AGENTS[run.spec.agent].load(root / run.spec.folder / "model.npz")
+        env = agent.envs[0]
+        path = record_episode(
+            env, agent.deterministic_policy(0), seed=run.spec.seeds[0] + EVAL_SEED_OFFSET
+        )
+        plane, timeline = axes[0][column], axes[1][column]
+        (ox, oy), (hx, hy) = pmo.OBSTACLE_CENTRE, pmo.OBSTACLE_HALF_SIZE
+        plane.add_patch(plt.Rectangle((ox - hx, oy - hy), 2 * hx, 2 * hy, color="0.4"))
+        plane.add_patch(plt.Circle(pmo.GOAL, pmo.GOAL_RADIUS, color="tab:green", alpha=0.4))
+        plane.plot(*path.observations[:, :2].T, color="tab:blue", lw=1.5, label="mass")
+        plane.scatter(*path.actions.T, s=3, color="tab:orange", label="desired position")
+        plane.set_xlim(-pmo.ARENA_HALF_WIDTH, pmo.ARENA_HALF_WIDTH)
+        plane.set_ylim(-pmo.ARENA_HALF_WIDTH, pmo.ARENA_HALF_WIDTH)
+        plane.set_aspect("equal")
+        plane.set_title(f"{run.spec.label or run.spec.agent}, {run.spec.hz:g} Hz")
+        for axis, name in enumerate("xy"):
+            timeline.step(path.times, path.actions[:, axis], where="post", label=f"desired {name}")
+        for start in path.times[path.decision_starts]:
+            timeline.axvline(start, color="0.8", lw=0.5, zorder=0)
+        timeline.set_xlabel(f"task time (s); {path.decision_starts.size} decisions")
+        timeline.set_ylabel("desired position (m)")
+    axes[0][0].legend(fontsize=7)
+    axes[1][0].legend(fontsize=7)
+    return _save(fig, out / "fig5_5_trajectories")
 
 
 def binned_curve(episodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -249,8 +360,9 @@ def write_report(root: str | pathlib.Path) -> pathlib.Path:
     if not results:
         raise ValueError(f"{root}: no run has finished an episode yet")
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
+    figures += plot_trajectories(results, root, root)
     parts = [f"# Report of {root.name}", _method_note(results)]
-    parts += sensitivity_tables(results) + comparison_tables(results)
+    parts += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     parts += [f"![{p.stem}]({p.name})" for p in figures if p.suffix == ".png"]
     path = root / "report.md"
     path.write_text("\n\n".join(parts) + "\n")
