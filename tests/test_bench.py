@@ -40,5 +40,5 @@ def test_the_machine_limit_is_the_matmul_rate_over_the_flops_of_an_update():
     # 500 MFLOP per update at 100 GFLOP/s: at most 200 updates/s; ctco at 150 is 75% of it;
     # three times SB3's 80 updates/s would need 120 GFLOP/s, 1.2x the matmul rate
     text = _limit_text(5e8, 1e11, [("ctco SAC (JAX)", 150.0), ("SB3 SAC (PyTorch)", 80.0)])
-    assert "**200 updates/s**" in text and "at 75% of that" in text
+    assert "take 5.0 ms: about **200 updates/s**" in text and "at 75% of that" in text
     assert "would need 120 GFLOP/s (1.2x the matmul rate)" in text

@@ -363,7 +363,6 @@ def image_actor_latency(calls: int, height: int = 60, width: int = 80) -> tuple[
 # ------------------------------------------------------------------------------------ report
 def run(quick: bool, say: Callable[[str], None] = print) -> str:
     """Measures everything and returns the markdown report (tables with their context)."""
-    import jax
 
     scale = Scale.of(quick)
     sections = [_header(quick)]
@@ -375,12 +374,20 @@ def run(quick: bool, say: Callable[[str], None] = print) -> str:
     sections.append(_wall_table(scale, say))
     sections.append(_memory_table(scale, say))
     sections.append(_latency_table(scale, say))
-    if jax.default_backend() == "cpu":
+    if backend() == "cpu":
         sections.append(
             "No GPU was at hand for this run: the population table on a GPU (S = 30) is "
-            "measured only where one is."
+            "measured only where one is (`ctco bench --write` on a machine whose JAX sees a "
+            "GPU runs every learner there and writes its own table)."
         )
     return "\n\n".join(sections)
+
+
+def backend() -> str:
+    """JAX's default backend (``cpu``, ``gpu``, ...): where every learner of the run computes."""
+    import jax
+
+    return str(jax.default_backend())
 
 
 def _header(quick: bool) -> str:
@@ -403,7 +410,8 @@ def _header(quick: bool) -> str:
     return (
         f"Measured {datetime.date.today().isoformat()} on {platform.node() or 'this machine'} "
         f"({os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}; "
-        f"{', '.join(versions)}); {threads}. `ctco bench{' --quick' if quick else ''}`."
+        f"{', '.join(versions)}); JAX backend {backend()} ({jax.devices()[0].device_kind}); "
+        f"{threads}. `ctco bench{' --quick' if quick else ''}`."
     )
 
 
@@ -442,9 +450,9 @@ def _limit_text(flops: float, rate: float, rows: list[tuple[str, float]]) -> str
     text = (
         f"One update is {flops / 1e6:,.0f} MFLOP (XLA's count for ctco's compiled update; the "
         f"algorithm and networks are the same in all three). At the float32 matmul rate of the "
-        f"layer shape, {rate / 1e9:.1f} GFLOP/s, no implementation can do more than "
-        f"**{rate / flops:,.0f} updates/s**; ctco runs at {100 * rows[0][1] * flops / rate:.0f}% "
-        "of that."
+        f"layer shape measured in this run, {rate / 1e9:.1f} GFLOP/s, its matrix products alone "
+        f"take {1e3 * flops / rate:.1f} ms: about **{rate / flops:,.0f} updates/s** for any "
+        f"implementation; ctco runs at {100 * rows[0][1] * flops / rate:.0f}% of that."
     )
     sb3 = dict(rows).get("SB3 SAC (PyTorch)", float("nan"))
     if not np.isnan(sb3):

@@ -267,8 +267,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     report = bench.run(args.quick, say=lambda line: print(line, flush=True))
     print()
     print(report)
-    if args.write:
-        print(f"\nwrote {replace_block(args.write, 'ctco-bench', report)}")
+    if args.write:  # a GPU run goes to its own table, next to the CPU one
+        block = "ctco-bench" if bench.backend() == "cpu" else "ctco-bench-gpu"
+        print(f"\nwrote {replace_block(args.write, block, report)}")
     return 0
 
 

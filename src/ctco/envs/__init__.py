@@ -13,9 +13,11 @@ import os
 
 
 def _choose_gl_backend() -> None:
-    """Without a screen, dm_control would pick GLFW (and warn): prefer EGL, else no rendering."""
+    """Without a screen, dm_control would pick GLFW (and warn): prefer EGL, then OSMesa (both
+    render in software where there is no GPU), else no rendering."""
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "disable"
+        found = [lib for lib in ("EGL", "OSMesa") if ctypes.util.find_library(lib)]
+        os.environ["MUJOCO_GL"] = found[0].lower() if found else "disable"
 
 
 _choose_gl_backend()
@@ -29,6 +31,7 @@ import numpy as np
 
 from ctco.envs import point_mass_obstacle as _pmo
 from ctco.envs import suite as _suite
+from ctco.envs import visual_reacher as _reacher
 from ctco.envs.control_task import ControlTask
 from ctco.envs.open_loop import RewardRates
 from ctco.timing import check_positive
@@ -96,6 +99,20 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=20.0,
         build=_pmo.point_mass_obstacle,
         options={"gains": "PID gains (kp, ki, kd); default (10, 0, 1)"},
+    ),
+    "visual_reacher": TaskSpec(
+        "visual_reacher",
+        "Panda-like 7-DoF arm, joint velocities; reward 1 while the red bag is large and central "
+        "in the 80x60 wrist image",
+        native_hz=25.0,
+        episode_seconds=_reacher.EPISODE_SECONDS,
+        build=_reacher.visual_reacher,
+        options={
+            "images": "put the wrist image in the observation (default True)",
+            "max_speed": "joint speed limit of the action, rad/s (default 0.3)",
+            "rho_threshold": "rho at which the reward is 1 (default 0.0125)",
+            "fovy": "wrist camera's vertical field of view, degrees (default 58)",
+        },
     ),
 }
 

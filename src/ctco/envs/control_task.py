@@ -80,6 +80,8 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             self.episode_seconds, self.dt, what=f"the episode of task {name!r}"
         )
         physics.model.opt.timestep = self.physics_timestep
+        if hasattr(task, "control_dt"):  # a task whose guards look one base step ahead
+            task.control_dt = self.dt
 
         spec = task.action_spec(physics)
         self.action_space = gymnasium.spaces.Box(

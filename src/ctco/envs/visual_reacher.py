@@ -1,0 +1,308 @@
+"""The visual reacher (thesis 5.1.3, 5.4): a Panda-like 7-DoF arm reaches a red bag from images.
+
+Written for ctco from primitive shapes; nothing is taken from another model. The arm has the
+Franka Panda's published kinematics (Craig's modified DH parameters from Franka's
+documentation), joint limits and approximate link masses, with velocity actuators (gain ``kv``,
+Panda torque limits) and gravity compensation, like the real arm in its joint-velocity mode.
+
+- Scene: a table top at z = 0 under the arm's base; a red bag (a 12 x 12 x 3 cm box, no
+  collision) placed uniformly at random in x in [0.4, 0.6], y in [-0.15, 0.15] before each
+  episode; a camera on the hand looking along the gripper axis, 80 x 60 RGB, rendered
+  offscreen (EGL or OSMesa) without shadows or multisampling (they cost 30x in software GL).
+  The arm's own geoms are in group 1, which the wrist camera does not draw.
+- Action: 7 joint velocities (rad/s) in [-max_speed, max_speed] (0.3, thesis; 0.2 in the
+  original code). Two guards edit the command before it reaches the actuators:
+  a joint at its limit does not move further out, and the tool centre point (TCP) stays in
+  the safety box (30 x 50 x 30 cm): with the TCP Jacobian ``J`` the TCP after the base step is
+  predicted as ``p + J q_dot dt``, and the Cartesian velocity that would carry it out through a
+  face is removed, ``q_dot -= pinv(J) v_out``; outside the box (numerically) the velocity
+  towards it is put back in.
+- Observation: the latest wrist image (60 x 80 x 3, uint8 values), the 7 joint positions and
+  the 7 joint velocities, flattened in that order (``image_shape`` tells the agent where the
+  image ends). ``images=False`` drops the image (a fast mode for tests).
+- Reward rate: 1 while ``rho(s) >= threshold`` (0.0125, thesis), else 0, where
+  ``rho = sum over red pixels of (1/2 - |x|)(1/2 - |y|) / (W H)`` with ``x, y`` the pixel
+  centre in [-1/2, 1/2] (thesis 5.1.3): an all-red image gives 1/16. The reward always comes
+  from the rendered image; ``images=False`` only leaves it out of the observation.
+- Episodes last 8 s and start from a fixed joint pose.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from dm_control.mujoco import Physics
+from dm_control.suite import base
+
+# Franka Panda, Craig's modified DH: (a_{i-1} [m], d_i [m], alpha_{i-1} [rad]) per joint.
+PANDA_DH = (
+    (0.0, 0.333, 0.0),
+    (0.0, 0.0, -np.pi / 2),
+    (0.0, 0.316, np.pi / 2),
+    (0.0825, 0.0, np.pi / 2),
+    (-0.0825, 0.384, -np.pi / 2),
+    (0.0, 0.0, np.pi / 2),
+    (0.088, 0.0, np.pi / 2),
+)
+FLANGE_OFFSET = 0.107
+"""Flange along joint 7's axis (m)."""
+TCP_OFFSET = 0.1034
+"""Tool centre point along the hand's axis from the flange (m), between the fingertips."""
+JOINT_LIMITS = (
+    (-2.8973, 2.8973),
+    (-1.7628, 1.7628),
+    (-2.8973, 2.8973),
+    (-3.0718, -0.0698),
+    (-2.8973, 2.8973),
+    (-0.0175, 3.7525),
+    (-2.8973, 2.8973),
+)
+VELOCITY_LIMITS = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+TORQUE_LIMITS = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+LINK_MASSES = (4.97, 0.65, 3.23, 3.59, 1.23, 1.67, 0.74)
+"""kg, rounded from franka_ros' published inertial parameters; the hand weighs 0.73 kg."""
+HAND_MASS = 0.73
+START_POSE = (0.0, 0.0, 0.0, -1.9, 0.0, 1.9, 0.785)
+"""The TCP 56 cm in front of the base and 39 cm above the table, the camera looking down."""
+
+IMAGE_HEIGHT, IMAGE_WIDTH = 60, 80
+BAG_HALF_SIZE = (0.06, 0.06, 0.015)
+BAG_X, BAG_Y = (0.4, 0.6), (-0.15, 0.15)
+SAFETY_BOX = ((0.35, 0.65), (-0.25, 0.25), (0.25, 0.55))
+"""TCP bounds (m): 30 x 50 x 30 cm above the bag's area (thesis)."""
+RHO_THRESHOLD = 0.0125
+EPISODE_SECONDS = 8.0
+KV = 200.0
+"""Velocity actuator gain (N m s / rad)."""
+
+
+@dataclass(frozen=True)
+class ReacherOptions:
+    """What `visual_reacher` can be built with (``ctco.make("visual_reacher", **options)``)."""
+
+    images: bool = True
+    max_speed: float = 0.3
+    rho_threshold: float = RHO_THRESHOLD
+    fovy: float = 58.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.max_speed <= min(VELOCITY_LIMITS):
+            raise ValueError(
+                f"max_speed must be in (0, {min(VELOCITY_LIMITS)}] rad/s, got {self.max_speed!r}"
+            )
+        if not 0.0 < self.rho_threshold <= 0.0625:
+            raise ValueError(
+                f"rho_threshold must be in (0, 0.0625] (1/16: an all-red image), "
+                f"got {self.rho_threshold!r}"
+            )
+        if not 10.0 <= self.fovy <= 120.0:
+            raise ValueError(f"fovy must be in [10, 120] degrees, got {self.fovy!r}")
+
+
+def _rx_quat(alpha: float) -> str:
+    return f"{np.cos(alpha / 2):.12g} {np.sin(alpha / 2):.12g} 0 0"
+
+
+def model_xml(fovy: float = 58.0) -> str:
+    """MJCF of the table, the bag, the arm (modified-DH frames) with its hand and camera."""
+    links = []
+    for i, ((a, d, alpha), (low, high), mass, torque) in enumerate(
+        zip(PANDA_DH, JOINT_LIMITS, LINK_MASSES, TORQUE_LIMITS, strict=True), start=1
+    ):
+        pos = f"{a:.12g} {-d * np.sin(alpha):.12g} {d * np.cos(alpha):.12g}"
+        links.append(
+            f'<body name="link{i}" pos="{pos}" quat="{_rx_quat(alpha)}" gravcomp="1">'
+            f'<joint name="joint{i}" range="{low} {high}" actuatorfrcrange="{-torque} {torque}"/>'
+            f'<inertial pos="0 0 0" mass="{mass}" diaginertia="{0.02 * mass:.4g} '
+            f'{0.02 * mass:.4g} {0.01 * mass:.4g}"/>'
+            f'<geom type="capsule" fromto="0 0 -0.06 0 0 0.06" size="0.055"/>'
+        )
+    hand = (
+        f'<body name="hand" pos="0 0 {FLANGE_OFFSET}" quat="0.9238795 0 0 -0.3826834" '
+        'gravcomp="1">'
+        f'<inertial pos="0 0 0.03" mass="{HAND_MASS}" diaginertia="0.003 0.003 0.002"/>'
+        '<geom type="box" size="0.02 0.1 0.03" pos="0 0 0.03"/>'
+        '<geom type="box" size="0.01 0.01 0.025" pos="0 0.03 0.08"/>'
+        '<geom type="box" size="0.01 0.01 0.025" pos="0 -0.03 0.08"/>'
+        f'<site name="tcp" pos="0 0 {TCP_OFFSET}" size="0.005"/>'
+        f'<camera name="wrist" pos="0.06 0 0.02" quat="0 1 0 0" fovy="{fovy}"/>'
+        "</body>"
+    )
+    chain = "".join(links) + hand + "</body>" * len(links)
+    actuators = "".join(
+        f'<velocity name="v{i}" joint="joint{i}" kv="{KV}" ctrlrange="-3 3"/>' for i in range(1, 8)
+    )
+    bx, by, bz = BAG_HALF_SIZE
+    return f"""
+<mujoco model="visual reacher">
+  <compiler angle="radian"/>
+  <option timestep="0.002" integrator="implicitfast"/>
+  <visual>
+    <quality shadowsize="0" offsamples="0"/>
+    <headlight ambient=".4 .4 .4" diffuse=".3 .3 .3" specular="0 0 0"/>
+    <global offwidth="{IMAGE_WIDTH}" offheight="{IMAGE_HEIGHT}"/>
+  </visual>
+  <default>
+    <joint type="hinge" axis="0 0 1" limited="true" damping="1" armature="0.1"/>
+    <geom contype="0" conaffinity="0" group="1" rgba=".9 .9 .9 1"/>
+  </default>
+  <worldbody>
+    <light name="top" pos="0.5 0 2" dir="0 0 -1" castshadow="false" diffuse=".6 .6 .6"/>
+    <geom name="table" type="box" pos="0.5 0 -0.02" size="0.6 0.6 0.02" group="0"
+          rgba=".55 .5 .45 1"/>
+    <body name="bag" mocap="true" pos="0.5 0 {bz}">
+      <geom name="bag" type="box" size="{bx} {by} {bz}" group="0" rgba=".85 .05 .05 1"/>
+    </body>
+    <body name="base" pos="0 0 0">
+      <geom type="cylinder" size="0.06 0.03" pos="0 0 0.03"/>
+      {chain}
+    </body>
+  </worldbody>
+  <actuator>{actuators}</actuator>
+</mujoco>
+"""
+
+
+def red_mask(image: np.ndarray) -> np.ndarray:
+    """Pixels that count as the bag: ``r > 90``, ``r > 2 g`` and ``r > 2 b``."""
+    rgb = image.astype(np.int32)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return (r > 90) & (r > 2 * g) & (r > 2 * b)
+
+
+def rho_weights(height: int = IMAGE_HEIGHT, width: int = IMAGE_WIDTH) -> np.ndarray:
+    """``(1/2 - |x|)(1/2 - |y|) / (W H)`` at every pixel centre ``(x, y)`` in [-1/2, 1/2]."""
+    x = (np.arange(width) + 0.5) / width - 0.5
+    y = (np.arange(height) + 0.5) / height - 0.5
+    return np.outer(0.5 - np.abs(y), 0.5 - np.abs(x)) / (width * height)
+
+
+def rho(image: np.ndarray, weights: np.ndarray | None = None) -> float:
+    """The thesis' centredness of the red pixels (5.1.3); 1/16 for an all-red image."""
+    w = rho_weights(*image.shape[:2]) if weights is None else weights
+    return float(np.sum(w[red_mask(image)]))
+
+
+class Guard:
+    """Edits joint-velocity commands so that joints stay in their limits and the TCP in the
+    safety box, for a command held for ``dt`` seconds."""
+
+    def __init__(self, model: Any, dt: float, margin: float = 0.005):
+        self.model, self.dt, self.margin = model, dt, margin
+        self.tcp = model.site("tcp").id
+        self.low = np.array([b[0] for b in SAFETY_BOX]) + margin
+        self.high = np.array([b[1] for b in SAFETY_BOX]) - margin
+        self.joint_low = np.array([lim[0] for lim in JOINT_LIMITS])
+        self.joint_high = np.array([lim[1] for lim in JOINT_LIMITS])
+
+    def jacobian(self, data: Any) -> np.ndarray:
+        """(3, 7) translational Jacobian of the TCP."""
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, data, jacp, None, self.tcp)
+        return jacp[:, :7]
+
+    def __call__(self, data: Any, command: np.ndarray) -> np.ndarray:
+        q = data.qpos[:7]
+        v = np.array(command, dtype=np.float64)
+        reach = v * self.dt
+        v[(q + reach < self.joint_low + 0.01) & (v < 0)] = 0.0
+        v[(q + reach > self.joint_high - 0.01) & (v > 0)] = 0.0
+        jac = self.jacobian(data)
+        p = data.site_xpos[self.tcp]
+        cartesian = jac @ v
+        ahead = p + cartesian * self.dt
+        out = np.zeros(3)
+        below, above = ahead < self.low, ahead > self.high
+        # keep only what moves the TCP to the face's limit within dt
+        out[below] = cartesian[below] - (self.low[below] - p[below]) / self.dt
+        out[above] = cartesian[above] - (self.high[above] - p[above]) / self.dt
+        if not out.any():
+            return v
+        return v - np.linalg.pinv(jac) @ out
+
+
+class VisualReacher(base.Task):
+    """Reach the red bag: reward rate 1 while it is large and central in the wrist image."""
+
+    def __init__(self, options: ReacherOptions, random: Any = None):
+        super().__init__(random=random)
+        self.options = options
+        self.image_shape = (IMAGE_HEIGHT, IMAGE_WIDTH, 3) if options.images else None
+        self._weights = rho_weights()
+        self._renderer: mujoco.Renderer | None = None
+        self._scene_option = mujoco.MjvOption()
+        self._scene_option.geomgroup[1] = 0  # the arm is behind the camera: never draw it
+        self.guard: Guard | None = None
+        self.control_dt: float | None = None
+        """The base step (s) the guard predicts over; `ControlTask` sets it."""
+        self.image = np.zeros((IMAGE_HEIGHT, IMAGE_WIDTH, 3), np.uint8)
+        self._image_time = -1.0
+
+    # -------------------------------------------------------------------------- episode
+    def initialize_episode(self, physics: Physics) -> None:
+        physics.data.qpos[:7] = START_POSE
+        physics.data.qvel[:] = 0.0
+        physics.data.ctrl[:] = 0.0
+        bag = physics.model.body("bag").mocapid[0]
+        physics.data.mocap_pos[bag, :2] = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
+        self._image_time = -1.0
+        super().initialize_episode(physics)
+
+    def action_spec(self, physics: Physics) -> Any:
+        from dm_env import specs
+
+        s = self.options.max_speed
+        return specs.BoundedArray((7,), np.float64, -s, s, name="joint_velocities")
+
+    def before_step(self, action: Any, physics: Physics) -> None:
+        if self.guard is None:
+            self.guard = Guard(physics.model.ptr, self.control_dt or physics.timestep())
+        command = np.clip(
+            np.asarray(action, dtype=np.float64), -self.options.max_speed, self.options.max_speed
+        )
+        physics.data.ctrl[:7] = self.guard(physics.data.ptr, command)
+
+    # ------------------------------------------------------------------------ observation
+    def render(self, physics: Physics) -> np.ndarray:
+        """The wrist camera's 60 x 80 RGB image of the current state (uint8)."""
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(physics.model.ptr, IMAGE_HEIGHT, IMAGE_WIDTH)
+        self._renderer.update_scene(physics.data.ptr, "wrist", self._scene_option)
+        return self._renderer.render()
+
+    def current_image(self, physics: Physics) -> np.ndarray:
+        if physics.data.time != self._image_time:
+            self.image = self.render(physics)
+            self._image_time = float(physics.data.time)
+        return self.image
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict[str, np.ndarray]:
+        obs: collections.OrderedDict[str, np.ndarray] = collections.OrderedDict()
+        if self.options.images:
+            obs["image"] = self.current_image(physics)
+        obs["joint_positions"] = physics.data.qpos[:7].copy()
+        obs["joint_velocities"] = physics.data.qvel[:7].copy()
+        return obs
+
+    def get_reward(self, physics: Physics) -> float:
+        return float(self.rho(physics) >= self.options.rho_threshold)
+
+    def rho(self, physics: Physics) -> float:
+        """rho of the current wrist image (rendered if images are off)."""
+        return rho(self.current_image(physics), self._weights)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def visual_reacher(random: Any, **options: Any) -> tuple[Physics, VisualReacher]:
+    """Physics and task of the visual reacher."""
+    opts = ReacherOptions(**options)
+    physics = Physics.from_xml_string(model_xml(opts.fovy))
+    return physics, VisualReacher(opts, random=random)
