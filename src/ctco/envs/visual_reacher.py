@@ -2,7 +2,7 @@
 
 Written for ctco from primitive shapes; nothing is taken from another model. The arm has the
 Franka Panda's published kinematics (Craig's modified DH parameters from Franka's
-documentation), joint limits and approximate link masses, with velocity actuators (gain ``kv``,
+documentation), joint limits and approximate link masses, with velocity actuators (gains ``KV``,
 Panda torque limits) and gravity compensation, like the real arm in its joint-velocity mode.
 
 - Scene: a table top at z = 0 under the arm's base; a red bag (a 12 x 12 x 3 cm box, no
@@ -30,6 +30,7 @@ Panda torque limits) and gravity compensation, like the real arm in its joint-ve
 from __future__ import annotations
 
 import collections
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -76,8 +77,10 @@ SAFETY_BOX = ((0.35, 0.65), (-0.25, 0.25), (0.25, 0.55))
 """TCP bounds (m): 30 x 50 x 30 cm above the bag's area (thesis)."""
 RHO_THRESHOLD = 0.0125
 EPISODE_SECONDS = 8.0
-KV = 200.0
-"""Velocity actuator gain (N m s / rad)."""
+KV = (200.0, 200.0, 200.0, 200.0, 60.0, 60.0, 60.0)
+"""Velocity actuator gains (N m s / rad). The wrist's are lower: with its 12 N m torque limit
+a gain of 200 saturates and makes the light last joint chatter (median tracking error 0.1 rad/s
+under random commands at 25 Hz; 0.005 with 60)."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +137,8 @@ def model_xml(fovy: float = 58.0) -> str:
     )
     chain = "".join(links) + hand + "</body>" * len(links)
     actuators = "".join(
-        f'<velocity name="v{i}" joint="joint{i}" kv="{KV}" ctrlrange="-3 3"/>' for i in range(1, 8)
+        f'<velocity name="v{i}" joint="joint{i}" kv="{kv}" ctrlrange="-3 3"/>'
+        for i, kv in enumerate(KV, start=1)
     )
     bx, by, bz = BAG_HALF_SIZE
     return f"""
@@ -189,10 +193,11 @@ def rho(image: np.ndarray, weights: np.ndarray | None = None) -> float:
 
 class Guard:
     """Edits joint-velocity commands so that joints stay in their limits and the TCP in the
-    safety box, for a command held for ``dt`` seconds."""
+    safety box, for a command held for ``dt`` seconds; the result is scaled down as a whole
+    (its direction kept) where a correction took a joint over ``max_speed``."""
 
-    def __init__(self, model: Any, dt: float, margin: float = 0.005):
-        self.model, self.dt, self.margin = model, dt, margin
+    def __init__(self, model: Any, dt: float, max_speed: float = 0.3, margin: float = 0.005):
+        self.model, self.dt, self.max_speed, self.margin = model, dt, max_speed, margin
         self.tcp = model.site("tcp").id
         self.low = np.array([b[0] for b in SAFETY_BOX]) + margin
         self.high = np.array([b[1] for b in SAFETY_BOX]) - margin
@@ -220,9 +225,9 @@ class Guard:
         # keep only what moves the TCP to the face's limit within dt
         out[below] = cartesian[below] - (self.low[below] - p[below]) / self.dt
         out[above] = cartesian[above] - (self.high[above] - p[above]) / self.dt
-        if not out.any():
-            return v
-        return v - np.linalg.pinv(jac) @ out
+        if out.any():
+            v = v - np.linalg.pinv(jac) @ out
+        return v / max(1.0, float(np.max(np.abs(v))) / self.max_speed)
 
 
 class VisualReacher(base.Task):
@@ -260,7 +265,9 @@ class VisualReacher(base.Task):
 
     def before_step(self, action: Any, physics: Physics) -> None:
         if self.guard is None:
-            self.guard = Guard(physics.model.ptr, self.control_dt or physics.timestep())
+            self.guard = Guard(
+                physics.model.ptr, self.control_dt or physics.timestep(), self.options.max_speed
+            )
         command = np.clip(
             np.asarray(action, dtype=np.float64), -self.options.max_speed, self.options.max_speed
         )
@@ -270,7 +277,16 @@ class VisualReacher(base.Task):
     def render(self, physics: Physics) -> np.ndarray:
         """The wrist camera's 60 x 80 RGB image of the current state (uint8)."""
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(physics.model.ptr, IMAGE_HEIGHT, IMAGE_WIDTH)
+            try:
+                self._renderer = mujoco.Renderer(physics.model.ptr, IMAGE_HEIGHT, IMAGE_WIDTH)
+            except Exception as error:  # mujoco raises its FatalError from deep inside GL
+                raise RuntimeError(
+                    "visual_reacher cannot render its wrist camera "
+                    f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: {error}). It renders offscreen "
+                    "with MUJOCO_GL=egl or osmesa (apt install libegl1 libgl1-mesa-dri, or "
+                    "libosmesa6); set it before mujoco is first imported (importing ctco "
+                    "first does that)."
+                ) from error
         self._renderer.update_scene(physics.data.ptr, "wrist", self._scene_option)
         return self._renderer.render()
 
@@ -306,3 +322,41 @@ def visual_reacher(random: Any, **options: Any) -> tuple[Physics, VisualReacher]
     opts = ReacherOptions(**options)
     physics = Physics.from_xml_string(model_xml(opts.fovy))
     return physics, VisualReacher(opts, random=random)
+
+
+class VisualServo:
+    """A scripted visual servo: centre the red pixels in the wrist image and move the camera
+    towards the bag, keeping its orientation. It reads only the image and the arm's own
+    kinematics (the Jacobian a real arm's driver gives), never the bag's position.
+
+    ``decide(observation)`` returns one base step's joint velocities (a `Decision`)."""
+
+    def __init__(self, env: Any, gain: float = 0.6, approach: float = 0.12):
+        self.env, self.gain, self.approach = env, gain, approach
+        self.model, self.data = env.physics.model.ptr, env.physics.data.ptr
+        self.tcp = self.model.site("tcp").id
+        self.camera = self.model.camera("wrist").id
+
+    def joint_velocities(self, image: np.ndarray) -> np.ndarray:
+        mask = red_mask(image)
+        height, width = mask.shape
+        if not mask.any():
+            return np.zeros(7)
+        rows, cols = np.nonzero(mask)
+        right = (cols.mean() + 0.5) / width - 0.5
+        up = 0.5 - (rows.mean() + 0.5) / height
+        centred = max(0.0, 1.0 - 4.0 * np.hypot(right, up))
+        # camera frame: x right, y up, looking along -z
+        v_camera = np.array([self.gain * right, self.gain * up, -self.approach * centred])
+        v_world = self.data.cam_xmat[self.camera].reshape(3, 3) @ v_camera
+        jacp, jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self.tcp)
+        jac = np.vstack([jacp[:, :7], jacr[:, :7]])
+        return np.linalg.pinv(jac) @ np.concatenate([v_world, np.zeros(3)])
+
+    def decide(self, observation: np.ndarray) -> Any:
+        from ctco.decision import Decision
+
+        image = self.env.task.current_image(self.env.physics)
+        action = np.clip(self.joint_velocities(image), -0.3, 0.3)
+        return Decision(action[None, :], self.env.dt, action)

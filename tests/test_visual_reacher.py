@@ -1,0 +1,173 @@
+"""The visual reacher: kinematics, limits, the safety box, rho, the camera, a scripted servo."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import ctco
+from ctco.envs import visual_reacher as vr
+
+RATES = [25.0, 50.0, 100.0]
+
+
+def dh_flange(q):
+    """The flange pose from Franka's modified DH table, computed here by hand."""
+    pose = np.eye(4)
+    for (a, d, alpha), theta in zip(vr.PANDA_DH, q, strict=True):
+        ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+        pose = pose @ np.array(
+            [
+                [ct, -st, 0, a],
+                [st * ca, ct * ca, -sa, -d * sa],
+                [st * sa, ct * sa, ca, d * ca],
+                [0, 0, 0, 1],
+            ]
+        )
+    return pose @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, vr.FLANGE_OFFSET], [0, 0, 0, 1]])
+
+
+def test_the_arm_has_the_panda_kinematics_and_limits():
+    env = ctco.make("visual_reacher", hz=25, seed=0, images=False)
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    assert model.nq == 7 and model.nu == 7 and model.opt.timestep == 0.002
+    np.testing.assert_allclose(model.jnt_range, vr.JOINT_LIMITS)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(*np.array(vr.JOINT_LIMITS).T)
+        data.qpos[:7] = q
+        mujoco.mj_kinematics(model, data)
+        flange = dh_flange(q)
+        # the hand is turned 45 degrees about the flange axis; the TCP lies on that axis
+        np.testing.assert_allclose(data.xpos[model.body("hand").id], flange[:3, 3], atol=1e-9)
+        tcp = flange[:3, 3] + vr.TCP_OFFSET * flange[:3, 2]
+        np.testing.assert_allclose(data.site_xpos[model.site("tcp").id], tcp, atol=1e-9)
+    assert dh_flange(np.zeros(7))[:3, 3] == pytest.approx([0.088, 0.0, 0.926])
+
+
+def adversarial_commands(env, rng, steps):
+    """Random commands, then each joint and each Cartesian direction pushed at full speed."""
+    guard = vr.Guard(env.physics.model.ptr, env.dt)
+    for _ in range(steps):
+        yield rng.uniform(-0.3, 0.3, 7)
+    for j in range(7):
+        for sign in (-1.0, 1.0):
+            for _ in range(steps // 4):
+                yield sign * 0.3 * np.eye(7)[j]
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            for _ in range(steps // 2):
+                jac = guard.jacobian(env.physics.data.ptr)
+                push = np.linalg.pinv(jac) @ (sign * 10.0 * np.eye(3)[axis])
+                yield np.clip(push, -0.3, 0.3) * 1e3  # far out of range: clipped by the task
+
+
+@pytest.mark.parametrize("hz", RATES)
+def test_joint_limits_speed_limits_and_the_safety_box_hold_whatever_is_commanded(hz):
+    env = ctco.make("visual_reacher", hz=hz, seed=0, images=False)
+    env.reset(seed=1)
+    low, high = np.array(vr.SAFETY_BOX).T
+    joint_low, joint_high = np.array(vr.JOINT_LIMITS).T
+    data = env.physics.data.ptr
+    tcp = env.physics.model.ptr.site("tcp").id
+    worst_box, worst_speed, tracking = 0.0, np.zeros(7), []
+    for command in adversarial_commands(env, np.random.default_rng(0), steps=int(2 * hz)):
+        _, _, terminated, truncated, _ = env.step(command)
+        p = data.site_xpos[tcp]
+        worst_box = max(worst_box, np.max(low - p), np.max(p - high))
+        worst_speed = np.maximum(worst_speed, np.abs(data.qvel[:7]))
+        tracking.append(np.max(np.abs(data.qvel[:7] - data.ctrl[:7])))
+        assert np.all(data.qpos[:7] >= joint_low - 1e-3) and np.all(
+            data.qpos[:7] <= joint_high + 1e-3
+        )
+        if terminated or truncated:
+            env.reset()
+    assert worst_box <= 0.0, f"the TCP left the safety box by {1e3 * worst_box:.1f} mm"
+    # the Panda's own speed limits hold by far, and the actuators track the guarded command
+    assert np.all(worst_speed < 0.5 * np.array(vr.VELOCITY_LIMITS))
+    assert np.median(tracking) < 0.01
+
+
+def test_rho_matches_its_formula_on_synthetic_images():
+    red = np.zeros((60, 80, 3), np.uint8)
+    red[..., 0] = 200
+    assert vr.rho(red) == pytest.approx(1 / 16)
+    # a centred 40 x 30 square: columns sum to 2 * (20 * 0.5 - sum_k (k + 0.5) / 80) = 15,
+    # rows to 2 * (15 * 0.5 - sum_k (k + 0.5) / 60) = 11.25, over 80 * 60 pixels
+    square = np.zeros_like(red)
+    square[15:45, 20:60, 0] = 200
+    assert vr.rho(square) == pytest.approx(15 * 11.25 / 4800)
+    not_red = square.copy()
+    not_red[..., 1] = 120  # r < 2 g: orange, not the bag
+    assert vr.rho(not_red) == 0.0
+
+
+def test_the_bag_appears_where_the_camera_projection_puts_it():
+    env = ctco.make("visual_reacher", hz=25, seed=0)
+    env.reset(seed=3)
+    physics, model, data = env.physics, env.physics.model.ptr, env.physics.data.ptr
+    bag = model.body("bag").mocapid[0]
+    data.mocap_pos[bag] = (0.52, 0.06, vr.BAG_HALF_SIZE[2])
+    mujoco.mj_forward(model, data)
+    image = env.task.render(physics)
+    camera = model.camera("wrist").id
+    rotation = data.cam_xmat[camera].reshape(3, 3)
+    local = rotation.T @ (data.mocap_pos[bag] + [0, 0, vr.BAG_HALF_SIZE[2]] - data.cam_xpos[camera])
+    focal = 0.5 * vr.IMAGE_HEIGHT / np.tan(np.radians(model.cam_fovy[camera]) / 2)
+    column = vr.IMAGE_WIDTH / 2 + focal * local[0] / -local[2]
+    row = vr.IMAGE_HEIGHT / 2 - focal * local[1] / -local[2]
+    rows, cols = np.nonzero(vr.red_mask(image))
+    assert rows.size > 50
+    assert abs(cols.mean() + 0.5 - column) < 1.5 and abs(rows.mean() + 0.5 - row) < 1.5
+
+
+@pytest.mark.parametrize("hz", [25.0, 100.0])
+def test_the_scripted_visual_servo_reaches_the_reward(hz):
+    env = ctco.make("visual_reacher", hz=hz, seed=0)
+    for episode in range(3):
+        obs, _ = env.reset(seed=episode)
+        servo = vr.VisualServo(env)
+        for _ in range(int(4.0 * hz)):
+            obs, reward, *_ = env.step(servo.decide(obs).actions[0])
+            if reward > 0:
+                break
+        assert reward == pytest.approx(env.dt), f"no reward within 4 s in episode {episode}"
+
+
+def test_random_motion_rarely_reaches_the_reward():
+    env = ctco.make("visual_reacher", hz=25, seed=0, images=False)
+    rng = np.random.default_rng(0)
+    rewarded = 0
+    for episode in range(10):
+        env.reset(seed=100 + episode)
+        total, over = 0.0, False
+        while not over:
+            _, reward, terminated, truncated, _ = env.step(rng.uniform(-0.3, 0.3, 7))
+            total += reward
+            over = terminated or truncated
+        rewarded += total > 0
+    assert rewarded <= 3
+
+
+def test_without_images_the_observation_is_the_joints_and_the_reward_is_the_same():
+    with_images = ctco.make("visual_reacher", hz=50, seed=0)
+    without = ctco.make("visual_reacher", hz=50, seed=0, images=False)
+    a, _ = with_images.reset(seed=5)
+    b, _ = without.reset(seed=5)
+    assert a.shape == (60 * 80 * 3 + 14,) and b.shape == (14,)
+    assert with_images.task.image_shape == (60, 80, 3) and without.task.image_shape is None
+    np.testing.assert_array_equal(a[-14:], b)
+    servo = vr.VisualServo(with_images)
+    for _ in range(150):
+        action = servo.decide(a).actions[0]
+        a, r_a, *_ = with_images.step(action)
+        b, r_b, *_ = without.step(action)
+        assert r_a == r_b
+    np.testing.assert_array_equal(a[-14:], b)
+    assert a[:-14].max() <= 255 and a[:-14].min() >= 0
+
+
+def test_bad_options_name_the_value_and_the_range():
+    with pytest.raises(ValueError, match=r"max_speed must be in \(0, 2.175\] rad/s, got 5"):
+        ctco.make("visual_reacher", max_speed=5)
+    with pytest.raises(ValueError, match="rho_threshold must be in"):
+        ctco.make("visual_reacher", rho_threshold=0.2)
