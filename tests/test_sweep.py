@@ -44,7 +44,15 @@ def test_experiments_list_the_thesis_grids():
         "ctco beta_h=0.005 N_RBF=2",
         "ctco beta_h=0.005 N_RBF=3",
     }
-    assert set(EXPERIMENTS) >= {"table5_2", "table5_3", "fig4_2", "fig5_6"}
+    assert set(EXPERIMENTS) >= {"table5_2", "table5_3", "fig4_2"}
+    reacher = experiment("fig5_6").runs()
+    assert [(r.label, r.hz) for r in reacher[:2]] == [
+        ("ctco beta_h=0.02 N_RBF=2", 25.0),
+        ("sac", 25.0),
+    ]
+    assert len(reacher) == 6 and all(
+        r.seeds == tuple(range(5)) and r.minutes == 100 for r in reacher
+    )
 
 
 def test_bad_overrides_are_named():
@@ -54,8 +62,6 @@ def test_bad_overrides_are_named():
         experiment("fig5_3").runs(tasks=["cartpole"])
     with pytest.raises(ValueError, match="no agent 'ppo'; its agents: ctco, dac, figar, sac"):
         experiment("fig5_3").runs(agents=["ppo"])
-    with pytest.raises(ValueError, match="needs the visual_reacher task"):
-        experiment("fig5_6").runs()
     with pytest.raises(ValueError, match="unknown experiment 'table9'"):
         experiment("table9")
 

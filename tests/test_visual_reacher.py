@@ -171,3 +171,48 @@ def test_bad_options_name_the_value_and_the_range():
         ctco.make("visual_reacher", max_speed=5)
     with pytest.raises(ValueError, match="rho_threshold must be in"):
         ctco.make("visual_reacher", rho_threshold=0.2)
+
+
+TINY_IMAGE_AGENT = {
+    "hidden": (16, 16),
+    "batch_size": 4,
+    "replay_size": 500,
+    "encoder_channels": 4,
+    "encoder_layers": 2,
+    "update_rate": 5.0,
+}
+
+
+def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
+    from ctco.agents import CTCO
+
+    alone = CTCO("visual_reacher", hz=25, seeds=[0], **TINY_IMAGE_AGENT)
+    pair = CTCO("visual_reacher", hz=25, seeds=[0, 1], **TINY_IMAGE_AGENT)
+    results = [agent.learn(16.0, eval_every=None, progress=False) for agent in (alone, pair)]
+    for agent, result in zip((alone, pair), results, strict=True):
+        assert np.all(agent.updates > 40)
+        episodes = np.array([np.sum(result.episodes["seed"] == s) for s in agent.seeds])
+        # every image is stored once: one per decision plus the first of each episode
+        np.testing.assert_array_equal(agent.replay.frames_written, agent.replay.size + episodes)
+        # one uint8 frame and the rest of the row (the original code kept two float64 copies,
+        # 230 kB per row)
+        assert agent.replay.nbytes_per_row < 60 * 80 * 3 + 300
+    # seed 0 sees the same run whether or not another seed trains beside it (to float32
+    # rounding of the batched policy: a few pixels differ by one level)
+    rows = alone.replay.size[0]
+    a, b = (agent.replay.frames[0, :rows].astype(int) for agent in (alone, pair))
+    assert np.abs(a - b).max() <= 1 and np.mean(a != b) < 1e-4
+    np.testing.assert_allclose(
+        pair.replay.data["omega"][0, :rows], alone.replay.data["omega"][0, :rows], atol=1e-4
+    )
+    obs, _ = alone.envs[0].reset(seed=3)
+    decision = alone.predict(obs)
+    assert decision.actions.shape[1] == 7 and np.all(np.abs(decision.actions) <= 0.3 + 1e-9)
+
+
+def test_sac_learns_from_images_end_to_end():
+    from ctco.agents import SAC
+
+    agent = SAC("visual_reacher", hz=25, seed=0, **TINY_IMAGE_AGENT)
+    agent.learn(8.0, eval_every=None, progress=False)
+    assert agent.updates[0] > 20 and agent.replay.frames_written[0] == agent.replay.size[0] + 1

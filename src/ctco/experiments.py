@@ -12,6 +12,7 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 | fig5_4 | point_mass_obstacle at 50 Hz: CTCO beta_h x N_RBF, SAC, FiGAR-SAC |
 | fig5_5 | the runs of fig5_4 whose trajectories the figure shows (FiGAR, CTCO N_RBF 2, 3) |
 | fig4_2 | no runs: the RBF basis and sampled options, drawn by ``ctco report`` |
+| fig5_6 | visual_reacher at 25, 50, 100 Hz: CTCO (beta_h 0.02, N_RBF 2) and SAC, 5 seeds, 100 min |
 """
 
 from __future__ import annotations
@@ -213,6 +214,18 @@ def trajectory_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float)
     return [r for r in obstacle_grid(hz, seeds, minutes) if r.label in wanted]
 
 
+def reacher_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.6: CTCO (beta_h 0.02, N_RBF 2) and SAC on the visual reacher, from images."""
+    runs = []
+    for f in hz:
+        settings = (("beta_h", 0.02), ("n_rbf", 2))
+        runs.append(
+            RunSpec("ctco", "visual_reacher", f, seeds, minutes, settings, ctco_label(0.02, 2))
+        )
+        runs.append(RunSpec("sac", "visual_reacher", f, seeds, minutes, (), "sac"))
+    return runs
+
+
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
     return []
 
@@ -256,9 +269,10 @@ EXPERIMENTS: dict[str, Experiment] = {
     "fig5_6": Experiment(
         "fig5_6",
         "Figure 5.6: learning on the visual reacher",
-        no_runs,
+        reacher_grid,
         frequencies=(25.0, 50.0, 100.0),
-        needs="the visual_reacher task, which comes in a later issue",
+        seeds=5,
+        minutes=100.0,
     ),
 }
 

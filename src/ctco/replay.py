@@ -4,7 +4,14 @@ Every seed has its own buffer (the arrays carry a leading seed axis). Sampling d
 uniformly with replacement, O(batch) per batch whatever the size, from a random stream keyed by
 (the seed's entropy, the update's number): batch ``u`` of a seed is the same however the updates
 are grouped into calls, and a resumed run needs no sampler state.
-Rows are stored as float32 (images, later, as uint8); ``nbytes_per_row`` reports the memory.
+Rows are stored as float32; ``nbytes_per_row`` reports the memory per stored decision.
+
+Images are stored once, as uint8, in a ring of frames beside the rows (``frames=`` names the
+image fields, e.g. ``image`` and ``next_image``): a row holds the frames' numbers, and the image
+a decision starts from is the one the previous decision ended on, so each frame is written once
+(plus one per episode start). The ring holds ``capacity + capacity // 4 + 1`` frames: room for
+every row's two frames unless episodes average fewer than four decisions; a row whose frame was
+overwritten is never sampled (the draw is repeated from the same stream).
 """
 
 from __future__ import annotations
@@ -19,31 +26,68 @@ Fields = Mapping[str, tuple[tuple[int, ...], DTypeLike]]
 
 
 class Replay:
-    """Ring buffers of ``capacity`` rows per seed; ``fields`` maps name -> (shape, dtype)."""
+    """Ring buffers of ``capacity`` rows per seed; ``fields`` maps name -> (shape, dtype);
+    the fields named in ``frames`` (all of one image shape, uint8) go to the frame ring."""
 
-    def __init__(self, fields: Fields, capacity: int, seeds: int) -> None:
+    def __init__(
+        self, fields: Fields, capacity: int, seeds: int, frames: tuple[str, ...] = ()
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be >= 1 row, got {capacity}")
         self.capacity = int(capacity)
         self.seeds = int(seeds)
+        self.frame_fields = tuple(frames)
         self.data = {
             name: np.zeros((self.seeds, self.capacity, *shape), dtype=dtype)
             for name, (shape, dtype) in fields.items()
+            if name not in self.frame_fields
         }
         self.size = np.zeros(self.seeds, dtype=np.int64)
         self.cursor = np.zeros(self.seeds, dtype=np.int64)
+        if self.frame_fields:
+            shapes = {tuple(fields[name][0]) for name in self.frame_fields}
+            if len(shapes) != 1:
+                raise ValueError(f"frame fields {self.frame_fields} must share one image shape")
+            self.frame_capacity = self.capacity + self.capacity // 4 + 1
+            self.frames = np.zeros((self.seeds, self.frame_capacity, *shapes.pop()), np.uint8)
+            for name in self.frame_fields:  # the row keeps the frame's number
+                self.data[name] = np.full((self.seeds, self.capacity), -1, np.int64)
+            self.frames_written = np.zeros(self.seeds, dtype=np.int64)
 
     @property
     def nbytes_per_row(self) -> int:
-        return sum(a[0, 0].nbytes for a in self.data.values())
+        """Bytes per stored decision: the row, and one frame if images are stored."""
+        frame = self.frames[0, 0].nbytes if self.frame_fields else 0
+        return sum(a[0, 0].nbytes for a in self.data.values()) + frame
 
     def add(self, seed: int, row: Mapping[str, Any]) -> None:
         """Stores one row for ``seed``, overwriting the oldest once the buffer is full."""
         i = self.cursor[seed]
         for name, array in self.data.items():
-            array[seed, i] = row[name]
+            array[seed, i] = (
+                self._frame_number(seed, row[name]) if name in self.frame_fields else row[name]
+            )
         self.cursor[seed] = (i + 1) % self.capacity
         self.size[seed] = min(self.size[seed] + 1, self.capacity)
+
+    def _frame_number(self, seed: int, image: Any) -> int:
+        """The number of ``image`` in the frame ring: the newest frame if it is the same image
+        (a decision starts where the previous one ended), else a newly written one."""
+        newest = self.frames_written[seed] - 1
+        slot = self.frames[seed, newest % self.frame_capacity]
+        if newest >= 0 and np.array_equal(slot, image):
+            return int(newest)
+        number = int(self.frames_written[seed])
+        self.frames[seed, number % self.frame_capacity] = image
+        self.frames_written[seed] += 1
+        return number
+
+    def _usable(self, seed: int, index: np.ndarray) -> np.ndarray:
+        """Whether the rows at ``index`` still have all their frames in the ring."""
+        oldest = self.frames_written[seed] - self.frame_capacity
+        return np.all(
+            [self.data[name][seed, index] >= oldest for name in self.frame_fields], axis=0
+        )
 
     def sample(
         self,
@@ -63,17 +107,36 @@ class Replay:
             for i in range(int(counts[s])):
                 rng = np.random.default_rng((entropy[s], int(first_update[s]) + i))
                 index[i, s] = rng.integers(0, self.size[s], batch_size)
+                if self.frame_fields:
+                    index[i, s] = self._redraw_unusable(s, index[i, s], rng)
         seed_index = np.arange(self.seeds)[None, :, None]
-        return {name: array[seed_index, index] for name, array in self.data.items()}
+        batch = {name: array[seed_index, index] for name, array in self.data.items()}
+        for name in self.frame_fields:
+            batch[name] = self.frames[seed_index, batch[name] % self.frame_capacity]
+        return batch
+
+    def _redraw_unusable(
+        self, seed: int, index: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        bad = ~self._usable(seed, index)
+        while bad.any():
+            index[bad] = rng.integers(0, self.size[seed], int(bad.sum()))
+            bad = ~self._usable(seed, index)
+        return index
 
     def state(self) -> dict[str, Any]:
         """Everything needed to restore the buffer exactly (only the filled rows)."""
         filled = int(self.size.max())
-        return {
+        state: dict[str, Any] = {
             "data": {k: v[:, :filled] for k, v in self.data.items()},
             "size": self.size.copy(),
             "cursor": self.cursor.copy(),
         }
+        if self.frame_fields:
+            written = min(int(self.frames_written.max()), self.frame_capacity)
+            state["frames"] = self.frames[:, :written].copy()
+            state["frames_written"] = self.frames_written.copy()
+        return state
 
     def load_state(self, state: Mapping[str, Any]) -> None:
         for name, array in self.data.items():
@@ -81,3 +144,7 @@ class Replay:
             array[:, : rows.shape[1]] = rows
         self.size[:] = state["size"]
         self.cursor[:] = state["cursor"]
+        if self.frame_fields:
+            frames = state["frames"]
+            self.frames[:, : frames.shape[1]] = frames
+            self.frames_written[:] = state["frames_written"]

@@ -22,11 +22,13 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
+import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import serialization
 
+from ctco.agents.networks import ImageObservation
 from ctco.config import make_config
 from ctco.decision import Decision
 from ctco.envs import make
@@ -93,6 +95,8 @@ class Agent(ABC):
                 raise ValueError("every seed of a population must run the same task at one rate")
         self.dt = first.dt
         self.obs_dim = int(first.observation_space.shape[0])
+        self.image_shape: tuple[int, ...] | None = getattr(first.task, "image_shape", None)
+        """(H, W, 3) when the observation starts with an image (its pixels, row by row)."""
         self.action_low = np.asarray(first.action_space.low, dtype=np.float64)
         self.action_high = np.asarray(first.action_space.high, dtype=np.float64)
 
@@ -242,8 +246,9 @@ class OffPolicyAgent(Agent):
         keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
         init_keys, self._act_keys = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
         self.state = jax.vmap(self.init_state)(init_keys)
-        self.replay = Replay(self.fields(), cfg.replay_size, self.population)
-        self.learner = PopulationLearner(self.update_step)
+        frames = ("image", "next_image") if self.image_shape else ()
+        self.replay = Replay(self.fields(), cfg.replay_size, self.population, frames=frames)
+        self.learner = PopulationLearner(self._update_from_replay)
         self.decisions = np.zeros(self.population, dtype=np.int64)
         self.updates = np.zeros(self.population, dtype=np.int64)
         self.learning_since = np.full(self.population, np.nan)
@@ -282,6 +287,46 @@ class OffPolicyAgent(Agent):
     def replay_row(
         self, observation: np.ndarray, decision: Decision, segment: Segment
     ) -> dict[str, Any]: ...
+
+    # ------------------------------------------------------------------ observations with images
+    def observation_fields(self, prefix: str = "") -> Fields:
+        """Replay fields of an observation: ``obs`` (float32), or with an image ``image``
+        (uint8, stored once in the replay's frame ring) and ``obs`` (the rest, float32)."""
+        if self.image_shape is None:
+            return {f"{prefix}obs": ((self.obs_dim,), np.float32)}
+        rest = self.obs_dim - int(np.prod(self.image_shape))
+        return {
+            f"{prefix}image": (self.image_shape, np.uint8),
+            f"{prefix}obs": ((rest,), np.float32),
+        }
+
+    def observation_values(self, observation: np.ndarray, prefix: str = "") -> dict[str, Any]:
+        """An observation as the replay stores it (see `observation_fields`)."""
+        if self.image_shape is None:
+            return {f"{prefix}obs": observation}
+        pixels = int(np.prod(self.image_shape))
+        image = np.asarray(observation[:pixels]).reshape(self.image_shape).astype(np.uint8)
+        return {f"{prefix}image": image, f"{prefix}obs": observation[pixels:]}
+
+    def encoded(self, network: nn.Module) -> nn.Module:
+        """``network`` on the observation, behind an image encoder when there is an image."""
+        if self.image_shape is None:
+            return network
+        channels = getattr(self.config, "encoder_channels", 32)
+        layers = getattr(self.config, "encoder_layers", 4)
+        return ImageObservation(network, self.image_shape, channels, layers)
+
+    def _update_from_replay(
+        self, state: Any, batch: dict[str, jax.Array]
+    ) -> tuple[Any, dict[str, jax.Array]]:
+        """`update_step` on a replay batch, with images put back in front of the observations."""
+        if self.image_shape is not None:
+            batch = dict(batch)
+            for prefix in ("", "next_"):
+                image = batch.pop(f"{prefix}image")
+                pixels = image.reshape(image.shape[0], -1).astype(jnp.float32)
+                batch[f"{prefix}obs"] = jnp.concatenate([pixels, batch[f"{prefix}obs"]], -1)
+        return self.update_step(state, batch)
 
     # -------------------------------------------------------------------------- loop interface
     def _act_one(

@@ -116,8 +116,8 @@ class CTCO(SoftActorCritic):
     temperature_names = ("omega", "d")
 
     def build_networks(self) -> None:
-        self.actor_net = GaussianHeads(self.config.hidden, self.omega_dim + 1)
-        self.critic_net = TwinQ(self.config.hidden)
+        self.actor_net = self.encoded(GaussianHeads(self.config.hidden, self.omega_dim + 1))
+        self.critic_net = self.encoded(TwinQ(self.config.hidden))
 
     @property
     def action_dim(self) -> int:

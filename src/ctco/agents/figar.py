@@ -88,8 +88,10 @@ class FiGAR(SoftActorCritic):
 
     def build_networks(self) -> None:
         cfg = self.config
-        self.actor_net = GaussianCategoricalHeads(cfg.hidden, self.action_dim, cfg.max_repeats)
-        self.critic_net = TwinQ(cfg.hidden, outputs=cfg.max_repeats)
+        self.actor_net = self.encoded(
+            GaussianCategoricalHeads(cfg.hidden, self.action_dim, cfg.max_repeats)
+        )
+        self.critic_net = self.encoded(TwinQ(cfg.hidden, outputs=cfg.max_repeats))
 
     def init_networks(self, key: jax.Array) -> tuple[Any, Any]:
         k_actor, k_critic = jax.random.split(key)

@@ -13,7 +13,9 @@ Both are written with softplus so that they stay finite far into the tails.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import flax.linen as nn
 import jax
@@ -67,6 +69,29 @@ class ImageEncoder(nn.Module):
             x = nn.Conv(self.channels, (3, 3), strides=2 if i == 0 else 1, padding="VALID")(x)
             x = nn.relu(x) if i < self.layers - 1 else x
         return spatial_softmax(x)
+
+
+class ImageObservation(nn.Module):
+    """Runs ``network`` on ``[ImageEncoder(image), rest]`` for observations whose first
+    ``prod(image_shape)`` entries are an image's pixel values (0-255, row by row).
+
+    Every network that sees images has its own encoder (the actor's, each critic pair's and so
+    the target's): no loss reaches into another network's features, which keeps each update
+    the plain SAC one (the choice of the thesis' original code, and of SAC from pixels without
+    auxiliary losses)."""
+
+    network: nn.Module
+    image_shape: tuple[int, ...]
+    channels: int = 32
+    layers: int = 4
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, *args: jax.Array) -> Any:
+        pixels = math.prod(self.image_shape)
+        image = obs[..., :pixels].reshape(*obs.shape[:-1], *self.image_shape)
+        keypoints = ImageEncoder(self.channels, self.layers)(image)
+        features = jnp.concatenate([keypoints, obs[..., pixels:]], axis=-1)
+        return self.network(features, *args)
 
 
 class GaussianHeads(nn.Module):

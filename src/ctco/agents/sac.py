@@ -46,8 +46,8 @@ class SAC(SoftActorCritic):
         return jnp.asarray(self.action_low, jnp.float32), jnp.asarray(self.action_high, jnp.float32)
 
     def build_networks(self) -> None:
-        self.actor_net = GaussianHeads(self.config.hidden, self.action_dim)
-        self.critic_net = TwinQ(self.config.hidden)
+        self.actor_net = self.encoded(GaussianHeads(self.config.hidden, self.action_dim))
+        self.critic_net = self.encoded(TwinQ(self.config.hidden))
 
     def init_networks(self, key: jax.Array) -> tuple[Any, Any]:
         k_actor, k_critic = jax.random.split(key)

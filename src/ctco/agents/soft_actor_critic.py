@@ -71,6 +71,12 @@ class SoftActorCriticConfig:
     tau: float = field(0.005, fraction, "a number in (0, 1]", "Polyak rate of the targets")
     update_rate: float = field(50.0, positive, "a number > 0", "updates per task second")
     warmup_seconds: float = field(0.0, non_negative, "a number >= 0", "random decisions first")
+    encoder_channels: int = field(
+        32, positive_int, "an integer >= 1", "image encoder: channels per convolution"
+    )
+    encoder_layers: int = field(
+        4, positive_int, "an integer >= 1", "image encoder: 3x3 convolutions (tasks with images)"
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -135,12 +141,12 @@ class SoftActorCritic(OffPolicyAgent):
 
     def fields(self) -> Fields:
         return {
-            "obs": ((self.obs_dim,), np.float32),
+            **self.observation_fields(),
             **self.decision_fields(),
             "reward": ((), np.float32),
             "steps": ((), np.int32),
             "terminal": ((), np.float32),
-            "next_obs": ((self.obs_dim,), np.float32),
+            **self.observation_fields("next_"),
         }
 
     def replay_row(
@@ -148,12 +154,12 @@ class SoftActorCritic(OffPolicyAgent):
     ) -> dict[str, Any]:
         """One row per decision: ``(s, x, R, k_exec, terminal, s')``; truncation is not terminal."""
         return {
-            "obs": observation,
+            **self.observation_values(observation),
             **self.decision_row(decision),
             "reward": segment.reward,
             "steps": segment.steps,
             "terminal": float(segment.terminated),
-            "next_obs": segment.observation,
+            **self.observation_values(segment.observation, "next_"),
         }
 
     @property
