@@ -210,6 +210,15 @@ def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
     assert decision.actions.shape[1] == 7 and np.all(np.abs(decision.actions) <= 0.3 + 1e-9)
 
 
+def test_dac_refuses_images_with_a_clear_message():
+    from ctco.agents import DAC
+
+    with pytest.raises(
+        ValueError, match=r"dac does not learn from images .* use ctco, sac or figar"
+    ):
+        DAC("visual_reacher", hz=25, seed=0)
+
+
 def test_sac_learns_from_images_end_to_end():
     from ctco.agents import SAC
 

@@ -152,6 +152,11 @@ class DAC(Agent):
 
     def __init__(self, env: EnvLike, seed: int = 0, **kwargs: Any) -> None:
         super().__init__(env, seed, **kwargs)
+        if self.image_shape is not None:
+            raise ValueError(
+                f"dac does not learn from images ({self.envs[0].name} observes a "
+                f"{'x'.join(map(str, self.image_shape))} image); use ctco, sac or figar"
+            )
         cfg = self.config
         S = self.population
         self.action_dim = int(self.action_low.size)

@@ -308,7 +308,8 @@ class VisualReacher(base.Task):
         return float(self.rho(physics) >= self.options.rho_threshold)
 
     def rho(self, physics: Physics) -> float:
-        """rho of the current wrist image (rendered if images are off)."""
+        """rho of the current wrist image (rendered once per state, whether or not the
+        observation holds it)."""
         return rho(self.current_image(physics), self._weights)
 
     def close(self) -> None:
@@ -358,5 +359,6 @@ class VisualServo:
         from ctco.decision import Decision
 
         image = self.env.task.current_image(self.env.physics)
-        action = np.clip(self.joint_velocities(image), -0.3, 0.3)
+        limit = self.env.task.options.max_speed
+        action = np.clip(self.joint_velocities(image), -limit, limit)
         return Decision(action[None, :], self.env.dt, action)
