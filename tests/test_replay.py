@@ -66,6 +66,10 @@ def test_the_state_restores_rows_and_frames_exactly():
     b = copy.sample([3, 4], np.array([5, 6]), np.array([2, 2]), 8)
     for name in a:
         np.testing.assert_array_equal(a[name], b[name])
+    # both rings have wrapped: the restored rows still carry their own images
+    assert replay.size[0] == 10 and replay.frames_written[0] == 15 > copy.frame_capacity
+    np.testing.assert_array_equal(b["image"][..., 0, 0, 0], b["obs"][..., 0])
+    np.testing.assert_array_equal(b["next_image"][..., 0, 0, 0], b["obs"][..., 0] + 1)
 
 
 def test_sampling_is_keyed_by_the_update_number_not_by_the_grouping():

@@ -69,22 +69,29 @@ def test_joint_limits_speed_limits_and_the_safety_box_hold_whatever_is_commanded
     joint_low, joint_high = np.array(vr.JOINT_LIMITS).T
     data = env.physics.data.ptr
     tcp = env.physics.model.ptr.site("tcp").id
-    worst_box, worst_speed, tracking = 0.0, np.zeros(7), []
+    worst = {"box": 0.0, "speed": np.zeros(7)}
+    step_physics = env.physics.step
+
+    def step_and_check(n_sub_steps=1):  # checked at every physics step, not only per base step
+        for _ in range(n_sub_steps):
+            step_physics(1)
+            p, q = data.site_xpos[tcp], data.qpos[:7]
+            worst["box"] = max(worst["box"], np.max(low - p), np.max(p - high))
+            worst["speed"] = np.maximum(worst["speed"], np.abs(data.qvel[:7]))
+            assert np.all(q >= joint_low - 1e-3) and np.all(q <= joint_high + 1e-3)
+
+    env.physics.step = step_and_check
+    tracking = []
     for command in adversarial_commands(env, np.random.default_rng(0), steps=int(2 * hz)):
         _, _, terminated, truncated, _ = env.step(command)
-        p = data.site_xpos[tcp]
-        worst_box = max(worst_box, np.max(low - p), np.max(p - high))
-        worst_speed = np.maximum(worst_speed, np.abs(data.qvel[:7]))
         tracking.append(np.max(np.abs(data.qvel[:7] - data.ctrl[:7])))
-        assert np.all(data.qpos[:7] >= joint_low - 1e-3) and np.all(
-            data.qpos[:7] <= joint_high + 1e-3
-        )
         if terminated or truncated:
             env.reset()
-    assert worst_box <= 0.0, f"the TCP left the safety box by {1e3 * worst_box:.1f} mm"
-    # the Panda's own speed limits hold by far, and the actuators track the guarded command
-    assert np.all(worst_speed < 0.5 * np.array(vr.VELOCITY_LIMITS))
-    assert np.median(tracking) < 0.01
+    assert worst["box"] <= 0.0, f"the TCP left the safety box by {1e3 * worst['box']:.1f} mm"
+    # the actuators track the guarded command, which never asks for more than 0.3 rad/s; at
+    # a step change of the command a joint overshoots for a few milliseconds (up to 0.55 rad/s
+    # measured, at the physics step), far under the Panda's own limits of 2.175 and 2.61 rad/s
+    assert np.all(worst["speed"] < 0.3 * 2) and np.median(tracking) < 0.01
 
 
 def test_rho_matches_its_formula_on_synthetic_images():

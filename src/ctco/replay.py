@@ -134,7 +134,7 @@ class Replay:
         }
         if self.frame_fields:
             written = min(int(self.frames_written.max()), self.frame_capacity)
-            state["frames"] = self.frames[:, :written].copy()
+            state["frames"] = self.frames[:, :written]
             state["frames_written"] = self.frames_written.copy()
         return state
 

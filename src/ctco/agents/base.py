@@ -247,7 +247,8 @@ class OffPolicyAgent(Agent):
         init_keys, self._act_keys = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
         self.state = jax.vmap(self.init_state)(init_keys)
         frames = ("image", "next_image") if self.image_shape else ()
-        self.replay = Replay(self.fields(), cfg.replay_size, self.population, frames=frames)
+        capacity = cfg.image_replay_size if self.image_shape else cfg.replay_size
+        self.replay = Replay(self.fields(), capacity, self.population, frames=frames)
         self.learner = PopulationLearner(self._update_from_replay)
         self.decisions = np.zeros(self.population, dtype=np.int64)
         self.updates = np.zeros(self.population, dtype=np.int64)
@@ -305,7 +306,7 @@ class OffPolicyAgent(Agent):
         if self.image_shape is None:
             return {f"{prefix}obs": observation}
         pixels = int(np.prod(self.image_shape))
-        image = np.asarray(observation[:pixels]).reshape(self.image_shape).astype(np.uint8)
+        image = np.rint(observation[:pixels]).reshape(self.image_shape).astype(np.uint8)
         return {f"{prefix}image": image, f"{prefix}obs": observation[pixels:]}
 
     def encoded(self, network: nn.Module) -> nn.Module:

@@ -68,6 +68,12 @@ class SoftActorCriticConfig:
     )
     batch_size: int = field(256, positive_int, "an integer >= 1", "rows per gradient update")
     replay_size: int = field(1_000_000, positive_int, "an integer >= 1", "decisions kept")
+    image_replay_size: int = field(
+        100_000,
+        positive_int,
+        "an integer >= 1",
+        "decisions kept when observations hold images (14.6 kB each at 80x60)",
+    )
     tau: float = field(0.005, fraction, "a number in (0, 1]", "Polyak rate of the targets")
     update_rate: float = field(50.0, positive, "a number > 0", "updates per task second")
     warmup_seconds: float = field(0.0, non_negative, "a number >= 0", "random decisions first")

@@ -214,8 +214,10 @@ class Guard:
         q = data.qpos[:7]
         v = np.array(command, dtype=np.float64)
         reach = v * self.dt
-        v[(q + reach < self.joint_low + 0.01) & (v < 0)] = 0.0
-        v[(q + reach > self.joint_high - 0.01) & (v > 0)] = 0.0
+        locked = ((q + reach < self.joint_low + 0.01) & (v < 0)) | (
+            (q + reach > self.joint_high - 0.01) & (v > 0)
+        )
+        v[locked] = 0.0
         jac = self.jacobian(data)
         p = data.site_xpos[self.tcp]
         cartesian = jac @ v
@@ -225,8 +227,11 @@ class Guard:
         # keep only what moves the TCP to the face's limit within dt
         out[below] = cartesian[below] - (self.low[below] - p[below]) / self.dt
         out[above] = cartesian[above] - (self.high[above] - p[above]) / self.dt
-        if out.any():
-            v = v - np.linalg.pinv(jac) @ out
+        if out.any():  # corrected by the joints that are free to move
+            free = jac.copy()
+            free[:, locked] = 0.0
+            v = v - np.linalg.pinv(free) @ out
+            v[locked] = 0.0
         return v / max(1.0, float(np.max(np.abs(v))) / self.max_speed)
 
 
@@ -245,7 +250,7 @@ class VisualReacher(base.Task):
         self.control_dt: float | None = None
         """The base step (s) the guard predicts over; `ControlTask` sets it."""
         self.image = np.zeros((IMAGE_HEIGHT, IMAGE_WIDTH, 3), np.uint8)
-        self._image_time = -1.0
+        self._image_state: bytes = b""
 
     # -------------------------------------------------------------------------- episode
     def initialize_episode(self, physics: Physics) -> None:
@@ -254,7 +259,7 @@ class VisualReacher(base.Task):
         physics.data.ctrl[:] = 0.0
         bag = physics.model.body("bag").mocapid[0]
         physics.data.mocap_pos[bag, :2] = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
-        self._image_time = -1.0
+        self._image_state = b""
         super().initialize_episode(physics)
 
     def action_spec(self, physics: Physics) -> Any:
@@ -291,9 +296,13 @@ class VisualReacher(base.Task):
         return self._renderer.render()
 
     def current_image(self, physics: Physics) -> np.ndarray:
-        if physics.data.time != self._image_time:
+        """The wrist image of the current state, rendered once per state (the observation and
+        the reward of a step share it; a restored state renders anew)."""
+        data = physics.data
+        state = data.qpos.tobytes() + data.mocap_pos.tobytes() + np.float64(data.time).tobytes()
+        if state != self._image_state:
             self.image = self.render(physics)
-            self._image_time = float(physics.data.time)
+            self._image_state = state
         return self.image
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict[str, np.ndarray]:
