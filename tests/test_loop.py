@@ -183,7 +183,7 @@ def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(t
     def record(event):
         events.append(event)
 
-    whole = short_run(tmp_path / "whole", seconds=40.0, callback=record)
+    whole = short_run(tmp_path / "whole", seconds=20.0, callback=record)
     decided = [e["row"] for e in events if e["kind"] == "decision"]
     assert len(decided) == sum(whole.episodes["decisions"])
     times = np.array([row["task_seconds"] for row in decided])
@@ -193,8 +193,8 @@ def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(t
     def stop_after_five_task_seconds(event):
         return not (event["kind"] == "decision" and event["row"]["task_seconds"] > 5.0)
 
-    stopped = short_run(tmp_path / "stopped", seconds=40.0, callback=stop_after_five_task_seconds)
+    stopped = short_run(tmp_path / "stopped", seconds=20.0, callback=stop_after_five_task_seconds)
     assert not stopped.summary["completed"] and len(stopped.episodes.get("episode", [])) == 0
-    resumed = short_run(tmp_path / "stopped", seconds=40.0, resume=True)
+    resumed = short_run(tmp_path / "stopped", seconds=20.0, resume=True)
     for column in COMPARED:
         np.testing.assert_array_equal(resumed.episodes[column], whole.episodes[column])

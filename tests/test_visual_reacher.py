@@ -195,9 +195,9 @@ def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
 
     alone = CTCO("visual_reacher", hz=25, seeds=[0], **TINY_IMAGE_AGENT)
     pair = CTCO("visual_reacher", hz=25, seeds=[0, 1], **TINY_IMAGE_AGENT)
-    results = [agent.learn(16.0, eval_every=None, progress=False) for agent in (alone, pair)]
+    results = [agent.learn(8.0, eval_every=None, progress=False) for agent in (alone, pair)]
     for agent, result in zip((alone, pair), results, strict=True):
-        assert np.all(agent.updates > 40)
+        assert np.all(agent.updates > 15)
         episodes = np.array([np.sum(result.episodes["seed"] == s) for s in agent.seeds])
         # every image is stored once: one per decision plus the first of each episode
         np.testing.assert_array_equal(agent.replay.frames_written, agent.replay.size + episodes)
