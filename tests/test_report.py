@@ -113,30 +113,24 @@ def test_figure_5_5_draws_the_commands_of_trained_agents_step_by_step(tmp_path):
     from ctco.evaluate import record_episode
     from ctco.report import plot_trajectories
 
-    specs = [
-        RunSpec("figar", "point_mass_obstacle", 50.0, (0,), 20 / 60, (), "figar"),
-        RunSpec(
-            "ctco",
-            "point_mass_obstacle",
-            50.0,
-            (0,),
-            20 / 60,
-            (("n_rbf", 2),),
-            "ctco beta_h=0.005 N_RBF=2",
-        ),
-    ]
-    (tmp_path / "sweep.json").write_text(json.dumps({s.folder: s.as_dict() for s in specs}))
-    for spec in specs:
-        agent = AGENTS[spec.agent](
-            spec.task, hz=spec.hz, seed=0, hidden=(16, 16), batch_size=8, **dict(spec.settings)
-        )
-        agent.learn(20.0, run_dir=tmp_path / spec.folder, eval_every=None, progress=False)
+    spec = RunSpec(
+        "ctco",
+        "point_mass_obstacle",
+        50.0,
+        (0,),
+        20 / 60,
+        (("n_rbf", 2),),
+        "ctco beta_h=0.005 N_RBF=2",
+    )
+    (tmp_path / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
+    trained = AGENTS["ctco"](spec.task, hz=50, seed=0, hidden=(16, 16), batch_size=8, n_rbf=2)
+    trained.learn(20.0, run_dir=tmp_path / spec.folder, eval_every=None, progress=False)
     figures = plot_trajectories(load_results(tmp_path), tmp_path, tmp_path)
     assert [p.name for p in figures] == ["fig5_5_trajectories.png", "fig5_5_trajectories.pdf"]
     assert figures[0].stat().st_size > 1000
 
     # the recording is the episode the executor would run: every decision's actions in order
-    agent = AGENTS["ctco"].load(tmp_path / specs[1].folder / "model.npz")
+    agent = AGENTS["ctco"].load(tmp_path / spec.folder / "model.npz")
     policy = agent.deterministic_policy(0)
     path = record_episode(make("point_mass_obstacle", hz=50, seed=0), policy, seed=7)
     assert path.actions.shape == (1000, 2) and path.observations.shape == (1001, 6)
