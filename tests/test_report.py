@@ -9,6 +9,7 @@ import pytest
 
 from ctco.experiments import RunSpec
 from ctco.report import (
+    cost_tables,
     intervals_overlap,
     iqm_tables,
     load_results,
@@ -44,6 +45,9 @@ def fake_sweep(root, finals, minutes=1.0):
                     episode=episode,
                     task_seconds=t,
                     discounted_return=final if t == 60.0 * minutes else 9.0,
+                    decisions_per_second=2.0 if t == 60.0 * minutes else 50.0,
+                    duration_mean=0.5 if t == 60.0 * minutes else 0.02,
+                    wall_seconds=t / 2,  # the population runs at twice real time
                 )
                 writer.writerow(row)
     return spec
@@ -140,3 +144,10 @@ def test_figure_5_5_draws_the_commands_of_trained_agents_step_by_step(tmp_path):
     first = policy.decide(obs)
     np.testing.assert_array_equal(path.actions[: first.steps], first.actions)
     np.testing.assert_array_equal(path.observations[0], obs)
+
+
+def test_the_cost_table_gives_wall_per_task_minute_and_late_decision_rates(tmp_path):
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8], minutes=1.0)
+    (table,) = cost_tables(load_results(tmp_path))
+    # 30 s of wall for the 1-minute run; the last episode (the final 10%) decides twice a second
+    assert "| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 1 | 30.0 | 2.00 | 0.500 |" in table

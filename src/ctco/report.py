@@ -152,6 +152,32 @@ def comparison_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
+def cost_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task: what each run cost and how often it decided. Wall seconds per task-minute are
+    the population's (all its seeds at once, as the sweep ran it); decisions per task second
+    and the mean chosen duration are over the episodes of the final 10% of the budget."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        lines = [
+            f"### {task}: wall time and decisions",
+            "",
+            "| configuration | F | seeds | task-minutes | wall s per task-minute "
+            "| decisions per task second | mean duration (s) |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in (r for r in results if r.spec.task == task):
+            e = r.episodes
+            late = e["task_seconds"] >= 0.9 * 60.0 * r.minutes
+            lines.append(
+                f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
+                f"| {r.minutes:.0f} | {e['wall_seconds'].max() / r.minutes:.1f} "
+                f"| {e['decisions_per_second'][late].mean():.2f} "
+                f"| {e['duration_mean'][late].mean():.3f} |"
+            )
+        tables.append("\n".join(lines))
+    return tables
+
+
 IQM_MIN_SEEDS = 5
 """Interval estimates with rliable only where a run has at least this many seeds."""
 
@@ -363,6 +389,7 @@ def write_report(root: str | pathlib.Path) -> pathlib.Path:
     figures += plot_trajectories(results, root, root)
     parts = [f"# Report of {root.name}", _method_note(results)]
     parts += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
+    parts += cost_tables(results)
     parts += [f"![{p.stem}]({p.name})" for p in figures if p.suffix == ".png"]
     path = root / "report.md"
     path.write_text("\n\n".join(parts) + "\n")
