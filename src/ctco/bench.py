@@ -200,12 +200,20 @@ def library_updates_per_second(library: str, updates: int) -> float:
 
 
 # ------------------------------------------------------------------------- wall per task-min
-def ctco_wall_per_task_minute(agent: str, hz: float, measure_seconds: float) -> float:
+def ctco_wall_per_task_minute(
+    agent: str,
+    hz: float,
+    measure_seconds: float,
+    task: str = WALL_TASK,
+    settings: dict[str, Any] | None = None,
+) -> float:
     """Wall seconds per task-minute of ``ctco train``, measured from the first decision after
-    learning has started until ``measure_seconds`` of task time later."""
+    learning has started until ``measure_seconds`` of task time later (``settings``: the
+    agent's, by default the comparison's batch and network sizes)."""
     from ctco.agents import AGENTS
 
-    model: Any = AGENTS[agent](WALL_TASK, hz=hz, seed=0, batch_size=BATCH, hidden=HIDDEN)
+    chosen = {"batch_size": BATCH, "hidden": HIDDEN} if settings is None else settings
+    model: Any = AGENTS[agent](task, hz=hz, seed=0, **chosen)
     marks: list[tuple[float, float]] = []
 
     def stop_when_measured(event: dict[str, Any]) -> bool:

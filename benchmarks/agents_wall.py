@@ -1,0 +1,59 @@
+"""Wall time per task-minute of every agent at 50 and 500 Hz, one seed, default settings.
+
+    python benchmarks/agents_wall.py             # point_mass, 30 task seconds of learning each
+    python benchmarks/agents_wall.py --write     # docs/results.md
+
+Measured from the first decision after learning has started (DAC: after its first rollout)
+until ``--seconds`` of task time later, one agent after the other in this process, with
+single-threaded XLA: the cost of one seed on one core, the setting of the sweeps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+)
+
+from _docs import replace_block
+
+from ctco.bench import ctco_wall_per_task_minute
+from ctco.jax_cache import enable_compilation_cache
+
+AGENTS = ("ctco", "sac", "figar", "dac")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="point_mass")
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    enable_compilation_cache()
+    lines = [
+        f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
+        f"({platform.machine()}), one seed, default settings, single-threaded XLA, over "
+        f"{args.seconds:g} task seconds once learning runs. `python benchmarks/agents_wall.py`.",
+        "",
+        "| agent | wall s per task-minute, 50 Hz | 500 Hz | 500 Hz / 50 Hz |",
+        "|---|---:|---:|---:|",
+    ]
+    for agent in AGENTS:
+        low, high = (
+            ctco_wall_per_task_minute(agent, hz, args.seconds, args.task, settings={})
+            for hz in (50.0, 500.0)
+        )
+        lines.append(f"| {agent} | {low:.1f} | {high:.1f} | {high / low:.2f}x |")
+        print(lines[-1], flush=True)
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        print(f"wrote {replace_block('results.md', 'agents-wall', table)}")
+
+
+if __name__ == "__main__":
+    main()
