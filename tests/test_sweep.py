@@ -144,3 +144,23 @@ def test_the_ray_backend_gives_the_same_run_folders(tmp_path, monkeypatch):
         )
         for column in COMPARED:
             np.testing.assert_array_equal(remote[column], local[column], err_msg=column)
+
+
+def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp_path, capsys):
+    from ctco.cli import main
+
+    out = str(tmp_path / "reacher")
+    args = ["sweep", "fig5_6", "--dry-run", "--hz", "25", "--seeds", "0", "--out", out]
+    assert main([*args, "--set", "encoder_channels=8", "--set", "batch_size=64"]) == 0
+    listing = capsys.readouterr().out
+    assert "ctco_visual_reacher_25hz_beta_h0.02_n_rbf2_encoder_channels8_batch_size64 " in listing
+    assert "sac_visual_reacher_25hz_encoder_channels8_batch_size64 " in listing
+    # a setting of the experiment's own grid is replaced, not repeated
+    assert main([*args, "--agents", "ctco", "--set", "n_rbf=3"]) == 0
+    assert "ctco_visual_reacher_25hz_beta_h0.02_n_rbf3 " in capsys.readouterr().out
+    for bad, message in (
+        ("encoder_channels=0", "encoder_channels must be an integer >= 1, got 0"),
+        ("beta_h=0.01", "SACConfig has no setting 'beta_h'"),
+    ):
+        assert main([*args, "--set", bad]) == 2
+        assert message in capsys.readouterr().err

@@ -11,9 +11,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from ctco.agents import AGENTS, RandomOptions
-from ctco.config import describe, parse_settings
+from ctco.config import describe, make_config, parse_settings
 from ctco.envs import TASKS, make, task_names
 from ctco.evaluate import mean_and_interval, run_episode
+from ctco.experiments import RunSpec
 
 
 def _positive_float(text: str) -> float:
@@ -210,6 +211,24 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
+    """Every run with the ``key=value`` settings added (they join its folder's name); each is
+    checked against the run's agent first."""
+    import dataclasses
+
+    extra = tuple(
+        (key.strip(), value.strip()) for key, _, value in (p.partition("=") for p in pairs)
+    )
+    out = []
+    for run in runs:
+        cls = AGENTS[run.agent].config_class
+        mine = dict(run.settings)
+        make_config(cls, {**mine, **parse_settings(cls, list(pairs))})  # names a bad one
+        settings = tuple((k, v) for k, v in run.settings if k not in dict(extra)) + extra
+        out.append(dataclasses.replace(run, settings=settings))
+    return out
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
     from ctco.experiments import experiment
@@ -219,6 +238,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs = spec.runs(
         seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks, agents=args.agents
     )
+    runs = with_settings(runs, args.set or [])
     out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
@@ -321,6 +341,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
     p.add_argument("--tasks", nargs="+", help="a subset of the tasks")
     p.add_argument("--agents", nargs="+", help="a subset of the agents (ctco, sac, figar, dac)")
+    p.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="a setting for every run (repeatable)"
+    )
     p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")
