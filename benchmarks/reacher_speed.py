@@ -4,9 +4,10 @@
     python benchmarks/reacher_speed.py --write    # docs/tasks.md
 
 At 25, 50 and 100 Hz: base steps per second and wall seconds per 8-second episode under random
-commands, with the wrist image in the observation and without it (``images=False``: the reward
-still renders the image); and the scripted visual servo's success (first reward within the
-episode) against random motion's, over ``--episodes`` episodes. Single-threaded, one process.
+commands, with the wrist image in the observation and without it (``images=False``: nothing is
+rendered, the reward comes from the bag's projected outline); and the scripted visual servo's
+success (first reward within the episode) against random motion's, over ``--episodes``
+episodes. Single-threaded, one process.
 """
 
 from __future__ import annotations

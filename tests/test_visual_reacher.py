@@ -155,7 +155,7 @@ def test_random_motion_rarely_reaches_the_reward():
     assert rewarded <= 3
 
 
-def test_without_images_the_observation_is_the_joints_and_the_reward_is_the_same():
+def test_without_images_nothing_is_rendered_and_the_projected_rho_matches_the_rendered():
     with_images = ctco.make("visual_reacher", hz=50, seed=0)
     without = ctco.make("visual_reacher", hz=50, seed=0, images=False)
     a, _ = with_images.reset(seed=5)
@@ -164,13 +164,32 @@ def test_without_images_the_observation_is_the_joints_and_the_reward_is_the_same
     assert with_images.task.image_shape == (60, 80, 3) and without.task.image_shape is None
     np.testing.assert_array_equal(a[-14:], b)
     servo = vr.VisualServo(with_images)
-    for _ in range(150):
+    gaps, same_reward = [], 0
+    for _ in range(200):  # the servo approaches the bag: rho sweeps through the threshold
         action = servo.decide(a).actions[0]
         a, r_a, *_ = with_images.step(action)
         b, r_b, *_ = without.step(action)
-        assert r_a == r_b
+        gaps.append(
+            abs(
+                without.task.projected_rho(without.physics)
+                - with_images.task.rho(with_images.physics)
+            )
+        )
+        same_reward += r_a == r_b
+    assert without.task._renderer is None  # no OpenGL needed
     np.testing.assert_array_equal(a[-14:], b)
     assert a[:-14].max() <= 255 and a[:-14].min() >= 0
+    assert max(gaps) < 1e-3 and same_reward >= 198
+    assert with_images.task.rho(with_images.physics) > vr.RHO_THRESHOLD  # it got there
+
+
+def test_the_convex_hull_and_the_polygon_test():
+    square = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [1, 1], [1, 0.5]], float)
+    hull = vr.convex_hull(square)
+    assert sorted(map(tuple, hull)) == [(0, 0), (0, 2), (2, 0), (2, 2)]
+    x, y = np.array([1.0, 3.0, 1.9, -0.1]), np.array([1.0, 1.0, 0.1, 1.0])
+    np.testing.assert_array_equal(vr.inside_polygon(hull, x, y), [True, False, True, False])
+    np.testing.assert_array_equal(vr.inside_polygon(hull[::-1], x, y), [True, False, True, False])
 
 
 def test_bad_options_name_the_value_and_the_range():

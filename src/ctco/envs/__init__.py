@@ -108,7 +108,8 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=_reacher.EPISODE_SECONDS,
         build=_reacher.visual_reacher,
         options={
-            "images": "put the wrist image in the observation (default True)",
+            "images": "render the wrist image into the observation (default True; False: "
+            "no rendering, the reward from the bag's projected outline)",
             "max_speed": "joint speed limit of the action, rad/s (default 0.3)",
             "rho_threshold": "rho at which the reward is 1 (default 0.0125)",
             "fovy": "wrist camera's vertical field of view, degrees (default 58)",

@@ -22,8 +22,11 @@ Panda torque limits) and gravity compensation, like the real arm in its joint-ve
   image ends). ``images=False`` drops the image (a fast mode for tests).
 - Reward rate: 1 while ``rho(s) >= threshold`` (0.0125, thesis), else 0, where
   ``rho = sum over red pixels of (1/2 - |x|)(1/2 - |y|) / (W H)`` with ``x, y`` the pixel
-  centre in [-1/2, 1/2] (thesis 5.1.3): an all-red image gives 1/16. The reward always comes
-  from the rendered image; ``images=False`` only leaves it out of the observation.
+  centre in [-1/2, 1/2] (thesis 5.1.3): an all-red image gives 1/16. ``images=False`` (a fast
+  mode that needs no OpenGL) renders nothing: the image leaves the observation and rho is
+  computed from the bag's outline projected through the camera (the pixels whose centres lie in
+  the convex hull of its eight projected corners: the arm is never drawn, so nothing occludes
+  it); it is within 0.001 of the rendered rho (tested).
 - Episodes last 8 s and start from a fixed joint pose.
 """
 
@@ -185,6 +188,31 @@ def rho_weights(height: int = IMAGE_HEIGHT, width: int = IMAGE_WIDTH) -> np.ndar
     return np.outer(0.5 - np.abs(y), 0.5 - np.abs(x)) / (width * height)
 
 
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of 2-D ``points``, its vertices in order (Andrew's monotone chain)."""
+    pts = sorted(map(tuple, points))
+
+    def turn(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    chains: list[list[tuple[float, ...]]] = [[], []]
+    for chain, ordered in zip(chains, (pts, pts[::-1]), strict=True):
+        for p in ordered:
+            while len(chain) >= 2 and turn(chain[-2], chain[-1], p) <= 0:
+                chain.pop()
+            chain.append(p)
+    return np.array(chains[0][:-1] + chains[1][:-1])
+
+
+def inside_polygon(polygon: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Whether the points ``(x, y)`` lie in the convex ``polygon`` (vertices in order)."""
+    sides = [
+        (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])
+        for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True)
+    ]
+    return np.all(np.array(sides) >= 0, axis=0) | np.all(np.array(sides) <= 0, axis=0)
+
+
 def rho(image: np.ndarray, weights: np.ndarray | None = None) -> float:
     """The thesis' centredness of the red pixels (5.1.3); 1/16 for an all-red image."""
     w = rho_weights(*image.shape[:2]) if weights is None else weights
@@ -314,7 +342,26 @@ class VisualReacher(base.Task):
         return obs
 
     def get_reward(self, physics: Physics) -> float:
-        return float(self.rho(physics) >= self.options.rho_threshold)
+        seen = self.rho(physics) if self.options.images else self.projected_rho(physics)
+        return float(seen >= self.options.rho_threshold)
+
+    def projected_rho(self, physics: Physics) -> float:
+        """rho without rendering: the weights of the pixels inside the bag's projected outline."""
+        model, data = physics.model.ptr, physics.data.ptr
+        camera = model.camera("wrist").id
+        rotation = data.cam_xmat[camera].reshape(3, 3)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        corners = data.mocap_pos[model.body("bag").mocapid[0]] + signs * BAG_HALF_SIZE
+        local = (corners - data.cam_xpos[camera]) @ rotation  # camera frame, looking along -z
+        depth = -local[:, 2]
+        if np.any(depth < 1e-3):
+            return 0.0
+        focal = 0.5 * IMAGE_HEIGHT / np.tan(np.radians(model.cam_fovy[camera]) / 2)
+        column = IMAGE_WIDTH / 2 + focal * local[:, 0] / depth
+        row = IMAGE_HEIGHT / 2 - focal * local[:, 1] / depth
+        outline = convex_hull(np.stack([column, row], axis=1))
+        rows, columns = np.mgrid[0:IMAGE_HEIGHT, 0:IMAGE_WIDTH] + 0.5
+        return float(self._weights[inside_polygon(outline, columns, rows)].sum())
 
     def rho(self, physics: Physics) -> float:
         """rho of the current wrist image (rendered once per state, whether or not the
