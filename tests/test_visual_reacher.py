@@ -1,5 +1,7 @@
 """The visual reacher: kinematics, limits, the safety box, rho, the camera, a scripted servo."""
 
+import os
+
 import mujoco
 import numpy as np
 import pytest
@@ -8,6 +10,10 @@ import ctco
 from ctco.envs import visual_reacher as vr
 
 RATES = [25.0, 50.0, 100.0]
+needs_rendering = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") == "disable",
+    reason="no offscreen OpenGL (EGL or OSMesa): apt install libegl1 libgl1-mesa-dri or libosmesa6",
+)
 
 
 def dh_flange(q):
@@ -108,6 +114,7 @@ def test_rho_matches_its_formula_on_synthetic_images():
     assert vr.rho(not_red) == 0.0
 
 
+@needs_rendering
 def test_the_bag_appears_where_the_camera_projection_puts_it():
     env = ctco.make("visual_reacher", hz=25, seed=0)
     env.reset(seed=3)
@@ -127,6 +134,7 @@ def test_the_bag_appears_where_the_camera_projection_puts_it():
     assert abs(cols.mean() + 0.5 - column) < 1.5 and abs(rows.mean() + 0.5 - row) < 1.5
 
 
+@needs_rendering
 @pytest.mark.parametrize("hz", [25.0, 100.0])
 def test_the_scripted_visual_servo_reaches_the_reward(hz):
     env = ctco.make("visual_reacher", hz=hz, seed=0)
@@ -155,6 +163,7 @@ def test_random_motion_rarely_reaches_the_reward():
     assert rewarded <= 3
 
 
+@needs_rendering
 def test_without_images_nothing_is_rendered_and_the_projected_rho_matches_the_rendered():
     with_images = ctco.make("visual_reacher", hz=50, seed=0)
     without = ctco.make("visual_reacher", hz=50, seed=0, images=False)
@@ -209,6 +218,7 @@ TINY_IMAGE_AGENT = {
 }
 
 
+@needs_rendering
 def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
     from ctco.agents import CTCO
 
@@ -236,6 +246,7 @@ def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
     assert decision.actions.shape[1] == 7 and np.all(np.abs(decision.actions) <= 0.3 + 1e-9)
 
 
+@needs_rendering
 def test_dac_refuses_images_with_a_clear_message():
     from ctco.agents import DAC
 
@@ -245,6 +256,7 @@ def test_dac_refuses_images_with_a_clear_message():
         DAC("visual_reacher", hz=25, seed=0)
 
 
+@needs_rendering
 def test_sac_learns_from_images_end_to_end():
     from ctco.agents import SAC
 
