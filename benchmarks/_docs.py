@@ -12,3 +12,11 @@ DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
 def replace_block(page: str, name: str, text: str) -> pathlib.Path:
     """Replaces what stands between ``<!-- name:begin -->`` and ``<!-- name:end -->``."""
     return replace_block_in(DOCS / page, name, text)
+
+
+def publish(lines: list[str], page: str, name: str, write: bool) -> None:
+    """Prints the table and, with ``write``, puts it into block ``name`` of ``docs/page``."""
+    table = "\n".join(lines)
+    print(table)
+    if write:
+        print(f"wrote {replace_block(page, name, table)}")

@@ -19,7 +19,7 @@ os.environ.setdefault(
     "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 )
 
-from _docs import replace_block
+from _docs import publish
 
 from ctco.bench import ctco_wall_per_task_minute
 from ctco.jax_cache import enable_compilation_cache
@@ -49,10 +49,7 @@ def main() -> None:
         )
         lines.append(f"| {agent} | {low:.1f} | {high:.1f} | {high / low:.2f}x |")
         print(lines[-1], flush=True)
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        print(f"wrote {replace_block('results.md', 'agents-wall', table)}")
+    publish(lines, "results.md", "agents-wall", args.write)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import platform
 import time
 
 import numpy as np
-from _docs import replace_block
+from _docs import publish
 
 import ctco
 from ctco.envs import visual_reacher as vr
@@ -86,10 +86,7 @@ def main() -> None:
             f"| {hit.size}/{servo.size}, {timing} | {np.isfinite(random).sum()}/{random.size} |"
         )
         print(lines[-1], flush=True)
-    table = "\n".join(lines)
-    print(table)
-    if args.write:
-        print(f"wrote {replace_block('tasks.md', 'reacher-speed', table)}")
+    publish(lines, "tasks.md", "reacher-speed", args.write)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 THESIS_FREQUENCIES = (50.0, 100.0, 250.0, 500.0)
@@ -95,8 +95,6 @@ class Experiment:
     seeds: int = THESIS_SEEDS
     minutes: float = THESIS_MINUTES
     notes: str = ""
-    needs: str = field(default="")
-    """A capability the experiment needs that ctco does not have yet (empty: none)."""
 
     def runs(
         self,
@@ -107,8 +105,6 @@ class Experiment:
         agents: Sequence[str] | None = None,
     ) -> list[RunSpec]:
         """The runs, at the thesis' scale unless reduced by the overrides."""
-        if self.needs:
-            raise ValueError(f"experiment {self.name!r} needs {self.needs}")
         chosen_hz = tuple(self.frequencies if hz is None else hz)
         unknown = sorted(set(chosen_hz) - set(self.frequencies))
         if unknown:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import pathlib
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -130,26 +130,38 @@ def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
-def comparison_tables(results: Sequence[RunResult]) -> list[str]:
-    """Per task: a row per configuration (label), a column per frequency."""
+def _label(r: RunResult) -> str:
+    return r.spec.label or r.spec.agent
+
+
+def _frequency_tables(
+    results: Sequence[RunResult], heading: str, cell: Callable[[RunResult], str], seeds: bool
+) -> list[str]:
+    """Per task: a row per configuration (label), a column per frequency, ``cell(run)`` in
+    each (and the number of seeds at the end of the row if ``seeds``)."""
     tables = []
     for task in sorted({r.spec.task for r in results}):
         mine = [r for r in results if r.spec.task == task]
         hz = sorted({r.spec.hz for r in mine})
-        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        tail = (" seeds |", "---:|") if seeds else ("", "")
         lines = [
-            f"### {task}: final performance (mean +- 95% over seeds)",
+            f"### {task}: {heading}",
             "",
-            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " | seeds |",
-            "|---|" + "---:|" * len(hz) + "---:|",
+            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " |" + tail[0],
+            "|---|" + "---:|" * len(hz) + tail[1],
         ]
-        for label in labels:
-            by_hz = {r.spec.hz: r for r in mine if (r.spec.label or r.spec.agent) == label}
-            cells = [_cell(by_hz[f]) if f in by_hz else "" for f in hz]
-            seeds = max(len(r.per_seed) for r in by_hz.values())
-            lines.append(f"| {label} | " + " | ".join(cells) + f" | {seeds} |")
+        for label in dict.fromkeys(_label(r) for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+            row = f"| {label} | " + " | ".join(cell(by_hz[f]) if f in by_hz else "" for f in hz)
+            count = f" | {max(len(r.per_seed) for r in by_hz.values())}" if seeds else ""
+            lines.append(row + count + " |")
         tables.append("\n".join(lines))
     return tables
+
+
+def comparison_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task: a row per configuration (label), a column per frequency."""
+    return _frequency_tables(results, "final performance (mean +- 95% over seeds)", _cell, True)
 
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
@@ -192,32 +204,13 @@ def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
         from rliable import library, metrics
     except ImportError:
         return ["Interval estimates with rliable: pip install 'ctco[stats]'."]
-    tables = []
-    for task in sorted({r.spec.task for r in enough}):
-        mine = [r for r in enough if r.spec.task == task]
-        hz = sorted({r.spec.hz for r in mine})
-        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
-        lines = [
-            f"### {task}: IQM over seeds [95% stratified bootstrap interval] (rliable)",
-            "",
-            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " |",
-            "|---|" + "---:|" * len(hz),
-        ]
-        for label in labels:
-            cells = []
-            for f in hz:
-                run = next(
-                    (r for r in mine if r.spec.hz == f and (r.spec.label or r.spec.agent) == label),
-                    None,
-                )
-                if run is None:
-                    cells.append("")
-                    continue
-                iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
-                cells.append(f"{iqm:.2f} [{low:.2f}, {high:.2f}]")
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
-        tables.append("\n".join(lines))
-    return tables
+
+    def cell(run: RunResult) -> str:
+        iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
+        return f"{iqm:.2f} [{low:.2f}, {high:.2f}]"
+
+    heading = "IQM over seeds [95% stratified bootstrap interval] (rliable)"
+    return _frequency_tables(enough, heading, cell, False)
 
 
 def iqm_interval(
