@@ -198,3 +198,29 @@ def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(t
     resumed = short_run(tmp_path / "stopped", seconds=20.0, resume=True)
     for column in COMPARED:
         np.testing.assert_array_equal(resumed.episodes[column], whole.episodes[column])
+
+
+def _rewrite_checkpoint_config(run_dir, change):
+    path = run_dir / "checkpoint.npz"
+    with np.load(path) as f:
+        arrays = dict(f)
+    meta = json.loads(str(arrays["__meta__"]))
+    change(meta["config"])
+    arrays["__meta__"] = np.array(json.dumps(meta))
+    np.savez(path, **arrays)
+
+
+def test_resume_accepts_a_setting_added_since_at_its_default_and_names_a_changed_one(tmp_path):
+    short_run(tmp_path / "run", seconds=20.0)
+    # as a version of ctco written before `image_replay_size` existed stored it
+    _rewrite_checkpoint_config(tmp_path / "run", lambda c: c.pop("image_replay_size"))
+    assert short_run(tmp_path / "run", seconds=20.0, resume=True).summary["completed"]
+    # a missing setting counts as its default (256), which this run did not use (16)
+    _rewrite_checkpoint_config(tmp_path / "run", lambda c: c.pop("batch_size"))
+    with pytest.raises(ValueError, match=r"config\.batch_size=256, not 16"):
+        short_run(tmp_path / "run", seconds=20.0, resume=True)
+
+    short_run(tmp_path / "other", seconds=20.0)
+    _rewrite_checkpoint_config(tmp_path / "other", lambda c: c.update(batch_size=7))
+    with pytest.raises(ValueError, match=r"was started with config\.batch_size=7, not \d+"):
+        short_run(tmp_path / "other", seconds=20.0, resume=True)

@@ -437,14 +437,7 @@ class _Loop:
         with np.load(path, allow_pickle=False) as f:
             meta = json.loads(str(f["__meta__"]))
             tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
-        mine = self._meta()
-        differing = sorted(k for k in mine if _canonical(mine[k]) != _canonical(meta.get(k)))
-        if differing:
-            k = differing[0]
-            raise ValueError(
-                f"{self.dir} was started with {k}={meta.get(k)!r}, not {mine[k]!r}; "
-                "resume with the same settings"
-            )
+        _check_same_settings(self.dir, meta, self._meta(), self.agent.config)
         self.agent.load_state_dict(tree["agent"])
         loop = tree["loop"]
         for name in (
@@ -610,6 +603,28 @@ def _env_state_from_arrays(a: dict[str, np.ndarray]) -> dict[str, Any]:
         "steps": int(a["steps"]),
         "needs_reset": bool(a["needs_reset"]),
     }
+
+
+def _check_same_settings(
+    run_dir: pathlib.Path, saved: dict[str, Any], mine: dict[str, Any], config: Any
+) -> None:
+    """Refuse to resume with settings other than the checkpoint's.
+
+    A setting the library gained after the checkpoint was written counts as its default, so
+    that upgrading ctco does not strand half-finished runs.
+    """
+    defaults = config_to_json(type(config)())
+    saved_config = {**defaults, **saved.get("config", {})}
+    flat_saved = {**{f"config.{k}": v for k, v in saved_config.items()}, **saved}
+    flat_mine = {**{f"config.{k}": v for k, v in mine["config"].items()}, **mine}
+    flat_saved.pop("config", None)
+    flat_mine.pop("config", None)
+    for k in sorted(flat_mine):
+        if _canonical(flat_mine[k]) != _canonical(flat_saved.get(k)):
+            raise ValueError(
+                f"{run_dir} was started with {k}={flat_saved.get(k)!r}, not {flat_mine[k]!r}; "
+                "resume with the same settings"
+            )
 
 
 def _canonical(value: Any) -> str:
