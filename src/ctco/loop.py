@@ -40,6 +40,7 @@ from ctco.run_log import (
     EVAL_COLUMNS,
     CsvTable,
     TensorBoard,
+    episode_row,
     final_performance,
     plot_learning_curve,
     read_csv,
@@ -196,7 +197,7 @@ class _Loop:
     def run(self, progress: bool) -> TrainResult:
         bar = _ProgressBar(self.budget, enabled=progress)
         self.clock = time.perf_counter()
-        with _StopOnInterrupt(self):
+        with StopOnInterrupt(self):
             try:
                 self._rounds(bar)
             finally:
@@ -267,25 +268,17 @@ class _Loop:
 
     def _end_episode(self, s: int) -> None:
         durations = np.asarray(self.ep_durations[s])
-        n = durations.size
-        seconds = self.ep_steps[s] * self.dt
-        p05, p50, p95 = np.quantile(durations, [0.05, 0.5, 0.95])
-        row = {
-            "seed": self.agent.seeds[s],
-            "episode": int(self.episode[s]),
-            "task_seconds": float(self.base_steps[s] * self.dt),
-            "discounted_return": float(self.ep_discounted[s]),
-            "integral_return": float(self.ep_integral[s]),
-            "decisions": int(n),
-            "decisions_per_second": float(n / seconds),
-            "duration_mean": float(durations.mean()),
-            "duration_std": float(durations.std()),
-            "duration_p05": float(p05),
-            "duration_p50": float(p50),
-            "duration_p95": float(p95),
-            "updates": int(self._updates()[s]),
-            "wall_seconds": self._wall(),
-        }
+        row = episode_row(
+            seed=self.agent.seeds[s],
+            episode=int(self.episode[s]),
+            task_seconds=float(self.base_steps[s] * self.dt),
+            discounted_return=float(self.ep_discounted[s]),
+            integral_return=float(self.ep_integral[s]),
+            durations=durations,
+            episode_seconds=float(self.ep_steps[s] * self.dt),
+            updates=int(self._updates()[s]),
+            wall_seconds=self._wall(),
+        )
         self.episode[s] += 1
         self.ep_discounted[s] = self.ep_integral[s] = 0.0
         self.ep_steps[s] = 0
@@ -501,11 +494,13 @@ class _Loop:
         return summary
 
 
-class _StopOnInterrupt:
-    """Turns Ctrl-C into a request to stop at the next round (with a checkpoint)."""
+class StopOnInterrupt:
+    """Turns Ctrl-C into ``owner.stop_requested = True`` (the owner stops at its next round
+    and checkpoints); a second Ctrl-C raises KeyboardInterrupt at once."""
 
-    def __init__(self, loop: _Loop) -> None:
-        self.loop = loop
+    def __init__(self, owner: Any, message: str = "stopping after this round") -> None:
+        self.owner = owner
+        self.message = message
         self.previous: Any = None
 
     def __enter__(self) -> None:
@@ -514,10 +509,10 @@ class _StopOnInterrupt:
             signal.signal(signal.SIGINT, self._handle)
 
     def _handle(self, signum: int, frame: Any) -> None:
-        if self.loop.stop_requested:  # a second Ctrl-C stops at once
+        if self.owner.stop_requested:  # a second Ctrl-C stops at once
             raise KeyboardInterrupt
-        print("\nctco: stopping after this round (Ctrl-C again to abort)...", file=sys.stderr)
-        self.loop.stop_requested = True
+        print(f"\nctco: {self.message} (Ctrl-C again to abort)...", file=sys.stderr)
+        self.owner.stop_requested = True
 
     def __exit__(self, *exc: object) -> None:
         if self.previous is not None:

@@ -49,6 +49,38 @@ EVAL_COLUMNS = [
 ]
 
 
+def episode_row(
+    *,
+    seed: int,
+    episode: int,
+    task_seconds: float,
+    discounted_return: float,
+    integral_return: float,
+    durations: np.ndarray,
+    episode_seconds: float,
+    updates: int,
+    wall_seconds: float,
+) -> dict[str, Any]:
+    """One row of metrics.csv (`EPISODE_COLUMNS`): an episode's returns and decision durations."""
+    p05, p50, p95 = np.quantile(durations, [0.05, 0.5, 0.95])
+    return {
+        "seed": seed,
+        "episode": episode,
+        "task_seconds": task_seconds,
+        "discounted_return": discounted_return,
+        "integral_return": integral_return,
+        "decisions": int(durations.size),
+        "decisions_per_second": float(durations.size / episode_seconds),
+        "duration_mean": float(durations.mean()),
+        "duration_std": float(durations.std()),
+        "duration_p05": float(p05),
+        "duration_p50": float(p50),
+        "duration_p95": float(p95),
+        "updates": updates,
+        "wall_seconds": wall_seconds,
+    }
+
+
 class CsvTable:
     """An append-only CSV file that can be cut back to its first ``rows`` rows on resume."""
 

@@ -35,7 +35,7 @@ from ctco.envs import make
 from ctco.envs.control_task import ControlTask
 from ctco.evaluate import Policy
 from ctco.executor import Segment
-from ctco.learner import PopulationLearner, chunk_size
+from ctco.learner import CHUNKS, PopulationLearner, chunk_size
 from ctco.replay import Fields, Replay
 
 EnvLike = ControlTask | str | Callable[[int], ControlTask]
@@ -341,13 +341,16 @@ class OffPolicyAgent(Agent):
         deterministic: bool,
         keys: jax.Array | None = None,
         counts: np.ndarray | None = None,
+        state: Any = None,
     ) -> np.ndarray:
         """Decision parameters of every seed, float64, shape (S, P); by default from the
-        training stream (decision ``i`` of a seed uses ``fold_in(act_key, i)``)."""
+        training stream (decision ``i`` of a seed uses ``fold_in(act_key, i)``) and the
+        learner's current state."""
         obs = jnp.asarray(observations, jnp.float32)
         keys = self._act_keys if keys is None else keys
         counts = self.decisions if counts is None else counts
-        params = self._act(self.state, obs, keys, jnp.asarray(counts), deterministic)
+        state = self.state if state is None else state
+        params = self._act(state, obs, keys, jnp.asarray(counts), deterministic)
         return np.asarray(params, dtype=np.float64)
 
     def sample_decisions(self, observations: np.ndarray) -> list[Decision]:
@@ -356,11 +359,17 @@ class OffPolicyAgent(Agent):
         return [self.to_decision(p) for p in params]
 
     def decide(
-        self, observations: np.ndarray, task_seconds: np.ndarray, deciding: np.ndarray
+        self,
+        observations: np.ndarray,
+        task_seconds: np.ndarray,
+        deciding: np.ndarray,
+        state: Any = None,
     ) -> list[Decision | None]:
+        """As `Agent.decide`; ``state`` replaces the learner's state (the real-time actor
+        decides with the weights the learner last published, see `ctco.realtime`)."""
         warm = deciding & (task_seconds < self.config.warmup_seconds)
         learned = deciding & ~warm
-        params = self._policy_params(observations, False) if learned.any() else None
+        params = self._policy_params(observations, False, state=state) if learned.any() else None
         out: list[Decision | None] = []
         for s in range(self.population):
             if warm[s]:
@@ -412,6 +421,21 @@ class OffPolicyAgent(Agent):
         self.state, metrics = self.learner.update(self.state, batches, applied)
         self.updates += applied
         return metrics
+
+    def compile_now(self) -> None:
+        """Compiles the acting function and the learner's programs (one per chunk length) on
+        zero inputs, changing nothing: a real-time run does it before its clock starts."""
+        self._policy_params(np.zeros((self.population, self.obs_dim)), False)
+        shape = (self.population, self.config.batch_size)
+        for length in CHUNKS:
+            batches = {
+                name: np.zeros((length, *shape, *array.shape[2:]), array.dtype)
+                for name, array in self.replay.data.items()
+            }
+            for name in self.replay.frame_fields:
+                batches[name] = np.zeros((length, *shape, *self.replay.frames.shape[2:]), np.uint8)
+            copy = jax.tree.map(jnp.copy, self.state)
+            self.learner.update(copy, batches, np.zeros(self.population, np.int64))
 
     # ---------------------------------------------------------------------------- checkpoints
     def state_dict(self, include_replay: bool = True) -> dict[str, Any]:

@@ -1,0 +1,460 @@
+"""Real-time learning (thesis 5.1.2): the actor keeps the cycle time, the learner runs beside it.
+
+In the real world time does not wait for the agent. The actor (the calling thread) runs the
+task at its base step ``dt`` on the wall clock; cycle ``k`` starts at ``t0 + k dt``:
+
+1. when the current decision is used up, the actor picks the next one with the weights the
+   learner last published (never waiting for the learner);
+2. it sends the decision's next action, and records how late after the cycle's start it went
+   out (lateness); an action sent after its cycle had ended is a missed deadline, counted and
+   reported, and the schedule moves on from the present instead of bursting to catch up;
+3. it waits for the end of the cycle and reads what the task did.
+
+The finished decisions go to the learner through a queue; the learner, a thread, stores them in
+the replay, runs the gradient updates the agent owes for the task time that has passed
+(``update_rate`` per second, the same budget as in simulation), publishes a copy of the new
+weights (one reference assignment: the actor picks it up at its next decision) and writes the
+checkpoints. Only the learner touches the replay and the learner state, so the actor holds no
+lock. A thread and not a process: a compiled JAX update releases the GIL, so the actor's
+Python runs while the learner computes; the cost in lateness was measured (docs/realtime.md).
+
+Faults: a learner that raises is reported, the actor goes on with the last weights, and the run
+is checkpointed; a task that raises (a robot that stops answering) ends the run after the learner
+has stored every finished decision and checkpointed; Ctrl-C does the same and returns.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import queue
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ctco.agents.base import OffPolicyAgent, read_saved, unflatten
+from ctco.decision import Decision
+from ctco.envs.control_task import ControlTask
+from ctco.executor import Segment
+from ctco.loop import StopOnInterrupt
+from ctco.run_log import EPISODE_COLUMNS, CsvTable, episode_row, write_json
+from ctco.timing import check_positive, gamma_step
+
+SWITCH_INTERVAL = 0.0005
+"""Python's thread switch interval during a real-time run (s; 0.005 by default): how long the
+learner's Python may hold the GIL before the actor gets it back."""
+
+
+class RealTimeTask(Protocol):
+    """A task that moves in real time: an action is sent, time passes, the result is read."""
+
+    dt: float
+
+    def reset(self, seed: int | None = None) -> np.ndarray: ...
+
+    def send(self, action: np.ndarray) -> None: ...
+
+    def receive(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]: ...
+
+    def stop(self) -> None: ...
+
+
+class PacedTask:
+    """An in-process task (`ControlTask`) run at the pace of the wall clock: `send` holds the
+    action, `receive` steps the simulation by one base step."""
+
+    def __init__(self, env: ControlTask) -> None:
+        self.env = env
+        self.dt = env.dt
+        self._action: np.ndarray | None = None
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        return np.asarray(self.env.reset(seed=seed)[0])
+
+    def send(self, action: np.ndarray) -> None:
+        self._action = self.env.check_action(action)
+
+    def receive(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        assert self._action is not None, "send() comes before receive()"
+        obs, reward, terminated, truncated, info = self.env.step(self._action)
+        return np.asarray(obs), float(reward), terminated, truncated, info
+
+    def stop(self) -> None:
+        self._action = None
+
+
+@dataclass
+class CycleLog:
+    """What the actor measured: per cycle the lateness of its action, per decision the time
+    inference took (s), and the missed deadlines."""
+
+    lateness: list[float] = field(default_factory=list)
+    inference: list[float] = field(default_factory=list)
+    missed: int = 0
+
+    def summary(self) -> dict[str, float]:
+        def ms(values: list[float], q: float) -> float:
+            return float(np.quantile(values, q) * 1000) if values else float("nan")
+
+        cycles = len(self.lateness)
+        return {
+            "cycles": cycles,
+            "missed_deadlines": self.missed,
+            "missed_per_1000_cycles": 1000.0 * self.missed / max(cycles, 1),
+            "lateness_p50_ms": ms(self.lateness, 0.5),
+            "lateness_p99_ms": ms(self.lateness, 0.99),
+            "lateness_max_ms": ms(self.lateness, 1.0),
+            "inference_p50_ms": ms(self.inference, 0.5),
+            "inference_p99_ms": ms(self.inference, 0.99),
+        }
+
+
+class Learner(threading.Thread):
+    """The learner thread: stores finished decisions, runs the owed updates, publishes weights.
+
+    ``fault(updates_done)`` (tests) runs before every update and may raise or sleep.
+    """
+
+    def __init__(
+        self,
+        agent: OffPolicyAgent,
+        task_seconds: Callable[[], float],
+        checkpoint: Callable[[], None],
+        checkpoint_every: float,
+        fault: Callable[[int], None] | None = None,
+    ) -> None:
+        super().__init__(name="ctco-learner", daemon=True)
+        self.agent = agent
+        self.task_seconds = task_seconds
+        self.checkpoint = checkpoint
+        self.checkpoint_every = checkpoint_every
+        self.fault = fault
+        self.rows: queue.SimpleQueue[tuple[np.ndarray, Decision, Segment]] = queue.SimpleQueue()
+        self.published = _copy(agent.state)
+        self.stopping = threading.Event()
+        self.error: str | None = None
+        self.busy_seconds = 0.0
+
+    def store_pending(self) -> int:
+        """Moves the finished decisions into the replay (the learner's thread, or any thread
+        once the learner has stopped)."""
+        stored = 0
+        while True:
+            try:
+                obs, decision, segment = self.rows.get_nowait()
+            except queue.Empty:
+                return stored
+            self.agent.observe(0, obs, decision, segment)
+            stored += 1
+
+    def run(self) -> None:
+        next_checkpoint = time.perf_counter() + self.checkpoint_every
+        try:
+            while not self.stopping.is_set():
+                self.store_pending()
+                owed = self.agent.updates_owed(np.array([self.task_seconds()]))
+                if time.perf_counter() >= next_checkpoint:
+                    self.checkpoint()
+                    next_checkpoint = time.perf_counter() + self.checkpoint_every
+                if not owed.any():
+                    self.stopping.wait(0.002)
+                    continue
+                if self.fault is not None:
+                    self.fault(int(self.agent.updates[0]))
+                start = time.perf_counter()
+                self.agent.update(owed)
+                self.published = _copy(self.agent.state)
+                self.busy_seconds += time.perf_counter() - start
+        except Exception as error:
+            self.error = f"{type(error).__name__}: {error}"
+            print(
+                f"ctco: the learner failed; acting goes on with the last weights\n"
+                f"{traceback.format_exc()}",
+                file=sys.stderr,
+            )
+            self.agent.state = _copy(self.published)  # an update that raised may have eaten it
+            self.store_pending()
+            self.checkpoint()
+
+
+def _copy(state: Any) -> Any:
+    """A copy of a learner state that survives the next update (which donates its input)."""
+    return jax.tree.map(jnp.copy, state)
+
+
+@dataclass
+class RealTimeResult:
+    run_dir: pathlib.Path | None
+    summary: dict[str, Any]
+    episodes: list[dict[str, Any]]
+
+
+class RealTimeRunner:
+    """Runs an off-policy agent (CTCO, SAC, FiGAR-SAC) on a `RealTimeTask` in real time.
+
+    The agent is built as usual (on the task's in-process twin, which gives it the
+    observation and action spaces); `run(seconds)` then acts on ``task``. With ``run_dir`` the
+    run writes ``metrics.csv`` (one row per episode), ``checkpoint.npz`` (agent, replay) with
+    ``realtime.json`` (where the run stands) and ``summary.json``; ``resume=True`` continues
+    from the checkpoint with a new episode.
+    """
+
+    def __init__(
+        self,
+        agent: OffPolicyAgent,
+        task: RealTimeTask,
+        run_dir: str | pathlib.Path | None = None,
+        *,
+        resume: bool = False,
+        checkpoint_every: float = 60.0,
+        seed: int = 0,
+        learner_fault: Callable[[int], None] | None = None,
+    ) -> None:
+        if not isinstance(agent, OffPolicyAgent):
+            raise TypeError(
+                f"real-time learning runs the off-policy agents (ctco, sac, figar), not {agent!r}"
+            )
+        if agent.population != 1:
+            raise ValueError(f"a real-time run has one seed, got {agent.population}")
+        if abs(task.dt - agent.dt) > 1e-12:
+            raise ValueError(
+                f"the task's base step ({task.dt} s) differs from the agent's ({agent.dt} s)"
+            )
+        self.agent, self.task, self.seed = agent, task, seed
+        self.dt = task.dt
+        self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
+        self.checkpoint_every = check_positive("checkpoint_every", checkpoint_every)
+        self.learner_fault = learner_fault
+        self.dir = None if run_dir is None else pathlib.Path(run_dir)
+        self.steps = 0
+        self.episodes: list[dict[str, Any]] = []
+        self.wall_before = 0.0
+        self.log = CycleLog()
+        self.stop_requested = False
+        self._lock = threading.Lock()
+        if self.dir is not None:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            if resume:
+                self._restore()
+            elif (self.dir / "checkpoint.npz").exists():
+                raise ValueError(f"{self.dir} already holds a run; pass resume=True")
+            self.metrics: CsvTable | None = CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS)
+        else:
+            self.metrics = None
+
+    # ------------------------------------------------------------------------------ the run
+    def run(self, seconds: float) -> RealTimeResult:
+        """Acts for ``seconds`` of task time in all (a resumed run counts what it had done)."""
+        budget = check_positive("seconds", seconds)
+        self.agent.compile_now()  # before the clock: compiling takes seconds
+        self.learner = Learner(
+            self.agent,
+            lambda: self.steps * self.dt,
+            self.checkpoint,
+            self.checkpoint_every,
+            self.learner_fault,
+        )
+        self.clock = time.perf_counter()
+        previous_interval = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        self.learner.start()
+        error: BaseException | None = None
+        try:
+            with StopOnInterrupt(self, "stopping the real-time run"):
+                self._act(budget)
+        except BaseException as raised:  # the task failed: store, checkpoint, then re-raise
+            error = raised
+        finally:
+            self.acted_until = time.perf_counter()
+            sys.setswitchinterval(previous_interval)
+            self._stop_learner()
+            self._stop_task()
+        summary = self._summary(budget)
+        if self.dir is not None:
+            write_json(self.dir / "summary.json", summary)
+        if error is not None:
+            raise error
+        return RealTimeResult(self.dir, summary, self.episodes)
+
+    def _act(self, budget: float) -> None:
+        obs = self.task.reset(seed=self.seed + len(self.episodes))
+        start_obs, decision, step = obs, None, 0
+        rewards: list[float] = []
+        ep = _Episode()
+        t0, k = time.perf_counter(), 0
+        while self.steps * self.dt < budget and not self.stop_requested:
+            cycle_start = t0 + k * self.dt
+            if decision is None or step == decision.steps:
+                decision = self._decide(obs)
+                start_obs, step, rewards = obs, 0, []
+            self.task.send(decision.actions[step])
+            sent = time.perf_counter()
+            self._record_lateness(sent - cycle_start)
+            _sleep_until(cycle_start + self.dt)
+            obs, reward, terminated, truncated, info = self.task.receive()
+            rewards.append(reward)
+            step += 1
+            self.steps += 1
+            k += 1
+            over = terminated or truncated
+            if over or step == decision.steps:
+                segment = _segment(obs, rewards, self.gamma, terminated, truncated, info)
+                self.learner.rows.put((start_obs, decision, segment))
+                ep.add(segment, decision.duration, self.gamma)
+                step = decision.steps
+            if over:
+                self._end_episode(ep)
+                ep = _Episode()
+                obs = self.task.reset(seed=self.seed + len(self.episodes))
+                decision = None
+                t0, k = time.perf_counter(), 0  # the reset takes its own time
+            elif time.perf_counter() > t0 + (k + 1) * self.dt:
+                t0, k = time.perf_counter(), 0  # late: the next cycle starts now
+
+    def _decide(self, obs: np.ndarray) -> Decision:
+        start = time.perf_counter()
+        decision = self.agent.decide(
+            obs[None, :],
+            np.array([self.steps * self.dt]),
+            np.array([True]),
+            state=self.learner.published,
+        )[0]
+        assert decision is not None
+        self.log.inference.append(time.perf_counter() - start)
+        return decision
+
+    def _record_lateness(self, lateness: float) -> None:
+        self.log.lateness.append(lateness)
+        if lateness > self.dt:
+            self.log.missed += 1
+
+    def _end_episode(self, ep: _Episode) -> None:
+        row = episode_row(
+            seed=self.agent.seeds[0],
+            episode=len(self.episodes),
+            task_seconds=self.steps * self.dt,
+            discounted_return=ep.discounted,
+            integral_return=ep.integral,
+            durations=np.asarray(ep.durations),
+            episode_seconds=ep.steps * self.dt,
+            updates=int(self.agent.updates[0]),
+            wall_seconds=self._wall(),
+        )
+        self.episodes.append(row)
+        if self.metrics is not None:
+            self.metrics.append(row)
+
+    def _stop_learner(self) -> None:
+        self.learner.stopping.set()
+        self.learner.join()
+        self.learner.store_pending()
+        self.checkpoint()
+
+    def _stop_task(self) -> None:
+        try:
+            self.task.stop()
+        except Exception as error:  # the task's own failure is reported by the caller
+            print(f"ctco: could not stop the task: {error}", file=sys.stderr)
+
+    def _wall(self) -> float:
+        return self.wall_before + time.perf_counter() - self.clock
+
+    def _summary(self, budget: float) -> dict[str, Any]:
+        wall = self.acted_until - self.clock  # acting only (not the learner's last call)
+        summary: dict[str, Any] = {
+            "task_seconds": self.steps * self.dt,
+            "completed": self.steps * self.dt >= budget - 1e-9,
+            "hz": 1.0 / self.dt,
+            "wall_seconds": wall,
+            "episodes": len(self.episodes),
+            "decisions": int(self.agent.decisions[0]),
+            "updates": int(self.agent.updates[0]),
+            "updates_per_second": float(self.agent.updates[0]) / max(wall, 1e-9),
+            "learner_busy_fraction": self.learner.busy_seconds / max(wall, 1e-9),
+            "learner_error": self.learner.error,
+            **self.log.summary(),
+        }
+        round_trips = getattr(getattr(self.task, "robot", None), "round_trips", None)
+        if round_trips:
+            summary["round_trip_p50_ms"] = float(np.quantile(round_trips, 0.5) * 1000)
+            summary["round_trip_p99_ms"] = float(np.quantile(round_trips, 0.99) * 1000)
+        return summary
+
+    # ------------------------------------------------------------------------ checkpoints
+    def checkpoint(self) -> None:
+        """Agent and replay to ``checkpoint.npz``, then where the run stands to
+        ``realtime.json`` (called by the learner's thread, or once it has stopped)."""
+        if self.dir is None:
+            return
+        with self._lock:
+            self.agent.save(self.dir / "checkpoint.npz", include_replay=True)
+            write_json(
+                self.dir / "realtime.json",
+                {"steps": self.steps, "episodes": self.episodes, "wall_seconds": self._wall()},
+            )
+
+    def _restore(self) -> None:
+        assert self.dir is not None
+        path = self.dir / "checkpoint.npz"
+        if not path.exists():
+            raise ValueError(f"nothing to resume: {path} does not exist")
+        meta, arrays = read_saved(path)
+        if meta["agent"] != self.agent.name:
+            raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {self.agent.name!r}")
+        self.agent.load_state_dict(unflatten(arrays))
+        where = json.loads((self.dir / "realtime.json").read_text())
+        self.steps = int(where["steps"])
+        self.episodes = list(where["episodes"])
+        self.wall_before = float(where["wall_seconds"])
+        CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS).truncate(len(self.episodes))
+
+
+@dataclass
+class _Episode:
+    """The running totals of the current episode."""
+
+    discounted: float = 0.0
+    integral: float = 0.0
+    steps: int = 0
+    durations: list[float] = field(default_factory=list)
+
+    def add(self, segment: Segment, duration: float, gamma: float) -> None:
+        self.discounted += gamma**self.steps * segment.reward
+        self.integral += segment.reward_sum
+        self.steps += segment.steps
+        self.durations.append(duration)
+
+
+def _segment(
+    obs: np.ndarray,
+    rewards: list[float],
+    gamma: float,
+    terminated: bool,
+    truncated: bool,
+    info: dict[str, Any],
+) -> Segment:
+    """What a decision did (eq. 4.3: ``R = sum_j gamma_step^j r_j``), as the executor reports."""
+    r = np.asarray(rewards)
+    return Segment(
+        obs,
+        float(gamma ** np.arange(r.size) @ r),
+        float(r.sum()),
+        int(r.size),
+        terminated,
+        truncated,
+        info,
+    )
+
+
+def _sleep_until(deadline: float) -> None:
+    remaining = deadline - time.perf_counter()
+    if remaining > 0:
+        time.sleep(remaining)

@@ -1,0 +1,154 @@
+"""The real-time runner: pacing, the learner beside the actor, and the faults it must survive."""
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+import ctco
+from ctco.realtime import PacedTask, RealTimeRunner
+from ctco.robot.boundary import RobotError
+
+TINY = {"hidden": (16, 16), "batch_size": 8, "update_rate": 10.0}
+HZ = 25
+
+
+def make_agent(**settings):
+    return ctco.SAC("point_mass_dense", hz=HZ, seed=0, **{**TINY, **settings})
+
+
+def paced():
+    return PacedTask(ctco.make("point_mass_dense", hz=HZ, seed=0))
+
+
+class FailingTask(PacedTask):
+    """A task whose robot stops answering after ``cycles`` cycles."""
+
+    def __init__(self, cycles: int) -> None:
+        super().__init__(ctco.make("point_mass_dense", hz=HZ, seed=0))
+        self.left = cycles
+
+    def receive(self):
+        self.left -= 1
+        if self.left < 0:
+            raise RobotError("the robot at tcp://127.0.0.1:1 did not answer 'read' within 0.5 s")
+        return super().receive()
+
+
+def test_a_run_keeps_the_cycle_time_stores_every_decision_and_learns(tmp_path):
+    agent = make_agent()
+    start = time.perf_counter()
+    result = RealTimeRunner(agent, paced(), tmp_path / "run").run(4.0)
+    wall = time.perf_counter() - start
+    s = result.summary
+    assert s["completed"] and s["cycles"] == 4 * HZ
+    assert s["decisions"] == 4 * HZ  # SAC decides every base step
+    assert agent.replay.size[0] == s["decisions"]  # every finished decision reached the replay
+    assert s["updates"] > 0 and s["learner_error"] is None
+    assert 4.0 <= s["wall_seconds"] < wall  # paced by the wall clock (compiling came first)
+    saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
+    assert saved.updates[0] == s["updates"]
+
+
+def test_the_actor_decides_with_the_weights_the_learner_published():
+    agent = make_agent()
+    runner = RealTimeRunner(agent, paced())
+    seen = []
+
+    def fault(updates):
+        seen.append(runner.learner.published)
+
+    runner.learner_fault = fault
+    runner.run(3.0)
+    assert len(seen) > 1 and seen[0] is not seen[-1]  # new weights were published
+    obs = np.zeros((1, agent.obs_dim))
+    published = np.asarray(agent._policy_params(obs, True, state=runner.learner.published))
+    current = np.asarray(agent._policy_params(obs, True))
+    np.testing.assert_allclose(published, current)  # the last publication is the final state
+
+
+def test_a_crashed_learner_leaves_the_actor_acting_and_the_run_checkpointed(tmp_path):
+    def fault(updates):
+        if updates >= 5:
+            raise RuntimeError("injected learner failure")
+
+    agent = make_agent()
+    runner = RealTimeRunner(agent, paced(), tmp_path / "run", learner_fault=fault)
+    result = runner.run(3.0)
+    s = result.summary
+    assert s["completed"] and s["cycles"] == 3 * HZ  # the actor went on
+    assert "injected learner failure" in s["learner_error"]
+    saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
+    assert saved.updates[0] == s["updates"] >= 5  # no update after the crash
+    assert saved.replay.size[0] == s["decisions"]  # and every decision stored
+
+    resumed_agent = make_agent()
+    resumed = RealTimeRunner(resumed_agent, paced(), tmp_path / "run", resume=True).run(5.0)
+    assert resumed.summary["task_seconds"] == pytest.approx(5.0)
+    assert resumed.summary["learner_error"] is None
+    assert resumed_agent.updates[0] > s["updates"]
+    assert resumed_agent.replay.size[0] == 5 * HZ
+
+
+def test_a_slow_learner_never_delays_the_actor():
+    calls = []
+
+    def slow(updates):
+        calls.append(updates)
+        time.sleep(0.5)
+
+    agent = make_agent(update_rate=50.0)
+    result = RealTimeRunner(agent, paced(), learner_fault=slow).run(4.0)
+    s = result.summary
+    assert len(calls) <= 9  # the learner really was slow: half a second a call
+    assert s["cycles"] == 4 * HZ
+    assert s["missed_deadlines"] <= 2  # of 100 (machine noise; the learner only sleeps)
+    assert s["wall_seconds"] < 4.0 * 1.25  # the actor kept its pace
+
+
+def test_a_robot_that_stops_answering_ends_the_run_with_its_error_and_loses_nothing(tmp_path):
+    agent = make_agent()
+    runner = RealTimeRunner(agent, FailingTask(cycles=40), tmp_path / "run")
+    with pytest.raises(RobotError, match="did not answer"):
+        runner.run(10.0)
+    saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
+    assert saved.replay.size[0] == 40  # every finished decision is in the checkpoint
+    summary = (tmp_path / "run" / "summary.json").read_text()
+    assert '"completed": false' in summary
+
+
+needs_rendering = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") == "disable", reason="needs offscreen OpenGL (EGL or OSMesa)"
+)
+
+
+@needs_rendering
+def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_survives_its_death(
+    tmp_path,
+):
+    pytest.importorskip("zmq")
+    from ctco.robot.reacher import RobotReacher
+    from ctco.robot.sim_arm import SimArmProcess
+
+    agent = ctco.SAC(
+        "visual_reacher", hz=25, seed=0, hidden=(16, 16), batch_size=8, update_rate=5.0,
+        encoder_channels=4, encoder_layers=1,
+    )
+    arm = SimArmProcess()
+    task = RobotReacher(arm.connect(timeout=0.3), hz=25)
+    runner = RealTimeRunner(agent, task, tmp_path / "run")
+
+    def kill_the_arm(updates):
+        if runner.steps >= 50:
+            arm.kill()
+
+    runner.learner_fault = kill_the_arm
+    start = time.perf_counter()
+    with pytest.raises(RobotError, match="did not answer"):
+        runner.run(8.0)
+    task.robot.disconnect()
+    assert time.perf_counter() - start < 60
+    saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
+    assert 50 <= saved.replay.size[0] == runner.steps
+    assert runner.log.summary()["cycles"] == runner.steps
