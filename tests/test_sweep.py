@@ -164,3 +164,37 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
     ):
         assert main([*args, "--set", bad]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
+    long = [RunSpec(r.agent, r.task, r.hz, r.seeds, 5.0, r.options, r.label) for r in runs]
+    script = textwrap.dedent(
+        f"""
+        from ctco.experiments import RunSpec
+        from ctco.sweep import run_sweep
+        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in long]!r}]
+        run_sweep(runs, {str(tmp_path)!r}, workers=1)
+        """
+    )
+    sweep = subprocess.Popen([sys.executable, "-c", script], start_new_session=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    first = tmp_path / long[0].folder
+    deadline = time.monotonic() + 300
+    while not (first / "metrics.csv").exists() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    time.sleep(5.0)  # it is learning
+    os.killpg(sweep.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+    output, _ = sweep.communicate(timeout=300)
+    assert (first / "checkpoint.npz").exists(), output
+    assert json.loads((first / "summary.json").read_text())["completed"] is False
+    for waiting in long[1:]:
+        assert not (tmp_path / waiting.folder / "config.json").exists(), output
+    assert status_of(long[0], tmp_path).state == "partial"

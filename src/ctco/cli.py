@@ -7,12 +7,13 @@ import pathlib
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from ctco.agents import AGENTS, RandomOptions
 from ctco.config import describe, make_config, parse_settings
-from ctco.envs import TASKS, make, task_names
+from ctco.envs import TASKS, ControlTask, make, task_names, task_spec
 from ctco.evaluate import mean_and_interval, run_episode
 from ctco.experiments import RunSpec
 
@@ -111,7 +112,16 @@ def cmd_train(args: argparse.Namespace) -> int:
         args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
     if args.overwrite and not args.resume:
         remove_run(args.out)
-    agent = cls(args.task, seeds=args.seeds, hz=args.hz, **settings)
+    options = parse_task_options(args.task, args.option or [])
+    env: Any = args.task
+    if options:
+
+        def env(seed: int) -> ControlTask:
+            return make(args.task, hz=args.hz, seed=seed, **options)
+
+    agent = cls(env, seeds=args.seeds, hz=args.hz, **settings)
+    if args.realtime:
+        return train_realtime(args, agent, options)
     result = agent.learn(
         args.minutes * 60.0,
         run_dir=args.out,
@@ -144,6 +154,108 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:
+    """``key=value`` task options (``--option images=false``), checked against the task's."""
+    import ast
+
+    known = task_spec(task).options
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        key = key.strip().replace("-", "_")
+        if not sep or key not in known:
+            listed = ", ".join(sorted(known)) or "none"
+            raise ValueError(
+                f"--option expects key=value with a key of {task}'s options "
+                f"({listed}), got {pair!r}"
+            )
+        text = text.strip()
+        lowered = {"true": "True", "false": "False"}.get(text.lower(), text)
+        try:
+            out[key] = ast.literal_eval(lowered)
+        except (ValueError, SyntaxError):
+            out[key] = text
+    return out
+
+
+def train_realtime(args: argparse.Namespace, agent: Any, options: dict[str, Any]) -> int:
+    """``ctco train --realtime``: acts on the task paced by the wall clock, the learner beside
+    it; the visual reacher runs against a robot process (the simulated arm by default)."""
+    from ctco.realtime import PacedTask, RealTimeRunner
+
+    if len(args.seeds) != 1:
+        raise ValueError(f"a real-time run has one seed, got --seeds {args.seeds}")
+    if args.robot is not None and args.task != "visual_reacher":
+        raise ValueError(f"--robot drives the visual_reacher task, not {args.task!r}")
+    arm = None
+    if args.task == "visual_reacher":
+        from ctco.robot.reacher import RobotReacher
+        from ctco.robot.sim_arm import SimArmProcess
+        from ctco.robot.transport import ZmqRobot
+
+        if options.get("images") is False:
+            raise ValueError(
+                "on a robot the reward comes from the wrist camera: images=False "
+                "is for in-process runs only"
+            )
+        speed = float(options.get("max_speed", 0.3))
+        if args.robot in (None, "sim"):
+            arm = SimArmProcess(max_speed=speed)
+            robot = arm.connect()
+        else:
+            robot = ZmqRobot(args.robot)
+        task: Any = RobotReacher(robot, args.hz, speed, float(options.get("rho_threshold", 0.0125)))
+    else:
+        task = PacedTask(make(args.task, hz=args.hz, seed=args.seeds[0], **options))
+    try:
+        runner = RealTimeRunner(
+            agent,
+            task,
+            args.out,
+            resume=args.resume,
+            checkpoint_every=args.checkpoint_every or 60.0,
+            seed=args.seeds[0],
+        )
+        print(f"compiling, then {args.minutes:g} minutes in real time at {args.hz:g} Hz ...")
+        result = runner.run(args.minutes * 60.0)
+    finally:
+        if arm is not None:
+            task.robot.disconnect()
+            arm.close()
+    print_realtime_summary(args, result.summary, result.episodes)
+    print(f"run folder: {result.run_dir}")
+    return 0
+
+
+def print_realtime_summary(
+    args: argparse.Namespace, s: dict[str, Any], episodes: list[dict[str, Any]]
+) -> None:
+    print(
+        f"\n{args.agent} on {args.task} in real time at {s['hz']:g} Hz: "
+        f"{s['task_seconds']:.1f} s, {s['episodes']} episodes"
+    )
+    if episodes:
+        last = episodes[-max(1, len(episodes) // 10) :]
+        mean = float(np.mean([e["discounted_return"] for e in last]))
+        print(f"discounted return, last {len(last)} episodes: {mean:.4f}")
+    print(
+        f"cycles {s['cycles']}, missed deadlines {s['missed_deadlines']} "
+        f"({s['missed_per_1000_cycles']:.1f} per 1000)"
+    )
+    print(
+        f"action lateness p50 {s['lateness_p50_ms']:.2f} ms, p99 {s['lateness_p99_ms']:.2f} ms;"
+        f" inference p50 {s['inference_p50_ms']:.2f} ms, p99 {s['inference_p99_ms']:.2f} ms"
+    )
+    print(f"gradient updates {s['updates']} ({s['updates_per_second']:.1f} per second)")
+    if "round_trip_p50_ms" in s:
+        print(
+            f"robot round trip p50 {s['round_trip_p50_ms']:.2f} ms, "
+            f"p99 {s['round_trip_p99_ms']:.2f} ms"
+        )
+    if s["learner_error"]:
+        print(f"the learner failed: {s['learner_error']} (acting went on with its last weights)")
+
+
 RUN_FILES = (
     "checkpoint.npz",
     "config.json",
@@ -151,6 +263,7 @@ RUN_FILES = (
     "learning_curve.png",
     "metrics.csv",
     "model.npz",
+    "realtime.json",
     "summary.json",
 )
 
@@ -326,6 +439,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=_positive_int, default=3)
     p.add_argument("--checkpoint-every", type=float, default=600.0, help="task seconds")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a task option, e.g. images=false (repeatable; see `ctco tasks`)",
+    )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="act at the cycle time on the wall clock, learn in parallel",
+    )
+    p.add_argument(
+        "--robot",
+        help="with --realtime on visual_reacher: 'sim' (default: starts "
+        "the simulated arm process) or a robot's ZeroMQ address, tcp://HOST:PORT",
+    )
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("eval", help="evaluate a trained run at any frequency")
@@ -375,6 +504,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if getattr(args, "realtime", False):
+        import os
+
+        from ctco.jax_cache import SINGLE_THREADED_XLA
+
+        os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
     if args.command in ("train", "eval", "bench", "sweep"):
         from ctco.jax_cache import enable_compilation_cache
 

@@ -10,6 +10,10 @@ from __future__ import annotations
 import os
 import pathlib
 
+SINGLE_THREADED_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+"""XLA_FLAGS for one thread per computation (set before JAX's first computation): one sweep
+run per core, or a real-time learner that leaves the other cores to the actor and the arm."""
+
 
 def default_cache_dir() -> pathlib.Path:
     base = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"

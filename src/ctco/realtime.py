@@ -12,11 +12,17 @@ task at its base step ``dt`` on the wall clock; cycle ``k`` starts at ``t0 + k d
 
 The finished decisions go to the learner through a queue; the learner, a thread, stores them in
 the replay, runs the gradient updates the agent owes for the task time that has passed
-(``update_rate`` per second, the same budget as in simulation), publishes a copy of the new
+(``update_rate`` per second, the same budget as in simulation), ``updates_per_call`` at a time
+(1 by default: sampling a batch of images copies megabytes while holding the GIL, which the
+actor would wait for; 64 at a time held it for tens of milliseconds), publishes a copy of the new
 weights (one reference assignment: the actor picks it up at its next decision) and writes the
 checkpoints. Only the learner touches the replay and the learner state, so the actor holds no
 lock. A thread and not a process: a compiled JAX update releases the GIL, so the actor's
 Python runs while the learner computes; the cost in lateness was measured (docs/realtime.md).
+
+``ctco train --realtime`` runs XLA on one thread per computation (`SINGLE_THREADED_XLA`,
+unless XLA_FLAGS is set): with XLA's default pool the learner's updates take every core and
+the actor's inference and the arm process wait behind them (measured in docs/realtime.md).
 
 Faults: a learner that raises is reported, the actor goes on with the last weights, and the run
 is checkpointed; a task that raises (a robot that stops answering) ends the run after the learner
@@ -44,6 +50,7 @@ from ctco.agents.base import OffPolicyAgent, read_saved, unflatten
 from ctco.decision import Decision
 from ctco.envs.control_task import ControlTask
 from ctco.executor import Segment
+from ctco.learner import CHUNKS
 from ctco.loop import StopOnInterrupt
 from ctco.run_log import EPISODE_COLUMNS, CsvTable, episode_row, write_json
 from ctco.timing import check_positive, gamma_step
@@ -129,9 +136,11 @@ class Learner(threading.Thread):
         task_seconds: Callable[[], float],
         checkpoint: Callable[[], None],
         checkpoint_every: float,
+        updates_per_call: int = 1,
         fault: Callable[[int], None] | None = None,
     ) -> None:
         super().__init__(name="ctco-learner", daemon=True)
+        self.updates_per_call = updates_per_call
         self.agent = agent
         self.task_seconds = task_seconds
         self.checkpoint = checkpoint
@@ -170,7 +179,7 @@ class Learner(threading.Thread):
                 if self.fault is not None:
                     self.fault(int(self.agent.updates[0]))
                 start = time.perf_counter()
-                self.agent.update(owed)
+                self.agent.update(np.minimum(owed, self.updates_per_call))
                 self.published = _copy(self.agent.state)
                 self.busy_seconds += time.perf_counter() - start
         except Exception as error:
@@ -216,6 +225,7 @@ class RealTimeRunner:
         resume: bool = False,
         checkpoint_every: float = 60.0,
         seed: int = 0,
+        updates_per_call: int = 1,
         learner_fault: Callable[[int], None] | None = None,
     ) -> None:
         if not isinstance(agent, OffPolicyAgent):
@@ -232,6 +242,9 @@ class RealTimeRunner:
         self.dt = task.dt
         self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
         self.checkpoint_every = check_positive("checkpoint_every", checkpoint_every)
+        if updates_per_call not in CHUNKS:
+            raise ValueError(f"updates_per_call must be one of {CHUNKS}, got {updates_per_call!r}")
+        self.updates_per_call = updates_per_call
         self.learner_fault = learner_fault
         self.dir = None if run_dir is None else pathlib.Path(run_dir)
         self.steps = 0
@@ -254,12 +267,13 @@ class RealTimeRunner:
     def run(self, seconds: float) -> RealTimeResult:
         """Acts for ``seconds`` of task time in all (a resumed run counts what it had done)."""
         budget = check_positive("seconds", seconds)
-        self.agent.compile_now()  # before the clock: compiling takes seconds
+        self.agent.compile_now(self.updates_per_call)  # before the clock: it takes seconds
         self.learner = Learner(
             self.agent,
             lambda: self.steps * self.dt,
             self.checkpoint,
             self.checkpoint_every,
+            self.updates_per_call,
             self.learner_fault,
         )
         self.clock = time.perf_counter()
@@ -280,6 +294,7 @@ class RealTimeRunner:
         summary = self._summary(budget)
         if self.dir is not None:
             write_json(self.dir / "summary.json", summary)
+            self.agent.save(self.dir / "model.npz")  # for `ctco eval` and `Agent.load`
         if error is not None:
             raise error
         return RealTimeResult(self.dir, summary, self.episodes)

@@ -32,8 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ctco.experiments import RunSpec
-
-SINGLE_THREADED_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+from ctco.jax_cache import SINGLE_THREADED_XLA
 
 
 @dataclass(frozen=True)
@@ -174,9 +173,23 @@ def _run_local(
     ) as pool:
         futures = {pool.submit(train_run, s.spec.as_dict(), str(s.folder)): s for s in todo}
         progress.running = min(workers, len(todo))
-        for future in concurrent.futures.as_completed(futures):
-            yield futures[future], future.result()
-            progress.running = min(workers, sum(not f.done() for f in futures))
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                if future.cancelled():
+                    continue
+                outcome = future.result()
+                yield futures[future], outcome
+                if outcome.get("completed") is False:  # stopped early (Ctrl-C): start no more
+                    _cancel_waiting(futures)
+                progress.running = min(workers, sum(not f.done() for f in futures))
+        except KeyboardInterrupt:  # the running runs checkpoint and return; none starts
+            _cancel_waiting(futures)
+            raise
+
+
+def _cancel_waiting(futures: Any) -> None:
+    for future in futures:
+        future.cancel()  # only those not yet started
 
 
 def _run_ray(

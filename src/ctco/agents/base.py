@@ -422,12 +422,13 @@ class OffPolicyAgent(Agent):
         self.updates += applied
         return metrics
 
-    def compile_now(self) -> None:
-        """Compiles the acting function and the learner's programs (one per chunk length) on
-        zero inputs, changing nothing: a real-time run does it before its clock starts."""
+    def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
+        """Compiles the acting function and the learner's programs (one per chunk length up
+        to ``max_chunk``) on zero inputs, changing nothing: a real-time run does it before its
+        clock starts."""
         self._policy_params(np.zeros((self.population, self.obs_dim)), False)
         shape = (self.population, self.config.batch_size)
-        for length in CHUNKS:
+        for length in (c for c in CHUNKS if c <= max_chunk):
             batches = {
                 name: np.zeros((length, *shape, *array.shape[2:]), array.dtype)
                 for name, array in self.replay.data.items()

@@ -75,6 +75,6 @@ class RobotReacher:
         if state.image is None:
             raise RobotError("the robot sent no wrist image; the reacher's reward needs it")
         self._state = state
-        return np.concatenate(
-            [state.image.ravel(), state.positions, state.velocities]
-        ).astype(np.float64)
+        return np.concatenate([state.image.ravel(), state.positions, state.velocities]).astype(
+            np.float64
+        )

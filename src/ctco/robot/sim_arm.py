@@ -27,7 +27,7 @@ import numpy as np
 import ctco.envs  # noqa: F401  (chooses the GL backend before mujoco is imported)
 from ctco.envs.visual_reacher import START_POSE, ReacherOptions, visual_reacher
 from ctco.robot.boundary import JOINTS, ArmState, check_command, finite_command
-from ctco.robot.transport import Server, ZmqRobot, encode_state
+from ctco.robot.transport import RequestServer, Server, ZmqRobot, encode_state
 
 CONTROL_DT = 0.001
 """The interface node's control period (s): 1 kHz."""
@@ -126,7 +126,7 @@ class SimArm:
         raise ValueError(f"unknown op {op!r}")
 
 
-def serve(arm: SimArm, server: Server) -> None:
+def serve(arm: SimArm, server: RequestServer) -> None:
     """The 1 kHz loop: as many ticks as the wall clock says are due, requests in between."""
     start = time.perf_counter()
     done = 0

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -50,6 +50,14 @@ def decode_state(header: dict[str, Any], frames: Sequence[bytes]) -> ArmState:
         np.asarray(header["velocities"], dtype=np.float64),
         image,
     )
+
+
+class RequestServer(Protocol):
+    """What the arm's loop serves requests through (ZeroMQ's `Server`, ROS's `RosServer`)."""
+
+    closed: bool
+
+    def serve_pending(self, handler: Handler, timeout_ms: int) -> int: ...
 
 
 class Server:

@@ -1,0 +1,112 @@
+"""The ROS 1 transport on loopback: a rosmaster, the simulated arm as a node, the task's side.
+
+Skipped where rospy or rosmaster is missing (Debian: apt install python3-rospy python3-rosmaster
+python3-std-msgs python3-sensor-msgs; `.ci/run` installs them)."""
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ctco.envs.visual_reacher import START_POSE
+from ctco.robot.boundary import RobotError
+
+try:
+    from ctco.robot.ros import RosRobot, import_rospy
+
+    import_rospy()
+    HAVE_ROS = shutil.which("rosmaster") is not None
+except ImportError:
+    HAVE_ROS = False
+
+pytestmark = pytest.mark.skipif(not HAVE_ROS, reason="needs rospy and rosmaster (Debian)")
+WRIST = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2])  # turns the camera: the TCP stays
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until(condition, seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.fixture(scope="module")
+def ros():
+    port = free_port()
+    os.environ.update(
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1"
+    )
+    master = subprocess.Popen(
+        ["rosmaster", "--core", "-p", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    node = subprocess.Popen(
+        [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert node.stdout.readline().startswith("ready"), "the arm node did not start"
+        robot = RosRobot(timeout=1.0)
+        robot.wait_for_arm()
+        yield robot, node
+    finally:
+        node.kill()
+        master.kill()
+        node.wait()
+        master.wait()
+
+
+def test_state_commands_and_resets_travel_over_ros(ros):
+    robot, _ = ros
+    state = robot.reset(START_POSE, seed=2)
+    np.testing.assert_allclose(state.positions, START_POSE, atol=1e-9)
+    for _ in range(30):
+        robot.command(WRIST)
+        time.sleep(0.01)
+    state = robot.read(image=True)
+    np.testing.assert_allclose(state.velocities, WRIST, atol=0.02)
+    assert state.image.shape == (60, 80, 3) and state.image.dtype == np.uint8
+    robot.stop()
+    assert wait_until(lambda: np.abs(robot.read(False).velocities).max() < 0.01, 2.0)
+    stats = robot.stats()
+    assert stats["commands"] >= 30 and robot.round_trips
+
+
+def test_the_arm_node_refuses_nan_and_stops_on_its_watchdog(ros):
+    robot, _ = ros
+    robot.reset(START_POSE)
+    before = robot.stats()
+    robot.command(np.full(7, np.nan))
+    robot.command(WRIST)  # one command, then silence
+    time.sleep(0.4)  # > the 0.1 s command timeout
+    after = robot.stats()
+    assert after["rejected_commands"] == before["rejected_commands"] + 1
+    assert after["watchdog_stops"] == before["watchdog_stops"] + 1
+    assert np.abs(robot.read(False).velocities).max() < 0.01
+
+
+def test_a_dead_arm_node_is_a_clear_error_within_the_timeout(ros):
+    robot, node = ros
+    robot.read(image=False)
+    node.kill()
+    node.wait()
+    time.sleep(1.2)  # past the 1 s timeout: the last state is stale
+    with pytest.raises(RobotError, match="no joint state .* for 1 s"):
+        robot.read(image=False)
+    start = time.perf_counter()
+    with pytest.raises(RobotError, match="did not answer 'stop' within 1 s"):
+        robot.stop()
+    assert time.perf_counter() - start < 2.0
