@@ -57,8 +57,21 @@ def main() -> None:
     parser.add_argument(
         "--agents", nargs="+", default=["ctco:on", "sac:on", "sac:off"], help="agent:learner pairs"
     )
+    parser.add_argument(
+        "--ros", action="store_true", help="only the ROS 1 transport's round trip (needs rosmaster)"
+    )
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
+    if args.ros:
+        trips = ros_round_trips()
+        line = (
+            f"ROS 1 transport on loopback ({datetime.date.today().isoformat()}, "
+            f"{platform.node()}): request/reply round trip p50 {trips['p50']:.2f} ms, "
+            f"p99 {trips['p99']:.2f} ms over 300 `stats` requests. "
+            "`python benchmarks/realtime.py --ros`."
+        )
+        publish([line], "realtime.md", "realtime-ros", args.write)
+        return
     runs = [(a.split(":")[0], a.split(":")[1] == "on") for a in args.agents]
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
@@ -95,6 +108,44 @@ def main() -> None:
         f"{stats['skipped_ticks']:,} skipped, {stats['watchdog_stops']} watchdog stops.",
     ]
     publish(lines, "realtime.md", "realtime-numbers", args.write)
+
+
+def ros_round_trips(calls: int = 300) -> dict[str, float]:
+    """Round trips over the ROS 1 transport on loopback: a rosmaster, the arm node, `RosRobot`
+    (request/reply of ``stats``; the state arrives on its own topic every 2 ms)."""
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    import numpy as np
+
+    from ctco.robot.ros import RosRobot
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    os.environ.update(ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1")
+    master = subprocess.Popen(
+        ["rosmaster", "--core", "-p", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    node = subprocess.Popen(
+        [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        node.stdout.readline()
+        robot = RosRobot(timeout=2.0)
+        robot.wait_for_arm()
+        for _ in range(calls):
+            robot.stats()
+            time.sleep(0.005)
+        trips = np.array(robot.round_trips) * 1000
+        return {"p50": float(np.quantile(trips, 0.5)), "p99": float(np.quantile(trips, 0.99))}
+    finally:
+        node.kill()
+        master.kill()
 
 
 def sleep_jitter(cycles: int = 500, period: float = 0.02) -> tuple[float, float]:

@@ -167,6 +167,7 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
 
 
 def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
+    import dataclasses
     import os
     import signal
     import subprocess
@@ -175,7 +176,7 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     import time
 
     runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
-    long = [RunSpec(r.agent, r.task, r.hz, r.seeds, 5.0, r.options, r.label) for r in runs]
+    long = [dataclasses.replace(r, minutes=5.0) for r in runs]
     script = textwrap.dedent(
         f"""
         from ctco.experiments import RunSpec

@@ -168,28 +168,34 @@ def _run_local(
     todo: list[RunStatus], workers: int, address: str | None, progress: Progress
 ) -> Outcomes:
     context = multiprocessing.get_context("spawn")
+    waiting = list(todo)
+    running: dict[concurrent.futures.Future[dict[str, Any]], RunStatus] = {}
+    stopping = False
     with concurrent.futures.ProcessPoolExecutor(
         max_workers=workers, mp_context=context, initializer=_single_threaded_xla
     ) as pool:
-        futures = {pool.submit(train_run, s.spec.as_dict(), str(s.folder)): s for s in todo}
-        progress.running = min(workers, len(todo))
+        # submitted one by one as workers free up: the pool would start whatever it was given,
+        # and a Ctrl-C must start nothing new
         try:
-            for future in concurrent.futures.as_completed(futures):
-                if future.cancelled():
-                    continue
-                outcome = future.result()
-                yield futures[future], outcome
-                if outcome.get("completed") is False:  # stopped early (Ctrl-C): start no more
-                    _cancel_waiting(futures)
-                progress.running = min(workers, sum(not f.done() for f in futures))
+            while waiting or running:
+                while waiting and len(running) < workers and not stopping:
+                    status = waiting.pop(0)
+                    running[pool.submit(train_run, status.spec.as_dict(), str(status.folder))] = (
+                        status
+                    )
+                progress.running = len(running)
+                if not running:
+                    return
+                finished, _ = concurrent.futures.wait(
+                    running, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in finished:
+                    outcome = future.result()
+                    stopping |= outcome.get("completed") is False  # stopped early: Ctrl-C
+                    yield running.pop(future), outcome
         except KeyboardInterrupt:  # the running runs checkpoint and return; none starts
-            _cancel_waiting(futures)
+            waiting.clear()
             raise
-
-
-def _cancel_waiting(futures: Any) -> None:
-    for future in futures:
-        future.cancel()  # only those not yet started
 
 
 def _run_ray(
