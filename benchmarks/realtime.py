@@ -113,29 +113,13 @@ def main() -> None:
 def ros_round_trips(calls: int = 300) -> dict[str, float]:
     """Round trips over the ROS 1 transport on loopback: a rosmaster, the arm node, `RosRobot`
     (request/reply of ``stats``; the state arrives on its own topic every 2 ms)."""
-    import socket
-    import subprocess
-    import sys
     import time
 
     import numpy as np
 
-    from ctco.robot.ros import RosRobot
+    from ctco.robot.ros import LoopbackRos, RosRobot
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    os.environ.update(ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1")
-    master = subprocess.Popen(
-        ["rosmaster", "--core", "-p", str(port)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    node = subprocess.Popen(
-        [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
-    )
-    try:
-        node.stdout.readline()
+    with LoopbackRos():
         robot = RosRobot(timeout=2.0)
         robot.wait_for_arm()
         for _ in range(calls):
@@ -143,9 +127,6 @@ def ros_round_trips(calls: int = 300) -> dict[str, float]:
             time.sleep(0.005)
         trips = np.array(robot.round_trips) * 1000
         return {"p50": float(np.quantile(trips, 0.5)), "p99": float(np.quantile(trips, 0.99))}
-    finally:
-        node.kill()
-        master.kill()
 
 
 def sleep_jitter(cycles: int = 500, period: float = 0.02) -> tuple[float, float]:

@@ -132,8 +132,14 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
     from ctco.robot.sim_arm import SimArmProcess
 
     agent = ctco.SAC(
-        "visual_reacher", hz=25, seed=0, hidden=(16, 16), batch_size=8, update_rate=5.0,
-        encoder_channels=4, encoder_layers=1,
+        "visual_reacher",
+        hz=25,
+        seed=0,
+        hidden=(16, 16),
+        batch_size=8,
+        update_rate=5.0,
+        encoder_channels=4,
+        encoder_layers=1,
     )
     arm = SimArmProcess()
     task = RobotReacher(arm.connect(timeout=0.3), hz=25)
@@ -152,3 +158,37 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
     assert 50 <= saved.replay.size[0] == runner.steps
     assert runner.log.summary()["cycles"] == runner.steps
+
+
+def test_ctco_train_realtime_prints_the_cycle_statistics_and_refuses_bad_options(tmp_path, capsys):
+    from ctco.cli import main
+
+    out = tmp_path / "run"
+    code = main(
+        [
+            "train",
+            "--agent",
+            "sac",
+            "--task",
+            "point_mass_dense",
+            "--hz",
+            "25",
+            "--minutes",
+            "0.05",
+            "--realtime",
+            "--set",
+            "hidden=16,16",
+            "--set",
+            "batch_size=8",
+            "--out",
+            str(out),
+        ]
+    )
+    printed = capsys.readouterr().out
+    assert code == 0
+    assert "in real time at 25 Hz: 3.0 s" in printed and "cycles 75, missed deadlines" in printed
+    assert (out / "model.npz").exists() and (out / "summary.json").exists()
+    assert main(["train", "--task", "point_mass", "--option", "images=false"]) == 2
+    assert "point_mass's options (none)" in capsys.readouterr().err
+    assert main(["train", "--task", "point_mass", "--realtime", "--robot", "sim"]) == 2
+    assert "--robot drives the visual_reacher task" in capsys.readouterr().err

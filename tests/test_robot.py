@@ -10,10 +10,10 @@ import pytest
 
 pytest.importorskip("zmq")
 
-from ctco.envs.visual_reacher import JOINT_LIMITS, SAFETY_BOX, START_POSE  # noqa: E402
-from ctco.robot.boundary import ArmState, RobotError, SafetyLayer  # noqa: E402
-from ctco.robot.sim_arm import CONTROL_DT, SimArm, SimArmProcess  # noqa: E402
-from ctco.robot.transport import ZmqRobot  # noqa: E402
+from ctco.envs.visual_reacher import JOINT_LIMITS, SAFETY_BOX, START_POSE
+from ctco.robot.boundary import ArmState, RobotError, SafetyLayer
+from ctco.robot.sim_arm import CONTROL_DT, SimArm, SimArmProcess
+from ctco.robot.transport import ZmqRobot
 
 MAX_SPEED = 0.3
 
@@ -145,7 +145,7 @@ def test_a_dead_robot_is_a_clear_error_within_the_timeout():
 
 def test_the_robot_side_refuses_a_bad_request_with_its_reason(arm_process):
     robot = ZmqRobot(arm_process.endpoint)
-    with pytest.raises(RobotError, match="refused 'reset'.*7 finite joint positions"):
+    with pytest.raises(RobotError, match=r"refused 'reset'.*7 finite joint positions"):
         robot.reset([0.0, 1.0])
     robot.read(image=False)  # still serving
     robot.disconnect()

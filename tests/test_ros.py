@@ -3,11 +3,7 @@
 Skipped where rospy or rosmaster is missing (Debian: apt install python3-rospy python3-rosmaster
 python3-std-msgs python3-sensor-msgs; `.ci/run` installs them)."""
 
-import os
 import shutil
-import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -17,7 +13,7 @@ from ctco.envs.visual_reacher import START_POSE
 from ctco.robot.boundary import RobotError
 
 try:
-    from ctco.robot.ros import RosRobot, import_rospy
+    from ctco.robot.ros import LoopbackRos, RosRobot, import_rospy
 
     import_rospy()
     HAVE_ROS = shutil.which("rosmaster") is not None
@@ -26,12 +22,6 @@ except ImportError:
 
 pytestmark = pytest.mark.skipif(not HAVE_ROS, reason="needs rospy and rosmaster (Debian)")
 WRIST = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2])  # turns the camera: the TCP stays
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def wait_until(condition, seconds: float) -> bool:
@@ -45,28 +35,10 @@ def wait_until(condition, seconds: float) -> bool:
 
 @pytest.fixture(scope="module")
 def ros():
-    port = free_port()
-    os.environ.update(
-        ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1"
-    )
-    master = subprocess.Popen(
-        ["rosmaster", "--core", "-p", str(port)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    node = subprocess.Popen(
-        [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
-    )
-    try:
-        assert node.stdout.readline().startswith("ready"), "the arm node did not start"
+    with LoopbackRos() as loopback:
         robot = RosRobot(timeout=1.0)
         robot.wait_for_arm()
-        yield robot, node
-    finally:
-        node.kill()
-        master.kill()
-        node.wait()
-        master.wait()
+        yield robot, loopback
 
 
 def test_state_commands_and_resets_travel_over_ros(ros):
@@ -90,6 +62,7 @@ def test_the_arm_node_refuses_nan_and_stops_on_its_watchdog(ros):
     robot.reset(START_POSE)
     before = robot.stats()
     robot.command(np.full(7, np.nan))
+    time.sleep(0.05)  # the command topic keeps only the latest message
     robot.command(WRIST)  # one command, then silence
     time.sleep(0.4)  # > the 0.1 s command timeout
     after = robot.stats()
@@ -99,12 +72,11 @@ def test_the_arm_node_refuses_nan_and_stops_on_its_watchdog(ros):
 
 
 def test_a_dead_arm_node_is_a_clear_error_within_the_timeout(ros):
-    robot, node = ros
+    robot, loopback = ros
     robot.read(image=False)
-    node.kill()
-    node.wait()
+    loopback.kill_node()
     time.sleep(1.2)  # past the 1 s timeout: the last state is stale
-    with pytest.raises(RobotError, match="no joint state .* for 1 s"):
+    with pytest.raises(RobotError, match=r"no joint state .* for 1 s"):
         robot.read(image=False)
     start = time.perf_counter()
     with pytest.raises(RobotError, match="did not answer 'stop' within 1 s"):

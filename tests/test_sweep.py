@@ -185,8 +185,13 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
         run_sweep(runs, {str(tmp_path)!r}, workers=1)
         """
     )
-    sweep = subprocess.Popen([sys.executable, "-c", script], start_new_session=True,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sweep = subprocess.Popen(
+        [sys.executable, "-c", script],
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     first = tmp_path / long[0].folder
     deadline = time.monotonic() + 300
     while not (first / "metrics.csv").exists() and time.monotonic() < deadline:

@@ -270,6 +270,53 @@ class RosRobot(Robot):
         self.requests.unregister()
 
 
+class LoopbackRos:
+    """A rosmaster on a free localhost port and the simulated arm's node, for trying the ROS
+    transport on one machine (and for the tests): ``with LoopbackRos() as ros: RosRobot()``.
+
+    Points this process's ``ROS_MASTER_URI`` at the new master; ``kill_node()`` ends the
+    arm's node abruptly (fault tests)."""
+
+    def __init__(self) -> None:
+        import os
+        import socket
+        import subprocess
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        os.environ.update(
+            ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1"
+        )
+        self.master = subprocess.Popen(
+            ["rosmaster", "--core", "-p", str(port)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        self.node = subprocess.Popen(
+            [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
+        )
+        assert self.node.stdout is not None
+        if not self.node.stdout.readline().startswith("ready"):
+            self.close()
+            raise RuntimeError("the simulated arm's ROS node did not start")
+
+    def kill_node(self) -> None:
+        self.node.kill()
+        self.node.wait()
+
+    def close(self) -> None:
+        for process in (self.node, self.master):
+            process.kill()
+            process.wait()
+
+    def __enter__(self) -> LoopbackRos:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """``python -m ctco.robot.ros --node``: the simulated arm as a ROS 1 node."""
     from ctco.robot.sim_arm import SimArm, serve
