@@ -157,7 +157,8 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
     assert time.perf_counter() - start < 60
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
     assert 50 <= saved.replay.size[0] == runner.steps
-    assert runner.log.summary()["cycles"] == runner.steps
+    # the action of the cycle that failed went out (its lateness is recorded), its result not
+    assert runner.log.summary()["cycles"] in (runner.steps, runner.steps + 1)
 
 
 def test_ctco_train_realtime_prints_the_cycle_statistics_and_refuses_bad_options(tmp_path, capsys):

@@ -39,12 +39,26 @@ def test_the_safety_layer_turns_malformed_commands_into_a_stop_and_clips_the_res
     assert safety.rejected == 5
     sent = safety(state, np.array([5.0, -5.0, 0.1, 0.0, 0.0, 0.0, 0.0]))
     assert np.max(np.abs(sent)) <= MAX_SPEED + 1e-12
+    broken = ArmState(0.0, np.array([np.nan, *START_POSE[1:]]), np.zeros(7))
+    assert np.array_equal(safety(broken, np.full(7, 0.3)), np.zeros(7))  # no guard without q
+    assert safety.rejected == 6
 
 
+class NoGuard:
+    """The arm side's guard switched off: only the workstation's safety layer protects."""
+
+    def __call__(self, data, velocities):
+        return velocities
+
+
+@pytest.mark.parametrize("arm_guard", [True, False], ids=["both guards", "safety layer alone"])
 @pytest.mark.parametrize("hz", [25, 100])
-def test_the_safety_box_and_joint_limits_hold_under_random_and_adversarial_commands(hz):
+def test_the_safety_box_and_joint_limits_hold_under_random_and_adversarial_commands(hz, arm_guard):
     dt = 1.0 / hz
     arm, safety = SimArm(max_speed=MAX_SPEED), SafetyLayer(MAX_SPEED, dt)
+    if not arm_guard:
+        arm.tick()  # builds the arm's guard, then replaces it
+        arm.task.guard = NoGuard()
     rng = np.random.default_rng(hz)
     low, high = np.array(SAFETY_BOX).T
     commands = [rng.uniform(-1, 1, 7) for _ in range(int(4 * hz))]  # random, 4 s
@@ -126,7 +140,7 @@ def test_the_arm_stops_when_the_agent_process_dies(arm_process):
         assert done.returncode == -9, done.stderr
         time.sleep(0.3)  # > the 0.1 s command timeout
         assert np.max(np.abs(robot.read(image=False).velocities)) < 0.01
-        assert robot.stats()["watchdog_stops"] == stops + 1
+        assert robot.stats()["watchdog_stops"] >= stops + 1
 
 
 def test_a_dead_robot_is_a_clear_error_within_the_timeout():

@@ -75,8 +75,8 @@ def test_a_dead_arm_node_is_a_clear_error_within_the_timeout(ros):
     robot, loopback = ros
     robot.read(image=False)
     loopback.kill_node()
-    time.sleep(1.2)  # past the 1 s timeout: the last state is stale
-    with pytest.raises(RobotError, match=r"no joint state .* for 1 s"):
+    time.sleep(0.6)  # the last state is older than max_age (0.25 s)
+    with pytest.raises(RobotError, match=r"no joint state .* for 0\.25 s"):
         robot.read(image=False)
     start = time.perf_counter()
     with pytest.raises(RobotError, match="did not answer 'stop' within 1 s"):

@@ -190,8 +190,20 @@ class Learner(threading.Thread):
                 file=sys.stderr,
             )
             self.agent.state = _copy(self.published)  # an update that raised may have eaten it
-            self.store_pending()
-            self.checkpoint()
+            self._store_and_checkpoint_only()
+
+    def _store_and_checkpoint_only(self) -> None:
+        """After a failure: no more updates, but the replay keeps every decision and the
+        checkpoints go on (a later hard kill loses at most ``checkpoint_every``)."""
+        next_checkpoint = time.perf_counter()
+        try:
+            while not self.stopping.wait(0.01):
+                self.store_pending()
+                if time.perf_counter() >= next_checkpoint:
+                    self.checkpoint()
+                    next_checkpoint = time.perf_counter() + self.checkpoint_every
+        except Exception:
+            print(f"ctco: storing decisions failed too\n{traceback.format_exc()}", file=sys.stderr)
 
 
 def _copy(state: Any) -> Any:
@@ -277,6 +289,7 @@ class RealTimeRunner:
             self.learner_fault,
         )
         self.clock = time.perf_counter()
+        self._at_start = (int(self.agent.updates[0]), int(self.agent.decisions[0]))
         previous_interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
         self.learner.start()
@@ -289,8 +302,12 @@ class RealTimeRunner:
         finally:
             self.acted_until = time.perf_counter()
             sys.setswitchinterval(previous_interval)
-            self._stop_learner()
-            self._stop_task()
+            self._stop_task()  # the arm first: storing and checkpointing take seconds
+            try:
+                self._stop_learner()
+            except Exception as failed:  # reported; the task's own error goes first
+                print(f"ctco: could not store or checkpoint the run: {failed}", file=sys.stderr)
+                error = error or failed
         summary = self._summary(budget)
         if self.dir is not None:
             write_json(self.dir / "summary.json", summary)
@@ -304,35 +321,37 @@ class RealTimeRunner:
         start_obs, decision, step = obs, None, 0
         rewards: list[float] = []
         ep = _Episode()
-        t0, k = time.perf_counter(), 0
-        while self.steps * self.dt < budget and not self.stop_requested:
-            cycle_start = t0 + k * self.dt
-            if decision is None or step == decision.steps:
-                decision = self._decide(obs)
-                start_obs, step, rewards = obs, 0, []
-            self.task.send(decision.actions[step])
-            sent = time.perf_counter()
-            self._record_lateness(sent - cycle_start)
-            _sleep_until(cycle_start + self.dt)
-            obs, reward, terminated, truncated, info = self.task.receive()
-            rewards.append(reward)
-            step += 1
-            self.steps += 1
-            k += 1
-            over = terminated or truncated
-            if over or step == decision.steps:
-                segment = _segment(obs, rewards, self.gamma, terminated, truncated, info)
+        cycle_start = time.perf_counter()
+        try:
+            while self.steps * self.dt < budget and not self.stop_requested:
+                if decision is None or step == decision.steps:
+                    decision = self._decide(obs)
+                    start_obs, step, rewards = obs, 0, []
+                self.task.send(decision.actions[step])
+                late = self._record_lateness(time.perf_counter() - cycle_start)
+                cycle_start += late * self.dt  # cycles that passed without an action are gone
+                _sleep_until(cycle_start + self.dt)
+                obs, reward, terminated, truncated, info = self.task.receive()
+                rewards.append(reward)
+                step += 1
+                self.steps += 1
+                cycle_start += self.dt
+                over = terminated or truncated
+                if over or step == decision.steps:
+                    segment = _segment(obs, rewards, self.gamma, terminated, truncated, info)
+                    self.learner.rows.put((start_obs, decision, segment))
+                    ep.add(segment, decision.duration, self.gamma)
+                    step, rewards = decision.steps, []
+                if over:
+                    self._end_episode(ep)
+                    ep = _Episode()
+                    obs = self.task.reset(seed=self.seed + len(self.episodes))
+                    decision = None
+                    cycle_start = time.perf_counter()  # the reset takes its own time
+        finally:
+            if decision is not None and rewards:  # cut short: stored as truncated (it bootstraps)
+                segment = _segment(obs, rewards, self.gamma, False, True, {})
                 self.learner.rows.put((start_obs, decision, segment))
-                ep.add(segment, decision.duration, self.gamma)
-                step = decision.steps
-            if over:
-                self._end_episode(ep)
-                ep = _Episode()
-                obs = self.task.reset(seed=self.seed + len(self.episodes))
-                decision = None
-                t0, k = time.perf_counter(), 0  # the reset takes its own time
-            elif time.perf_counter() > t0 + (k + 1) * self.dt:
-                t0, k = time.perf_counter(), 0  # late: the next cycle starts now
 
     def _decide(self, obs: np.ndarray) -> Decision:
         start = time.perf_counter()
@@ -346,10 +365,13 @@ class RealTimeRunner:
         self.log.inference.append(time.perf_counter() - start)
         return decision
 
-    def _record_lateness(self, lateness: float) -> None:
+    def _record_lateness(self, lateness: float) -> int:
+        """Records an action's lateness; returns the whole cycles that passed without one
+        (each a missed deadline)."""
         self.log.lateness.append(lateness)
-        if lateness > self.dt:
-            self.log.missed += 1
+        missed = int(lateness // self.dt)
+        self.log.missed += missed
+        return missed
 
     def _end_episode(self, ep: _Episode) -> None:
         row = episode_row(
@@ -369,7 +391,9 @@ class RealTimeRunner:
 
     def _stop_learner(self) -> None:
         self.learner.stopping.set()
-        self.learner.join()
+        self.learner.join(timeout=120.0)  # one update at most (plus a checkpoint)
+        if self.learner.is_alive():
+            raise RuntimeError("the learner did not stop within 120 s; nothing was stored")
         self.learner.store_pending()
         self.checkpoint()
 
@@ -392,7 +416,8 @@ class RealTimeRunner:
             "episodes": len(self.episodes),
             "decisions": int(self.agent.decisions[0]),
             "updates": int(self.agent.updates[0]),
-            "updates_per_second": float(self.agent.updates[0]) / max(wall, 1e-9),
+            "updates_per_second": (int(self.agent.updates[0]) - self._at_start[0])
+            / max(wall, 1e-9),  # this session's (a resumed run's totals include earlier ones)
             "learner_busy_fraction": self.learner.busy_seconds / max(wall, 1e-9),
             "learner_error": self.learner.error,
             **self.log.summary(),
@@ -413,7 +438,12 @@ class RealTimeRunner:
             self.agent.save(self.dir / "checkpoint.npz", include_replay=True)
             write_json(
                 self.dir / "realtime.json",
-                {"steps": self.steps, "episodes": self.episodes, "wall_seconds": self._wall()},
+                {
+                    "steps": self.steps,
+                    "dt": self.dt,
+                    "episodes": self.episodes,
+                    "wall_seconds": self._wall(),
+                },
             )
 
     def _restore(self) -> None:
@@ -426,6 +456,11 @@ class RealTimeRunner:
             raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {self.agent.name!r}")
         self.agent.load_state_dict(unflatten(arrays))
         where = json.loads((self.dir / "realtime.json").read_text())
+        if abs(float(where["dt"]) - self.dt) > 1e-12:
+            raise ValueError(
+                f"{self.dir} was started at {1 / float(where['dt']):g} Hz, not "
+                f"{1 / self.dt:g} Hz; resume at the same rate"
+            )
         self.steps = int(where["steps"])
         self.episodes = list(where["episodes"])
         self.wall_before = float(where["wall_seconds"])

@@ -81,24 +81,26 @@ class Robot(ABC):
 class SafetyLayer:
     """What every command passes before it reaches a `Robot`.
 
-    A command that is not 7 finite numbers becomes zero velocity (and is counted in
-    ``rejected``); the rest are clipped to ``[-max_speed, max_speed]`` and edited by the
-    visual reacher's `Guard` for ``dt`` seconds ahead, on a kinematic model of the arm set to
-    the measured joint positions.
+    A command that is not 7 finite numbers, or a measured state that is not, becomes zero
+    velocity (and is counted in ``rejected``); the rest are clipped to ``[-max_speed,
+    max_speed]`` and edited by the visual reacher's `Guard` on a kinematic model of the arm
+    set to the measured joint positions. The guard looks ``max(dt, horizon)`` ahead: a command
+    is held until the next one or the robot's watchdog (0.1 s), which can be longer than
+    ``dt``.
     """
 
-    def __init__(self, max_speed: float, dt: float) -> None:
+    def __init__(self, max_speed: float, dt: float, horizon: float = 0.1) -> None:
         if not max_speed > 0.0:
             raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed!r}")
         self.max_speed = float(max_speed)
         self.model = mujoco.MjModel.from_xml_string(model_xml())
         self.data = mujoco.MjData(self.model)
-        self.guard = Guard(self.model, dt, self.max_speed)
+        self.guard = Guard(self.model, max(dt, horizon), self.max_speed)
         self.rejected = 0
 
     def __call__(self, state: ArmState, command: Any) -> np.ndarray:
         v = finite_command(command)
-        if v is None:
+        if v is None or finite_command(state.positions) is None:
             self.rejected += 1
             return np.zeros(JOINTS)
         v = np.clip(v, -self.max_speed, self.max_speed)

@@ -108,7 +108,10 @@ class RosServer:
         try:
             request = self.requests.get(timeout=timeout_ms / 1000)
             while True:
-                reply, _ = handler(request)
+                try:
+                    reply, _ = handler(request)
+                except Exception as error:  # the arm refuses; its loop and watchdog go on
+                    reply = {"error": f"{type(error).__name__}: {error}"}
                 if "id" in request:
                     self.replies.publish(self._string(json.dumps({**reply, "id": request["id"]})))
                 if request.get("op") == "shutdown":
@@ -140,17 +143,22 @@ class RosServer:
 
 class RosRobot(Robot):
     """A `Robot` on ROS 1 topics (see the module's docs); the latest state and image are kept
-    as they arrive, and a read raises `RobotError` when they are older than ``timeout``."""
+    as they arrive, and a read raises `RobotError` when they are older than ``max_age`` (the
+    arm publishes them every 2 and 10 ms); a request waits at most ``timeout`` for its reply."""
 
     def __init__(
-        self, namespace: str = "/ctco_arm", timeout: float = 0.5, node_name: str = "ctco_task"
+        self,
+        namespace: str = "/ctco_arm",
+        timeout: float = 0.5,
+        max_age: float = 0.25,
+        node_name: str = "ctco_task",
     ) -> None:
         rospy = import_rospy()
         self.rospy = rospy
         floats, string, joint_state, image = _messages()
         if not rospy.core.is_initialized():
             rospy.init_node(node_name, anonymous=True, disable_signals=True)
-        self.namespace, self.timeout = namespace, float(timeout)
+        self.namespace, self.timeout, self.max_age = namespace, float(timeout), float(max_age)
         self._floats, self._string = floats, string
         self._lock = threading.Lock()
         self._state: tuple[float, ArmState] | None = None
@@ -184,7 +192,17 @@ class RosRobot(Robot):
 
     # ----------------------------------------------------------------------------- callbacks
     def _on_state(self, m: Any) -> None:
-        state = ArmState(m.header.stamp.to_sec(), np.array(m.position), np.array(m.velocity))
+        names = list(m.name)
+        if names and names != JOINT_NAMES:  # a driver's order (or extra joints, e.g. fingers)
+            if not set(JOINT_NAMES) <= set(names):
+                return  # not this arm's state: the read times out with its message
+            order = [names.index(n) for n in JOINT_NAMES]
+            position, velocity = np.array(m.position)[order], np.array(m.velocity)[order]
+        elif len(m.position) == len(JOINT_NAMES):
+            position, velocity = np.array(m.position), np.array(m.velocity)
+        else:
+            return
+        state = ArmState(m.header.stamp.to_sec(), position, velocity)
         with self._lock:
             self._state = (time.monotonic(), state)
 
@@ -204,15 +222,15 @@ class RosRobot(Robot):
         with self._lock:
             state, frame = self._state, self._frame
         now = time.monotonic()
-        if state is None or now - state[0] > self.timeout:
+        if state is None or now - state[0] > self.max_age:
             raise RobotError(
                 f"no joint state on {self.namespace}/joint_states for "
-                f"{self.timeout:g} s: is the arm's node running?"
+                f"{self.max_age:g} s: is the arm's node running?"
             )
         if not image:
             return state[1]
-        if frame is None or now - frame[0] > self.timeout:
-            raise RobotError(f"no image on {self.namespace}/wrist/image_raw for {self.timeout:g} s")
+        if frame is None or now - frame[0] > self.max_age:
+            raise RobotError(f"no image on {self.namespace}/wrist/image_raw for {self.max_age:g} s")
         s = state[1]
         return ArmState(s.time, s.positions, s.velocities, frame[1])
 
@@ -277,10 +295,12 @@ class LoopbackRos:
     Points this process's ``ROS_MASTER_URI`` at the new master; ``kill_node()`` ends the
     arm's node abruptly (fault tests)."""
 
-    def __init__(self) -> None:
+    def __init__(self, start_timeout: float = 120.0) -> None:
         import os
         import socket
         import subprocess
+
+        from ctco.robot.sim_arm import first_line
 
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
@@ -296,10 +316,9 @@ class LoopbackRos:
         self.node = subprocess.Popen(
             [sys.executable, "-m", "ctco.robot.ros", "--node"], stdout=subprocess.PIPE, text=True
         )
-        assert self.node.stdout is not None
-        if not self.node.stdout.readline().startswith("ready"):
+        if not first_line(self.node, start_timeout).startswith("ready"):
             self.close()
-            raise RuntimeError("the simulated arm's ROS node did not start")
+            raise RuntimeError(f"the simulated arm's ROS node did not start in {start_timeout:g} s")
 
     def kill_node(self) -> None:
         self.node.kill()

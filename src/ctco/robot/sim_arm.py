@@ -16,6 +16,7 @@ or from Python with `SimArmProcess` (a context manager that starts it on a free 
 from __future__ import annotations
 
 import argparse
+import select
 import subprocess
 import sys
 import time
@@ -142,6 +143,13 @@ def serve(arm: SimArm, server: RequestServer) -> None:
         server.serve_pending(arm.handle, timeout_ms=0 if due > 1 else 1)
 
 
+def first_line(process: subprocess.Popen[str], timeout: float) -> str:
+    """The first line a child process prints, or "" if none comes within ``timeout`` s."""
+    assert process.stdout is not None
+    ready, _, _ = select.select([process.stdout], [], [], timeout)
+    return process.stdout.readline().strip() if ready else ""
+
+
 class SimArmProcess:
     """Starts the simulated arm as its own process on a free localhost port.
 
@@ -149,7 +157,9 @@ class SimArmProcess:
     fault tests); leaving the block shuts it down.
     """
 
-    def __init__(self, max_speed: float = 0.3, command_timeout: float = 0.1) -> None:
+    def __init__(
+        self, max_speed: float = 0.3, command_timeout: float = 0.1, start_timeout: float = 120.0
+    ) -> None:
         self.process = subprocess.Popen(
             [
                 sys.executable,
@@ -163,11 +173,12 @@ class SimArmProcess:
             stdout=subprocess.PIPE,
             text=True,
         )
-        assert self.process.stdout is not None
-        line = self.process.stdout.readline().strip()  # "" if it died
+        line = first_line(self.process, start_timeout)
         if not line.startswith("ready "):
             self.process.kill()
-            raise RuntimeError(f"the simulated arm did not start (it said {line!r})")
+            raise RuntimeError(
+                f"the simulated arm did not start within {start_timeout:g} s (it said {line!r})"
+            )
         self.endpoint = line.split()[1]
 
     def connect(self, timeout: float = 0.5) -> ZmqRobot:

@@ -82,10 +82,12 @@ class Server:
             request: dict[str, Any] = {}
             try:
                 request = json.loads(frames[0])
+                if not isinstance(request, dict):
+                    raise ValueError(f"a request is a JSON object, got {request!r}")
                 reply, payload = handler(request)
             except Exception as error:  # the robot refuses; it keeps serving
                 reply, payload = {"error": f"{type(error).__name__}: {error}"}, None
-            if request.get("op") == "shutdown":
+            if isinstance(request, dict) and request.get("op") == "shutdown":
                 self.closed = True
             header = json.dumps(reply).encode()
             self.socket.send_multipart([header] if payload is None else [header, payload])
