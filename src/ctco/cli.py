@@ -213,7 +213,7 @@ def train_realtime(args: argparse.Namespace, agent: Any, options: dict[str, Any]
             task,
             args.out,
             resume=args.resume,
-            checkpoint_every=args.checkpoint_every or 60.0,
+            checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,
             seed=args.seeds[0],
         )
         print(f"compiling, then {args.minutes:g} minutes in real time at {args.hz:g} Hz ...")

@@ -6,8 +6,9 @@ task at its base step ``dt`` on the wall clock; cycle ``k`` starts at ``t0 + k d
 1. when the current decision is used up, the actor picks the next one with the weights the
    learner last published (never waiting for the learner);
 2. it sends the decision's next action, and records how late after the cycle's start it went
-   out (lateness); an action sent after its cycle had ended is a missed deadline, counted and
-   reported, and the schedule moves on from the present instead of bursting to catch up;
+   out (lateness); every whole cycle that passed without an action is a missed deadline,
+   counted and reported, and the schedule moves on from the present instead of bursting to
+   catch up;
 3. it waits for the end of the cycle and reads what the task did.
 
 The finished decisions go to the learner through a queue; the learner, a thread, stores them in
@@ -235,7 +236,7 @@ class RealTimeRunner:
         run_dir: str | pathlib.Path | None = None,
         *,
         resume: bool = False,
-        checkpoint_every: float = 60.0,
+        checkpoint_every: float | None = 60.0,
         seed: int = 0,
         updates_per_call: int = 1,
         learner_fault: Callable[[int], None] | None = None,
@@ -253,7 +254,11 @@ class RealTimeRunner:
         self.agent, self.task, self.seed = agent, task, seed
         self.dt = task.dt
         self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
-        self.checkpoint_every = check_positive("checkpoint_every", checkpoint_every)
+        self.checkpoint_every = (  # None: only at the end (and on a failure)
+            np.inf
+            if checkpoint_every is None
+            else check_positive("checkpoint_every", checkpoint_every)
+        )
         if updates_per_call not in CHUNKS:
             raise ValueError(f"updates_per_call must be one of {CHUNKS}, got {updates_per_call!r}")
         self.updates_per_call = updates_per_call
