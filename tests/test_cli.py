@@ -111,3 +111,17 @@ def test_bad_seed_list(capsys):
     with pytest.raises(SystemExit):
         main(["train", "--seeds", "1-x"])
     assert "expected seeds like 0-4 or 0,2,5, got '1-x'" in capsys.readouterr().err
+
+
+def test_task_options_are_parsed_to_their_values_and_checked_against_the_task():
+    from ctco.cli import parse_task_options
+
+    options = parse_task_options(
+        "visual_reacher", ["images=false", "max-speed=0.2", "rho_threshold=1e-2"]
+    )
+    assert options == {"images": False, "max_speed": 0.2, "rho_threshold": 0.01}
+    assert parse_task_options("point_mass_obstacle", ["gains=(10, 0, 2)"]) == {
+        "gains": (10, 0, 2)
+    }
+    with pytest.raises(ValueError, match=r"visual_reacher's options \(fovy, images"):
+        parse_task_options("visual_reacher", ["colour=red"])
