@@ -162,7 +162,8 @@ class RosRobot(Robot):
         self._floats, self._string = floats, string
         self._lock = threading.Lock()
         self._state: tuple[float, ArmState] | None = None
-        self._frame: tuple[float, np.ndarray] | None = None
+        self._frame: tuple[float, np.ndarray, float] | None = None
+        """(arrival, image, the robot's stamp)"""
         self._replies: dict[int, dict[str, Any]] = {}
         self._reply_ready = threading.Condition(self._lock)
         self._next_id = 0
@@ -209,7 +210,7 @@ class RosRobot(Robot):
     def _on_image(self, m: Any) -> None:
         frame = np.frombuffer(m.data, np.uint8).reshape(m.height, m.width, 3)
         with self._lock:
-            self._frame = (time.monotonic(), frame)
+            self._frame = (time.monotonic(), frame, m.header.stamp.to_sec())
 
     def _on_reply(self, m: Any) -> None:
         reply = json.loads(m.data)
@@ -263,13 +264,12 @@ class RosRobot(Robot):
         self.call({"op": "stop"})
 
     def reset(self, pose: Sequence[float], seed: int | None = None) -> ArmState:
-        self.call({"op": "reset", "pose": list(pose), "seed": seed})
-        answered = time.monotonic()
-        deadline = answered + self.timeout
-        while time.monotonic() < deadline:  # the first state and image after the reset
+        reset_at = float(self.call({"op": "reset", "pose": list(pose), "seed": seed})["time"])
+        deadline = time.monotonic() + self.timeout
+        while time.monotonic() < deadline:  # the first state and image stamped after the reset
             with self._lock:
                 state, frame = self._state, self._frame
-            if state and frame and state[0] > answered and frame[0] > answered:
+            if state and frame and state[1].time >= reset_at and frame[2] >= reset_at:
                 return state[1]
             time.sleep(0.001)
         raise RobotError(

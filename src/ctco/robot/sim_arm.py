@@ -101,9 +101,11 @@ class SimArm:
             raise ValueError(f"a reset pose is {JOINTS} finite joint positions, got {pose!r}")
         if seed is not None:
             self.task.random.seed(seed)
+        clock = self.time
         with self.physics.reset_context():
             self.task.initialize_episode(self.physics)
             self.physics.data.qpos[:JOINTS] = pose
+        self.physics.data.time = clock  # the robot's clock runs on, as a real arm's does
         self.command = np.zeros(JOINTS)
         return self.read(image=False)
 
