@@ -269,7 +269,6 @@ class RealTimeRunner:
         self.wall_before = 0.0
         self.log = CycleLog()
         self.stop_requested = False
-        self._lock = threading.Lock()
         if self.dir is not None:
             self.dir.mkdir(parents=True, exist_ok=True)
             if resume:
@@ -439,17 +438,16 @@ class RealTimeRunner:
         ``realtime.json`` (called by the learner's thread, or once it has stopped)."""
         if self.dir is None:
             return
-        with self._lock:
-            self.agent.save(self.dir / "checkpoint.npz", include_replay=True)
-            write_json(
-                self.dir / "realtime.json",
-                {
-                    "steps": self.steps,
-                    "dt": self.dt,
-                    "episodes": self.episodes,
-                    "wall_seconds": self._wall(),
-                },
-            )
+        self.agent.save(self.dir / "checkpoint.npz", include_replay=True)
+        write_json(
+            self.dir / "realtime.json",
+            {
+                "steps": self.steps,
+                "dt": self.dt,
+                "episodes": self.episodes,
+                "wall_seconds": self._wall(),
+            },
+        )
 
     def _restore(self) -> None:
         assert self.dir is not None
