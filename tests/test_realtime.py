@@ -103,8 +103,10 @@ def test_a_slow_learner_never_delays_the_actor():
     s = result.summary
     assert len(calls) <= 9  # the learner really was slow: half a second a call
     assert s["cycles"] == 4 * HZ
-    assert s["missed_deadlines"] <= 2  # of 100 (machine noise; the learner only sleeps)
-    assert s["wall_seconds"] < 4.0 * 1.25  # the actor kept its pace
+    # a learner that held the actor up would cost 12 cycles per 0.5-s call (about 100 in all);
+    # a few are the VM's own stalls (a bare sleep wakes up to 40-100 ms late here)
+    assert s["missed_deadlines"] <= 25
+    assert s["wall_seconds"] < 4.0 * 1.5  # a blocking learner would add about 4 s
 
 
 def test_a_robot_that_stops_answering_ends_the_run_with_its_error_and_loses_nothing(tmp_path):
