@@ -120,8 +120,6 @@ def test_task_options_are_parsed_to_their_values_and_checked_against_the_task():
         "visual_reacher", ["images=false", "max-speed=0.2", "rho_threshold=1e-2"]
     )
     assert options == {"images": False, "max_speed": 0.2, "rho_threshold": 0.01}
-    assert parse_task_options("point_mass_obstacle", ["gains=(10, 0, 2)"]) == {
-        "gains": (10, 0, 2)
-    }
+    assert parse_task_options("point_mass_obstacle", ["gains=(10, 0, 2)"]) == {"gains": (10, 0, 2)}
     with pytest.raises(ValueError, match=r"visual_reacher's options \(fovy, images"):
         parse_task_options("visual_reacher", ["colour=red"])

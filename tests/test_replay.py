@@ -35,7 +35,7 @@ def test_each_image_is_stored_once_and_comes_back_with_its_row():
         replay.add(0, row)
     assert replay.frames_written[0] == 22
     assert replay.nbytes_per_row == 18 + 8 + 2 * 8  # one frame, obs, two frame numbers
-    batch = replay.sample([7], np.array([0]), np.array([3]), 16)
+    batch = replay.sample([0], [7], np.array([0]), 3, 16)
     assert batch["image"].shape == (3, 1, 16, 2, 3, 3) and batch["image"].dtype == np.uint8
     first = batch["obs"][..., 0]  # the row's own number tells which images it must carry
     np.testing.assert_array_equal(batch["image"][..., 0, 0, 0], first)
@@ -51,7 +51,7 @@ def test_rows_whose_frames_were_overwritten_are_never_sampled():
     usable = replay._usable(0, np.arange(replay.size[0]))
     assert 0 < usable.sum() < replay.size[0]
     for update in range(20):
-        batch = replay.sample([1], np.array([update]), np.array([1]), 32)
+        batch = replay.sample([0], [1], np.array([update]), 1, 32)
         np.testing.assert_array_equal(batch["image"][..., 0, 0, 0], batch["obs"][..., 0])
 
 
@@ -62,8 +62,8 @@ def test_the_state_restores_rows_and_frames_exactly():
             replay.add(s, row)
     copy = Replay(FIELDS, capacity=10, seeds=2, frames=("image", "next_image"))
     copy.load_state(replay.state())
-    a = replay.sample([3, 4], np.array([5, 6]), np.array([2, 2]), 8)
-    b = copy.sample([3, 4], np.array([5, 6]), np.array([2, 2]), 8)
+    a = replay.sample([0, 1], [3, 4], np.array([5, 6]), 2, 8)
+    b = copy.sample([0, 1], [3, 4], np.array([5, 6]), 2, 8)
     for name in a:
         np.testing.assert_array_equal(a[name], b[name])
     # both rings have wrapped: the restored rows still carry their own images
@@ -76,6 +76,18 @@ def test_sampling_is_keyed_by_the_update_number_not_by_the_grouping():
     replay = Replay({"obs": ((1,), np.float32)}, capacity=50, seeds=1)
     for i in range(50):
         replay.add(0, {"obs": np.array([i])})
-    together = replay.sample([9], np.array([0]), np.array([4]), 5)["obs"]
-    apart = [replay.sample([9], np.array([u]), np.array([1]), 5)["obs"][0] for u in range(4)]
+    together = replay.sample([0], [9], np.array([0]), 4, 5)["obs"]
+    apart = [replay.sample([0], [9], np.array([u]), 1, 5)["obs"][0] for u in range(4)]
     np.testing.assert_array_equal(together, np.stack(apart))
+
+
+def test_a_seed_draws_the_same_rows_whichever_seeds_share_the_call():
+    replay = Replay({"obs": ((1,), np.float32)}, capacity=50, seeds=3)
+    for s in range(3):
+        for i in range(20 + 10 * s):
+            replay.add(s, {"obs": np.array([100 * s + i])})
+    entropy, first = [4, 5, 6], np.array([3, 0, 7])
+    all_three = replay.sample([0, 1, 2], entropy, first, 2, 8)["obs"]
+    last_alone = replay.sample([2], entropy, first, 2, 8)["obs"]
+    np.testing.assert_array_equal(last_alone[:, 0], all_three[:, 2])
+    assert np.all(last_alone // 100 == 2)  # its own rows, not seed 0's

@@ -1,10 +1,13 @@
-"""Gradient updates for a population of seeds: ``vmap`` over seeds, ``scan`` over updates, masks.
+"""Gradient updates for a population of seeds: ``vmap`` over seeds, ``scan`` over updates.
 
 An agent supplies a pure single-seed ``update_step(state, batch) -> (state, metrics)``. This
-module turns it into one jit-compiled call that runs ``L`` consecutive updates for every seed of
-a population at once, where each seed ``s`` applies only its first ``counts[s]`` of them (the
-others leave its state untouched). ``L`` is always one of ``CHUNKS``, so at most four programs
-are ever compiled, and each seed's result does not depend on how its updates were chunked.
+module turns it into one jit-compiled call that runs ``L`` consecutive updates for the seeds of
+a population that owe them (``members``), leaving the others untouched. Only those seeds are
+computed: seeds of one population owe updates at different moments (FiGAR-SAC's repetitions end
+at different base steps), and computing every seed with masks wasted up to half the learner's
+work. ``L`` is always one of ``CHUNKS``, so a population of ``S`` seeds compiles at most
+``len(CHUNKS) * S`` programs (only the pairs that occur), and each seed's result does not depend
+on how its updates were chunked or on which other seeds shared a call.
 """
 
 from __future__ import annotations
@@ -13,7 +16,6 @@ from collections.abc import Callable
 from typing import Any
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 State = Any
@@ -30,41 +32,36 @@ def chunk_size(owed: int) -> int:
 
 
 class PopulationLearner:
-    """Runs masked, vmapped, scanned updates of a stacked population state."""
+    """Runs vmapped, scanned updates of some seeds of a stacked population state."""
 
     def __init__(self, update_step: UpdateStep) -> None:
-        def masked_step(state: State, inputs: tuple[Batch, jax.Array]) -> tuple[State, Any]:
-            batch, active = inputs
-            new_state, metrics = jax.vmap(update_step)(state, batch)
-            keep = jax.tree.map(
-                lambda new, old: jnp.where(_expand(active, new), new, old), new_state, state
-            )
-            return keep, metrics
+        def run(state: State, batches: Batch) -> tuple[State, Any]:
+            return jax.lax.scan(jax.vmap(update_step), state, batches)
 
-        def run(state: State, batches: Batch, active: jax.Array) -> tuple[State, Any]:
-            return jax.lax.scan(masked_step, state, (batches, active))
+        def run_some(state: State, batches: Batch, members: jax.Array) -> tuple[State, Any]:
+            some = jax.tree.map(lambda x: x[members], state)
+            some, metrics = run(some, batches)
+            return jax.tree.map(lambda x, y: x.at[members].set(y), state, some), metrics
 
-        self._run = jax.jit(run, donate_argnums=0)
+        self._run_all = jax.jit(run, donate_argnums=0)
+        self._run_some = jax.jit(run_some, donate_argnums=0)
 
     def update(
-        self, state: State, batches: Batch, counts: np.ndarray
+        self, state: State, batches: Batch, members: np.ndarray, population: int
     ) -> tuple[State, dict[str, np.ndarray]]:
-        """Applies ``counts[s]`` updates to seed ``s`` using ``batches`` of shape (L, S, B, ...).
+        """Applies ``L`` updates to each seed in ``members`` (sorted indices into the population
+        of ``population`` seeds), with ``batches`` of shape (L, len(members), B, ...).
 
-        Returns the new state and, per metric, the mean over each seed's applied updates
-        (NaN for a seed that had none).
+        Returns the new state and, per metric, each seed's mean over its ``L`` updates (NaN for
+        a seed not in ``members``).
         """
-        length = next(iter(batches.values())).shape[0]
-        active = np.arange(length)[:, None] < np.asarray(counts)[None, :]
-        state, metrics = self._run(state, batches, jnp.asarray(active))
+        members = np.asarray(members, dtype=np.int64)
+        if len(members) == population:
+            state, metrics = self._run_all(state, batches)
+        else:
+            state, metrics = self._run_some(state, batches, members)
         summary = {}
-        applied = active.sum(axis=0)
         for name, values in metrics.items():
-            v = np.asarray(values)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                summary[name] = np.where(active, v, 0.0).sum(axis=0) / applied
+            summary[name] = np.full(population, np.nan)
+            summary[name][members] = np.asarray(values).mean(axis=0)
         return state, summary
-
-
-def _expand(mask: jax.Array, like: jax.Array) -> jax.Array:
-    return mask.reshape(mask.shape + (1,) * (like.ndim - 1))

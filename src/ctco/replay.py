@@ -91,25 +91,27 @@ class Replay:
 
     def sample(
         self,
+        members: np.ndarray,
         entropy: list[int],
         first_update: np.ndarray,
-        counts: np.ndarray,
+        length: int,
         batch_size: int,
     ) -> dict[str, np.ndarray]:
-        """Batches of shape ``(max(counts), seeds, batch_size, ...)``.
+        """Batches of shape ``(length, len(members), batch_size, ...)``.
 
-        Seed ``s`` gets the batches of its updates ``first_update[s] ... + counts[s] - 1``; the
-        slots beyond ``counts[s]`` hold row 0 and must be masked by the learner.
+        Seed ``s`` of ``members`` gets the batches of its updates ``first_update[s] ...
+        first_update[s] + length - 1``; each update's rows are drawn from the seed's own stream
+        ``(entropy[s], update index)``, so they do not depend on which seeds share the call.
         """
-        n = int(counts.max())
-        index = np.zeros((n, self.seeds, batch_size), dtype=np.int64)
-        for s in range(self.seeds):
-            for i in range(int(counts[s])):
+        members = np.asarray(members, dtype=np.int64)
+        index = np.zeros((length, len(members), batch_size), dtype=np.int64)
+        for j, s in enumerate(members):
+            for i in range(length):
                 rng = np.random.default_rng((entropy[s], int(first_update[s]) + i))
-                index[i, s] = rng.integers(0, self.size[s], batch_size)
+                index[i, j] = rng.integers(0, self.size[s], batch_size)
                 if self.frame_fields:
-                    index[i, s] = self._redraw_unusable(s, index[i, s], rng)
-        seed_index = np.arange(self.seeds)[None, :, None]
+                    index[i, j] = self._redraw_unusable(s, index[i, j], rng)
+        seed_index = members[None, :, None]
         batch = {name: array[seed_index, index] for name, array in self.data.items()}
         for name in self.frame_fields:
             batch[name] = self.frames[seed_index, batch[name] % self.frame_capacity]

@@ -406,20 +406,21 @@ class OffPolicyAgent(Agent):
         return np.maximum(target - self.updates, 0)
 
     def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
-        """Runs ``chunk_size(min owed)`` updates for every seed that owes any.
+        """Runs ``chunk_size(min owed)`` updates for every seed that owes any, and only those.
 
         The loop calls it until nothing is owed; taking the chunk from the smallest positive
-        debt means no seed ever runs masked-out slots while it still owes updates.
+        debt means no seed runs more updates than it owes.
         """
         counts = np.asarray(counts, dtype=np.int64)
-        owing = counts > 0
-        if not owing.any():
+        members = np.flatnonzero(counts > 0)
+        if not len(members):
             return {}
-        length = chunk_size(int(counts[owing].min()))
-        applied = np.where(owing, length, 0)
-        batches = self.replay.sample(self.seeds, self.updates, applied, self.config.batch_size)
-        self.state, metrics = self.learner.update(self.state, batches, applied)
-        self.updates += applied
+        length = chunk_size(int(counts[members].min()))
+        batches = self.replay.sample(
+            members, self.seeds, self.updates, length, self.config.batch_size
+        )
+        self.state, metrics = self.learner.update(self.state, batches, members, self.population)
+        self.updates[members] += length
         return metrics
 
     def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
@@ -436,7 +437,7 @@ class OffPolicyAgent(Agent):
             for name in self.replay.frame_fields:
                 batches[name] = np.zeros((length, *shape, *self.replay.frames.shape[2:]), np.uint8)
             copy = jax.tree.map(jnp.copy, self.state)
-            self.learner.update(copy, batches, np.zeros(self.population, np.int64))
+            self.learner.update(copy, batches, np.arange(self.population), self.population)
 
     # ---------------------------------------------------------------------------- checkpoints
     def state_dict(self, include_replay: bool = True) -> dict[str, Any]:

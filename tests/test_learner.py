@@ -1,0 +1,50 @@
+"""The population learner: each seed that owes updates gets exactly its own, the others none."""
+
+import jax.numpy as jnp
+import numpy as np
+
+from ctco.learner import CHUNKS, PopulationLearner, chunk_size
+
+
+def counting_step(state, batch):
+    """A toy update: adds the batch's mean to ``w`` and counts itself."""
+    new = {"w": state["w"] + batch["x"].mean(), "n": state["n"] + 1}
+    return new, {"w": new["w"]}
+
+
+def population(size):
+    return {"w": jnp.arange(size, dtype=jnp.float32), "n": jnp.zeros(size, jnp.int32)}
+
+
+def test_only_the_members_are_updated_and_the_others_are_untouched():
+    learner = PopulationLearner(counting_step)
+    batches = {"x": np.ones((4, 2, 3), np.float32) * np.array([1.0, 10.0])[None, :, None]}
+    state, metrics = learner.update(population(5), batches, np.array([1, 3]), 5)
+    np.testing.assert_array_equal(np.asarray(state["n"]), [0, 4, 0, 4, 0])
+    np.testing.assert_allclose(np.asarray(state["w"]), [0, 1 + 4, 2, 3 + 40, 4])
+    # the mean over each member's four updates of its running w; NaN for the others
+    np.testing.assert_allclose(metrics["w"][[1, 3]], [1 + 2.5, 3 + 25])
+    assert np.isnan(metrics["w"][[0, 2, 4]]).all()
+
+
+def test_a_full_population_and_a_member_alone_give_the_same_result():
+    learner = PopulationLearner(counting_step)
+    x = np.random.default_rng(0).normal(size=(1, 3, 8)).astype(np.float32)
+    together, _ = learner.update(population(3), {"x": x}, np.arange(3), 3)
+    alone, _ = learner.update(population(3), {"x": x[:, 2:]}, np.array([2]), 3)
+    assert float(together["w"][2]) == float(alone["w"][2])
+
+
+def test_chunks_are_the_largest_allowed_length_not_above_the_debt():
+    assert [chunk_size(n) for n in (0, 1, 3, 4, 15, 16, 63, 64, 1000)] == [
+        1,
+        1,
+        1,
+        4,
+        4,
+        16,
+        16,
+        64,
+        64,
+    ]
+    assert tuple(sorted(CHUNKS, reverse=True)) == CHUNKS
