@@ -1,0 +1,150 @@
+"""The four agents on point_mass at 50 and 500 Hz, at one budget (thesis Figure 5.3, reduced).
+
+    python benchmarks/baselines_point_mass.py            # print
+    python benchmarks/baselines_point_mass.py --write    # docs/results.md + docs/images
+
+Reads the baselines from a sweep folder (``ctco sweep fig5_3 --tasks point_mass --hz 50 500
+--seeds 0-4 --minutes 30 --agents sac figar dac --out runs/sweeps/fig5_3_pm``) and CTCO from
+``benchmarks/point_mass_frequencies.py``'s folders (``runs/ctco_pm_<hz>``, 60 task-minutes,
+whose first 30 minutes are a 30-minute run). Final performance is the thesis' measure (eq. 5.1,
+training episodes in the last 10% of the budget, per seed); the interquartile mean and its 95%
+stratified-bootstrap interval come from rliable. The learning curves are the mean over seeds
+of each seed's mean return in 3-minute bins, with 1.96 standard errors over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+from typing import Any
+
+import numpy as np
+from _docs import DOCS, publish
+from point_mass_frequencies import summarize
+
+from ctco.run_log import read_csv
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+AGENTS = {"ctco": "CTCO", "sac": "SAC", "figar": "FiGAR-SAC", "dac": "DAC-PPO"}
+BIN_MINUTES = 3.0
+
+
+def run_folder(agent: str, hz: float, sweep: pathlib.Path) -> pathlib.Path:
+    if agent == "ctco":
+        return ROOT / "runs" / f"ctco_pm_{hz:g}"
+    return sweep / f"{agent}_point_mass_{hz:g}hz"
+
+
+def binned(folder: pathlib.Path, minutes: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bin ends in minutes, mean over seeds, 95% half-width) of the training returns; a bin
+    that not every seed has reached is NaN."""
+    m = read_csv(folder / "metrics.csv")
+    seeds = np.unique(m["seed"])
+    edges = np.arange(0.0, minutes + 1e-9, BIN_MINUTES) * 60.0
+    per_seed = np.full((seeds.size, edges.size - 1), np.nan)
+    for i, s in enumerate(seeds):
+        for j in range(edges.size - 1):
+            pick = (m["seed"] == s) & (m["task_seconds"] > edges[j])
+            pick &= m["task_seconds"] <= edges[j + 1]
+            if pick.any():
+                per_seed[i, j] = m["discounted_return"][pick].mean()
+    complete = np.isfinite(per_seed).all(axis=0)
+    mean = np.where(complete, per_seed.mean(axis=0), np.nan)
+    half = np.where(complete, 1.96 * per_seed.std(axis=0, ddof=1) / np.sqrt(seeds.size), np.nan)
+    return edges[1:] / 60.0, mean, half
+
+
+def iqm_text(per_seed: list[float]) -> str:
+    try:
+        from rliable import library, metrics
+
+        from ctco.report import iqm_interval
+    except ImportError:
+        return "(pip install 'ctco[stats]')"
+    iqm, (low, high) = iqm_interval(np.asarray(per_seed), 2000, library, metrics)
+    return f"{iqm:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def tables(sweep: pathlib.Path, minutes: float) -> list[str]:
+    lines = [
+        f"Measured {datetime.date.today().isoformat()}: 5 seeds per cell, {minutes:g} "
+        "task-minutes, "
+        "`python benchmarks/baselines_point_mass.py`.",
+        "",
+        "| agent | F (Hz) | final performance (mean +- 95%) | per seed | IQM [95%] "
+        "| decisions / task s | mean duration (s) | wall s / task s (5 seeds) |",
+        "|---|---:|---|---|---|---:|---:|---:|",
+    ]
+    curves = ["", f"| training return, mean of seeds, {BIN_MINUTES:g}-minute bins ending at |"]
+    bins_header = False
+    for hz in (50.0, 500.0):
+        for agent, name in AGENTS.items():
+            folder = run_folder(agent, hz, sweep)
+            s: dict[str, Any] | None = summarize(folder, minutes)
+            if s is None:
+                lines.append(f"| {name} | {hz:g} | (not run) | | | | | |")
+                continue
+            if "mean" not in s:
+                got = f"(at {s['reached_minutes']:.1f} task-min)"
+                lines.append(f"| {name} | {hz:g} | {got} | | | | | |")
+            else:
+                per_seed = ", ".join(f"{v:.2f}" for v in s["per_seed"])
+                lines.append(
+                    f"| {name} | {hz:g} | {s['mean']:.2f} +- {s['ci']:.2f} | {per_seed} "
+                    f"| {iqm_text(s['per_seed'])} | {s['decisions_per_second']:.1f} "
+                    f"| {s['duration']:.3f} | {s['wall_minutes_per_task_minute']:.2f} |"
+                )
+            ends, mean, _ = binned(folder, minutes)
+            if not bins_header:
+                curves[1] += " " + " | ".join(f"{e:g}" for e in ends) + " |"
+                curves.append("|---|" + "---:|" * ends.size)
+                bins_header = True
+            values = " | ".join("-" if np.isnan(v) else f"{v:.2f}" for v in mean)
+            curves.append(f"| {name}, {hz:g} Hz | {values} |")
+    return lines + curves
+
+
+def plot(sweep: pathlib.Path, minutes: float) -> pathlib.Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for axis, hz in zip(axes, (50.0, 500.0), strict=True):
+        for agent, name in AGENTS.items():
+            folder = run_folder(agent, hz, sweep)
+            if not (folder / "metrics.csv").exists():
+                continue
+            ends, mean, half = binned(folder, minutes)
+            axis.plot(ends, mean, marker="o", markersize=3, label=name)
+            axis.fill_between(ends, mean - half, mean + half, alpha=0.2)
+        axis.set_title(f"point_mass, {hz:g} Hz (5 seeds, 95% band)")
+        axis.set_xlabel("task time (minutes)")
+        axis.grid(alpha=0.3)
+    axes[0].set_ylabel("discounted return (eq. 5.1)")
+    axes[0].legend()
+    fig.tight_layout()
+    out = DOCS / "images" / "baselines_point_mass.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sweep", type=pathlib.Path, default=ROOT / "runs/sweeps/fig5_3_pm")
+    parser.add_argument("--minutes", type=float, default=30.0)
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    lines = tables(args.sweep, args.minutes)
+    lines += ["", "![the four agents on point_mass](images/baselines_point_mass.png)"]
+    if args.write:
+        print(f"wrote {plot(args.sweep, args.minutes)}")
+    publish(lines, "results.md", "baselines-point-mass", args.write)
+
+
+if __name__ == "__main__":
+    main()
