@@ -151,3 +151,18 @@ def test_the_cost_table_gives_wall_per_task_minute_and_late_decision_rates(tmp_p
     (table,) = cost_tables(load_results(tmp_path))
     # 30 s of wall for the 1-minute run; the last episode (the final 10%) decides twice a second
     assert "| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 1 | 30.0 | 2.00 | 0.500 |" in table
+
+
+def test_the_iqm_interval_is_the_same_every_time_and_leaves_numpy_s_generator_alone():
+    library = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    from ctco.report import iqm_interval
+
+    values = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+    np.random.seed(123)  # noqa: NPY002  (rliable uses the global generator)
+    expected_draw = np.random.random()  # noqa: NPY002
+    np.random.seed(123)  # noqa: NPY002  (rliable uses the global generator)
+    first = iqm_interval(values, 500, library, metrics)
+    assert np.random.random() == expected_draw  # noqa: NPY002
+    assert iqm_interval(values, 500, library, metrics) == first
+    assert first[0] == pytest.approx(3.5)  # the mean of 2, 3, 4, 5

@@ -216,11 +216,18 @@ def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
 def iqm_interval(
     values: Sequence[float], reps: int, library: Any, metrics: Any
 ) -> tuple[float, tuple[float, float]]:
-    """rliable's IQM of ``values`` (one task, one score per seed) and its 95% interval."""
+    """rliable's IQM of ``values`` (one task, one score per seed) and its 95% interval; the
+    bootstrap has a fixed seed, so a report says the same every time it is written."""
     scores = {"run": np.asarray(values, dtype=float).reshape(-1, 1)}
-    point, interval = library.get_interval_estimates(
-        scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps
-    )
+    # rliable 1.x resamples with numpy's global generator whatever its random_state says
+    saved = np.random.get_state()  # noqa: NPY002
+    np.random.seed(0)  # noqa: NPY002
+    try:
+        point, interval = library.get_interval_estimates(
+            scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps
+        )
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
     return float(point["run"][0]), (float(interval["run"][0, 0]), float(interval["run"][1, 0]))
 
 
