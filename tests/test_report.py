@@ -166,3 +166,19 @@ def test_the_iqm_interval_is_the_same_every_time_and_leaves_numpy_s_generator_al
     assert np.random.random() == expected_draw  # noqa: NPY002
     assert iqm_interval(values, 500, library, metrics) == first
     assert first[0] == pytest.approx(3.5)  # the mean of 2, 3, 4, 5
+
+
+def test_a_run_whose_budget_cut_its_last_episode_counts_as_finished(tmp_path):
+    # episodes end at 20, 40 and 50 s of a 60-second budget: the episode running at the
+    # budget was never finished, so the episodes alone cannot say the run is done
+    fake_sweep(tmp_path, [1.0, 2.0], minutes=50.0 / 60.0)
+    spec = json.loads((tmp_path / "sweep.json").read_text())
+    name = next(iter(spec))
+    spec[name]["minutes"] = 1.0
+    (tmp_path / "sweep.json").write_text(json.dumps(spec))
+    (result,) = load_results(tmp_path)
+    assert not result.completed and result.minutes == pytest.approx(50.0 / 60.0)
+    (tmp_path / name / "summary.json").write_text(json.dumps({"completed": True}))
+    (result,) = load_results(tmp_path)
+    assert result.completed and result.minutes == 1.0
+    assert result.per_seed == [1.0, 2.0]  # the episodes ending in the budget's last 10%

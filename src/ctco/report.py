@@ -58,18 +58,23 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
         episodes = read_csv(metrics)
         if not episodes or len(episodes["seed"]) == 0:
             continue
-        results.append(_result(RunSpec.from_dict(spec_dict), episodes))
+        summary = root / name / "summary.json"
+        finished = summary.exists() and bool(json.loads(summary.read_text()).get("completed"))
+        results.append(_result(RunSpec.from_dict(spec_dict), episodes, finished))
     return results
 
 
-def _result(spec: RunSpec, episodes: dict[str, np.ndarray]) -> RunResult:
+def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = False) -> RunResult:
+    """``finished``: the run's summary says it completed its budget (its last episode may have
+    been cut by the budget, so the episodes alone end before it)."""
     budget = 60.0 * spec.minutes
     reached = min(
         float(episodes["task_seconds"][episodes["seed"] == s].max())
         for s in spec.seeds
         if (episodes["seed"] == s).any()
     )
-    completed = reached >= budget - 1e-9
+    completed = finished or reached >= budget - 1e-9
+    reached = budget if completed else reached
     final = final_performance(episodes, list(spec.seeds), min(budget, reached))
     values = [v for v in final["per_seed"].values() if v is not None]
     mean, ci = mean_and_interval(values) if values else (float("nan"), float("nan"))
