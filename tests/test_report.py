@@ -178,7 +178,15 @@ def test_a_run_whose_budget_cut_its_last_episode_counts_as_finished(tmp_path):
     (tmp_path / "sweep.json").write_text(json.dumps(spec))
     (result,) = load_results(tmp_path)
     assert not result.completed and result.minutes == pytest.approx(50.0 / 60.0)
-    (tmp_path / name / "summary.json").write_text(json.dumps({"completed": True}))
+    (tmp_path / name / "summary.json").write_text("{not json")
+    assert not load_results(tmp_path)[0].completed
+    (tmp_path / name / "summary.json").write_text(
+        json.dumps({"completed": True, "task_seconds": 30.0})  # a shorter budget's summary
+    )
+    assert not load_results(tmp_path)[0].completed
+    (tmp_path / name / "summary.json").write_text(
+        json.dumps({"completed": True, "task_seconds": 60.0})
+    )
     (result,) = load_results(tmp_path)
     assert result.completed and result.minutes == 1.0
     assert result.per_seed == [1.0, 2.0]  # the episodes ending in the budget's last 10%

@@ -7,7 +7,8 @@ computed: seeds of one population owe updates at different moments (FiGAR-SAC's 
 at different base steps), and computing every seed with masks wasted up to half the learner's
 work. ``L`` is always one of ``CHUNKS``, so a population of ``S`` seeds compiles at most
 ``len(CHUNKS) * S`` programs (only the pairs that occur), and each seed's result does not depend
-on how its updates were chunked or on which other seeds shared a call.
+on how its updates were chunked or on which other seeds shared a call (up to float rounding:
+XLA may choose other kernels for another number of seeds).
 """
 
 from __future__ import annotations

@@ -58,10 +58,20 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
         episodes = read_csv(metrics)
         if not episodes or len(episodes["seed"]) == 0:
             continue
-        summary = root / name / "summary.json"
-        finished = summary.exists() and bool(json.loads(summary.read_text()).get("completed"))
-        results.append(_result(RunSpec.from_dict(spec_dict), episodes, finished))
+        spec = RunSpec.from_dict(spec_dict)
+        results.append(_result(spec, episodes, _summary_says_done(root / name, spec.minutes)))
     return results
+
+
+def _summary_says_done(folder: pathlib.Path, minutes: float) -> bool:
+    """Whether the run's ``summary.json`` says it completed this budget (an unreadable or
+    older summary says nothing)."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+        done = bool(summary.get("completed"))
+        return done and float(summary.get("task_seconds", 0.0)) >= 60.0 * minutes - 1e-9
+    except (OSError, ValueError, AttributeError, TypeError):
+        return False
 
 
 def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = False) -> RunResult:

@@ -424,9 +424,9 @@ class OffPolicyAgent(Agent):
         return metrics
 
     def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
-        """Compiles the acting function and the learner's programs (one per chunk length up
-        to ``max_chunk``) on zero inputs, changing nothing: a real-time run does it before its
-        clock starts."""
+        """Compiles the acting function and the learner's whole-population programs (one
+        per chunk length up to ``max_chunk``) on zero inputs, changing nothing: a real-time
+        run does it before its clock starts."""
         self._policy_params(np.zeros((self.population, self.obs_dim)), False)
         shape = (self.population, self.config.batch_size)
         for length in (c for c in CHUNKS if c <= max_chunk):
