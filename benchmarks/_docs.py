@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pathlib
+from typing import Any
 
 from ctco.markdown import replace_block as replace_block_in
 
@@ -20,3 +21,15 @@ def publish(lines: list[str], page: str, name: str, write: bool) -> None:
     print(table)
     if write:
         print(f"wrote {replace_block(page, name, table)}")
+
+
+def save_figure(fig: Any, name: str) -> pathlib.Path:
+    """Lays out a matplotlib figure, writes it to ``docs/images/name`` and closes it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = DOCS / "images" / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -20,9 +20,10 @@ import pathlib
 from typing import Any
 
 import numpy as np
-from _docs import DOCS, publish
+from _docs import publish, save_figure
 from point_mass_frequencies import summarize
 
+from ctco.report import binned_curve
 from ctco.run_log import read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -37,22 +38,11 @@ def run_folder(agent: str, hz: float, sweep: pathlib.Path) -> pathlib.Path:
 
 
 def binned(folder: pathlib.Path, minutes: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bin ends in minutes, mean over seeds, 95% half-width) of the training returns; a bin
-    that not every seed has reached is NaN."""
+    """(bin ends in minutes, mean over seeds, 95% half-width) of the training returns up to
+    ``minutes``."""
     m = read_csv(folder / "metrics.csv")
-    seeds = np.unique(m["seed"])
-    edges = np.arange(0.0, minutes + 1e-9, BIN_MINUTES) * 60.0
-    per_seed = np.full((seeds.size, edges.size - 1), np.nan)
-    for i, s in enumerate(seeds):
-        for j in range(edges.size - 1):
-            pick = (m["seed"] == s) & (m["task_seconds"] > edges[j])
-            pick &= m["task_seconds"] <= edges[j + 1]
-            if pick.any():
-                per_seed[i, j] = m["discounted_return"][pick].mean()
-    complete = np.isfinite(per_seed).all(axis=0)
-    mean = np.where(complete, per_seed.mean(axis=0), np.nan)
-    half = np.where(complete, 1.96 * per_seed.std(axis=0, ddof=1) / np.sqrt(seeds.size), np.nan)
-    return edges[1:] / 60.0, mean, half
+    within = {k: v[m["task_seconds"] <= 60.0 * minutes] for k, v in m.items()}
+    return binned_curve(within, BIN_MINUTES)
 
 
 def iqm_text(per_seed: list[float]) -> str:
@@ -125,12 +115,7 @@ def plot(sweep: pathlib.Path, minutes: float) -> pathlib.Path:
         axis.grid(alpha=0.3)
     axes[0].set_ylabel("discounted return (eq. 5.1)")
     axes[0].legend()
-    fig.tight_layout()
-    out = DOCS / "images" / "baselines_point_mass.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, "baselines_point_mass.png")
 
 
 def main() -> None:

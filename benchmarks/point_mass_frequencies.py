@@ -21,7 +21,7 @@ import sys
 from typing import Any
 
 import numpy as np
-from _docs import replace_block
+from _docs import replace_block, save_figure
 
 from ctco.run_log import final_performance, read_csv
 from ctco.thesis import SENSITIVITY_TABLES
@@ -176,12 +176,7 @@ def plot(args: argparse.Namespace) -> pathlib.Path | None:
     for axis in (ax, ax_d):
         axis.grid(alpha=0.3)
         axis.legend()
-    fig.tight_layout()
-    out = ROOT / "docs" / "images" / f"{args.agent}_point_mass_frequencies.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, f"{args.agent}_point_mass_frequencies.png")
 
 
 def main() -> None:

@@ -345,9 +345,12 @@ def plot_trajectories(
     return _save(fig, out / "fig5_5_trajectories")
 
 
-def binned_curve(episodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bin end in minutes, mean over seeds, 95% half-width) of per-seed 1-minute means."""
-    bins = np.floor(episodes["task_seconds"] / 60.0 - 1e-9).astype(int)
+def binned_curve(
+    episodes: dict[str, np.ndarray], minutes_per_bin: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bin end in minutes, mean over seeds, 95% half-width) of per-seed means in bins of
+    ``minutes_per_bin`` task-minutes."""
+    bins = np.floor(episodes["task_seconds"] / (60.0 * minutes_per_bin) - 1e-9).astype(int)
     seeds = np.unique(episodes["seed"])
     table = np.full((seeds.size, bins.max() + 1), np.nan)
     for i, s in enumerate(seeds):
@@ -359,7 +362,8 @@ def binned_curve(episodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarra
         warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(table, axis=0)
         std = np.where(count > 1, np.nanstd(table, axis=0, ddof=1), 0.0)
-    return np.arange(1, table.shape[1] + 1), mean, 1.96 * std / np.sqrt(np.maximum(count, 1))
+    ends = minutes_per_bin * np.arange(1, table.shape[1] + 1)
+    return ends, mean, 1.96 * std / np.sqrt(np.maximum(count, 1))
 
 
 def plot_rbf_basis(out: pathlib.Path, n_rbf: int = 3, seed: int = 0) -> list[pathlib.Path]:
