@@ -204,3 +204,52 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     for waiting in long[1:]:
         assert not (tmp_path / waiting.folder / "config.json").exists(), output
     assert status_of(long[0], tmp_path).state == "partial"
+
+
+def write_metrics(folder, task_seconds):
+    folder.mkdir(parents=True, exist_ok=True)
+    from ctco.run_log import CsvTable
+
+    table = CsvTable(folder / "metrics.csv", EPISODE_COLUMNS)
+    for t in task_seconds:
+        table.append({c: 0 for c in EPISODE_COLUMNS} | {"task_seconds": float(t)})
+
+
+def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path):
+    from ctco.run_log import last_task_seconds
+
+    assert last_task_seconds(tmp_path / "missing.csv") == 0.0
+    write_metrics(tmp_path / "short", [])
+    assert last_task_seconds(tmp_path / "short" / "metrics.csv") == 0.0
+    # seeds of a population end episodes in turn; thousands of rows, more than the tail read
+    write_metrics(tmp_path / "long", [20.0 * (i // 5 + 1) + (i % 5) * 0.01 for i in range(4000)])
+    assert last_task_seconds(tmp_path / "long" / "metrics.csv") == pytest.approx(16000.04)
+    with (tmp_path / "long" / "metrics.csv").open("a") as f:
+        f.write("3,801,160")  # a row being written
+    assert last_task_seconds(tmp_path / "long" / "metrics.csv") == pytest.approx(16000.04)
+
+
+def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):
+    from ctco.sweep import Progress, RunStatus
+
+    a, b, c = (tiny(x) for x in (0.0, 0.01, 0.02))  # 30 task-seconds each
+    statuses = [
+        RunStatus(a, tmp_path / a.folder, "done"),
+        RunStatus(b, tmp_path / b.folder, "partial"),
+        RunStatus(c, tmp_path / c.folder, "new"),
+    ]
+    write_metrics(tmp_path / b.folder, [6.0])
+    now = [100.0]
+    lines = []
+    progress = Progress(statuses, lines.append, clock=lambda: now[0])
+    progress.running = 2
+    progress.report()
+    assert lines[-1] == "sweep: 1/3 done, 2 running, 0 failed, 0 waiting; 36 of 90 task-s"
+    write_metrics(tmp_path / b.folder, [18.0])  # b: 6 -> 18 task-s
+    write_metrics(tmp_path / c.folder, [6.0])
+    now[0] = 118.0  # 18 task-s in 18 wall-s: 36 task-s left take 36 s, under 1 min
+    progress.report()
+    assert lines[-1].endswith("54 of 90 task-s, about 1 min left")
+    progress.finished(tmp_path / c.folder, {"error": "ValueError: boom"})
+    progress.report()  # the failed run owes nothing: b's 12 task-s are left
+    assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 54 of 66")

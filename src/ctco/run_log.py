@@ -6,7 +6,7 @@ run_dir/eval.csv           one row per evaluation (deterministic policy) per see
 run_dir/tb/seed_<s>/       TensorBoard events (episode metrics, losses, temperatures)
 run_dir/learning_curve.png discounted return against task minutes
 run_dir/summary.json       final performance and wall time
-run_dir/checkpoint/        the latest checkpoint (see ctco.loop)
+run_dir/checkpoint.npz     the latest checkpoint (see ctco.loop)
 """
 
 from __future__ import annotations
@@ -113,6 +113,33 @@ def read_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
     if not rows:
         return {}
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def last_task_seconds(path: pathlib.Path) -> float:
+    """How far a run has got: the latest ``task_seconds`` among the last rows of its
+    metrics CSV (0 when it has none yet), read from the end of the file."""
+    try:
+        with path.open("rb") as f:
+            header = f.readline().decode().strip().split(",")
+            rows_start, size = f.tell(), f.seek(0, 2)
+            f.seek(max(rows_start, size - 8192))
+            tail = f.read().decode(errors="replace").splitlines()
+    except FileNotFoundError:
+        return 0.0
+    if "task_seconds" not in header:
+        return 0.0
+    if size - 8192 > rows_start:
+        tail = tail[1:]  # the first line read is cut
+    column = header.index("task_seconds")
+    reached = (_number(line.split(",")[column : column + 1]) for line in tail)
+    return max([0.0, *(r for r in reached if r is not None)])
+
+
+def _number(cells: list[str]) -> float | None:
+    try:
+        return float(cells[0])
+    except (IndexError, ValueError):
+        return None
 
 
 def _cell(value: Any) -> Any:

@@ -33,6 +33,7 @@ from typing import Any
 
 from ctco.experiments import RunSpec
 from ctco.jax_cache import SINGLE_THREADED_XLA
+from ctco.run_log import last_task_seconds
 
 
 @dataclass(frozen=True)
@@ -93,25 +94,66 @@ class SweepResult:
 
 
 class Progress:
-    """Counts of runs done / running / failed / waiting, with an estimate of the time left."""
+    """Runs done / running / failed / waiting, the task time trained, and the time left.
 
-    def __init__(self, total: int, done: int, workers: int, say: Callable[[str], None]):
-        self.total, self.done, self.failed, self.running = total, done, 0, 0
-        self.workers, self.say = max(1, workers), say
-        self.start = time.monotonic()
-        self.finished_here = 0
+    A run counts as far as its metrics say (its latest episode), so a sweep of a few long runs
+    shows progress long before the first of them finishes. The time left is the task time
+    left divided by the pace so far (task seconds trained by all runs together per wall second
+    since this sweep started): about right while every worker has a run, too low once
+    fewer runs than workers are left."""
+
+    def __init__(
+        self,
+        statuses: Sequence[RunStatus],
+        say: Callable[[str], None],
+        *,
+        every: float = 300.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.budget = {s.folder: s.spec.minutes * 60.0 for s in statuses}
+        self.done = {s.folder for s in statuses if s.state == "done"}
+        self.failed: set[pathlib.Path] = set()
+        self.running = 0
+        self.say, self.every, self.clock = say, every, clock
+        self.start, self.seconds_at_start = clock(), self.task_seconds()[0]
+
+    def finished(self, folder: pathlib.Path, outcome: dict[str, Any]) -> None:
+        self.running -= 1
+        if "error" in outcome:
+            self.failed.add(folder)
+        elif outcome.get("completed"):
+            self.done.add(folder)
+
+    def task_seconds(self) -> tuple[float, float]:
+        """Task seconds trained and task seconds left (a failed run owes nothing)."""
+        trained = left = 0.0
+        for folder, budget in self.budget.items():
+            reached = budget if folder in self.done else self._reached(folder, budget)
+            trained += reached
+            left += 0.0 if folder in self.failed else budget - reached
+        return trained, left
 
     def report(self) -> None:
-        waiting = max(0, self.total - self.done - self.failed - self.running)
-        eta = ""
-        if self.finished_here:
-            per_run = (time.monotonic() - self.start) / self.finished_here
-            left = per_run * (waiting + self.running) / self.workers
-            eta = f", about {left / 60:.0f} min left"
-        self.say(
-            f"sweep: {self.done}/{self.total} done, {self.running} running, {self.failed} failed, "
-            f"{waiting} waiting{eta}"
+        waiting = len(self.budget) - len(self.done) - len(self.failed) - self.running
+        trained, left = self.task_seconds()
+        line = (
+            f"sweep: {len(self.done)}/{len(self.budget)} done, {self.running} running, "
+            f"{len(self.failed)} failed, {max(0, waiting)} waiting; "
+            f"{trained:,.0f} of {trained + left:,.0f} task-s"
         )
+        pace = (trained - self.seconds_at_start) / max(self.clock() - self.start, 1e-9)
+        if left > 0 and pace > 0:
+            line += f", about {_duration(left / pace)} left"
+        self.say(line)
+
+    @staticmethod
+    def _reached(folder: pathlib.Path, budget: float) -> float:
+        return min(budget, last_task_seconds(folder / "metrics.csv"))
+
+
+def _duration(seconds: float) -> str:
+    minutes = seconds / 60.0
+    return f"{minutes:.0f} min" if minutes < 90 else f"{minutes / 60:.1f} h"
 
 
 def run_sweep(
@@ -123,8 +165,10 @@ def run_sweep(
     address: str | None = None,
     retry_failed: bool = False,
     say: Callable[[str], None] = print,
+    report_every: float = 300.0,
 ) -> SweepResult:
-    """Runs what is not finished yet; returns what finished and what failed."""
+    """Runs what is not finished yet; returns what finished and what failed. Says how far it
+    has got when it starts, whenever a run ends and every ``report_every`` wall seconds."""
     root = pathlib.Path(root)
     root.mkdir(parents=True, exist_ok=True)
     _check_same_sweep(root, runs)
@@ -140,24 +184,20 @@ def run_sweep(
     todo = [s for s in statuses if s.state in ("new", "partial") or s.folder.name in retried]
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
-    progress = Progress(len(runs), len(done), workers, say)
-    progress.failed = len(skipped)
+    progress = Progress(statuses, say, every=report_every)
+    progress.failed = {s.folder for s in statuses if s.spec.folder in skipped}
     failed: dict[str, str] = {}
     run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
     if run_all is None:
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
-    progress.report()
     for status, outcome in run_all(todo, workers, address, progress):
-        progress.running -= 1
-        progress.finished_here += 1
+        progress.finished(status.folder, outcome)
         if "error" in outcome:
             failed[status.spec.folder] = outcome["error"]
-            progress.failed += 1
             say(f"sweep: {status.spec.folder} failed: {outcome['error']}")
         elif outcome.get("completed"):
             done.append(status.spec.folder)
-            progress.done += 1
-        progress.report()
+    progress.report()
     return SweepResult(done, failed, skipped)
 
 
@@ -186,8 +226,9 @@ def _run_local(
                 progress.running = len(running)
                 if not running:
                     return
+                progress.report()  # at the start, after a run ended, or every `every` seconds
                 finished, _ = concurrent.futures.wait(
-                    running, return_when=concurrent.futures.FIRST_COMPLETED
+                    running, timeout=progress.every, return_when=concurrent.futures.FIRST_COMPLETED
                 )
                 for future in finished:
                     outcome = future.result()
@@ -211,9 +252,13 @@ def _run_ray(
         ray.init(address=address)
     remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
     pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
-    progress.running = min(len(pending), int(ray.cluster_resources().get("CPU", 1)))
+    cpus = int(ray.cluster_resources().get("CPU", 1))
     while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
+        progress.running = min(len(pending), cpus)
+        progress.report()  # at the start, after a run ended, or every `every` seconds
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=progress.every)
+        if not ready:
+            continue
         status = pending.pop(ready[0])
         yield status, ray.get(ready[0])
 
