@@ -3,13 +3,15 @@
     python benchmarks/baselines_point_mass.py            # print
     python benchmarks/baselines_point_mass.py --write    # docs/results.md + docs/images
 
-Reads the baselines from a sweep folder (``ctco sweep fig5_3 --tasks point_mass --hz 50 500
---seeds 0-4 --minutes 30 --agents sac figar dac --out runs/sweeps/fig5_3_pm``) and CTCO from
-``benchmarks/point_mass_frequencies.py``'s folders (``runs/ctco_pm_<hz>``, 60 task-minutes,
-whose first 30 minutes are a 30-minute run). Final performance is the thesis' measure (eq. 5.1,
-training episodes in the last 10% of the budget, per seed); the interquartile mean and its 95%
-stratified-bootstrap interval come from rliable. The learning curves are the mean over seeds
-of each seed's mean return in 3-minute bins, with 1.96 standard errors over seeds.
+Reads the baselines and fig5_3's own CTCO cells (N_RBF 3, beta_h 0.005 and the caption's 0.05)
+from a sweep folder (``ctco sweep fig5_3 --tasks point_mass --hz 50 500 --seeds 0-4 --minutes 30
+--out runs/sweeps/fig5_3_pm``), and CTCO's Table 5.1 runs from
+``benchmarks/point_mass_frequencies.py``'s folders (``runs/ctco_pm_<hz>``, beta_h 0.005,
+60 task-minutes, whose first 30 minutes are a 30-minute run; earlier code). Final performance
+is the thesis' measure (eq. 5.1, training episodes in the last 10% of the budget, per seed);
+the interquartile mean and its 95% stratified-bootstrap interval come from rliable. The
+learning curves are the mean over seeds of each seed's mean return in 3-minute bins, with 1.96
+standard errors over seeds. A run not finished yet shows how far it got; its curve stops there.
 """
 
 from __future__ import annotations
@@ -27,14 +29,20 @@ from ctco.report import binned_curve
 from ctco.run_log import read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-AGENTS = {"ctco": "CTCO", "sac": "SAC", "figar": "FiGAR-SAC", "dac": "DAC-PPO"}
+BASELINES = {"sac": "SAC", "figar": "FiGAR-SAC", "dac": "DAC-PPO"}
 BIN_MINUTES = 3.0
 
 
-def run_folder(agent: str, hz: float, sweep: pathlib.Path) -> pathlib.Path:
-    if agent == "ctco":
-        return ROOT / "runs" / f"ctco_pm_{hz:g}"
-    return sweep / f"{agent}_point_mass_{hz:g}hz"
+def run_folders(hz: float, sweep: pathlib.Path) -> list[tuple[str, pathlib.Path]]:
+    """(name, run folder) of every row at ``hz``."""
+    return [
+        ("CTCO (Table 5.1 runs)", ROOT / "runs" / f"ctco_pm_{hz:g}"),
+        *(
+            (f"CTCO beta_h {b:g}", sweep / f"ctco_point_mass_{hz:g}hz_beta_h{b:g}_n_rbf3")
+            for b in (0.005, 0.05)
+        ),
+        *((name, sweep / f"{agent}_point_mass_{hz:g}hz") for agent, name in BASELINES.items()),
+    ]
 
 
 def binned(folder: pathlib.Path, minutes: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,8 +77,7 @@ def tables(sweep: pathlib.Path, minutes: float) -> list[str]:
     curves = ["", f"| training return, mean of seeds, {BIN_MINUTES:g}-minute bins ending at |"]
     bins_header = False
     for hz in (50.0, 500.0):
-        for agent, name in AGENTS.items():
-            folder = run_folder(agent, hz, sweep)
+        for name, folder in run_folders(hz, sweep):
             s: dict[str, Any] | None = summarize(folder, minutes)
             if s is None:
                 lines.append(f"| {name} | {hz:g} | (not run) | | | | | |")
@@ -90,7 +97,9 @@ def tables(sweep: pathlib.Path, minutes: float) -> list[str]:
                 curves[1] += " " + " | ".join(f"{e:g}" for e in ends) + " |"
                 curves.append("|---|" + "---:|" * ends.size)
                 bins_header = True
-            values = " | ".join("-" if np.isnan(v) else f"{v:.2f}" for v in mean)
+            width = curves[1].count("|") - 2  # the bins of the first, finished, row
+            padded = np.concatenate([mean, np.full(max(0, width - mean.size), np.nan)])
+            values = " | ".join("-" if np.isnan(v) else f"{v:.2f}" for v in padded)
             curves.append(f"| {name}, {hz:g} Hz | {values} |")
     return lines + curves
 
@@ -103,18 +112,19 @@ def plot(sweep: pathlib.Path, minutes: float) -> pathlib.Path:
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for axis, hz in zip(axes, (50.0, 500.0), strict=True):
-        for agent, name in AGENTS.items():
-            folder = run_folder(agent, hz, sweep)
+        for name, folder in run_folders(hz, sweep):
             if not (folder / "metrics.csv").exists():
                 continue
             ends, mean, half = binned(folder, minutes)
+            if np.isnan(mean).any():
+                name += " (so far)"
             axis.plot(ends, mean, marker="o", markersize=3, label=name)
             axis.fill_between(ends, mean - half, mean + half, alpha=0.2)
         axis.set_title(f"point_mass, {hz:g} Hz (5 seeds, 95% band)")
         axis.set_xlabel("task time (minutes)")
         axis.grid(alpha=0.3)
     axes[0].set_ylabel("discounted return (eq. 5.1)")
-    axes[0].legend()
+    axes[0].legend(fontsize=8)
     return save_figure(fig, "baselines_point_mass.png")
 
 
