@@ -116,8 +116,8 @@ def plot(sweep: pathlib.Path, minutes: float) -> pathlib.Path:
             if not (folder / "metrics.csv").exists():
                 continue
             ends, mean, half = binned(folder, minutes)
-            if np.isnan(mean).any():
-                name += " (so far)"
+            if ends.size == 0 or ends[-1] < minutes:
+                name += f" (to minute {ends[-1] if ends.size else 0:g})"
             axis.plot(ends, mean, marker="o", markersize=3, label=name)
             axis.fill_between(ends, mean - half, mean + half, alpha=0.2)
         axis.set_title(f"point_mass, {hz:g} Hz (5 seeds, 95% band)")
