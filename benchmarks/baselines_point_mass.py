@@ -74,8 +74,13 @@ def tables(sweep: pathlib.Path, minutes: float) -> list[str]:
         "| decisions / task s | mean duration (s) | wall s / task s (5 seeds) |",
         "|---|---:|---|---|---|---:|---:|---:|",
     ]
-    curves = ["", f"| training return, mean of seeds, {BIN_MINUTES:g}-minute bins ending at |"]
-    bins_header = False
+    bins = round(minutes / BIN_MINUTES)
+    ends = " | ".join(f"{BIN_MINUTES * (i + 1):g}" for i in range(bins))
+    curves = [
+        "",
+        f"| training return, mean of seeds, {BIN_MINUTES:g}-minute bins ending at | {ends} |",
+        "|---|" + "---:|" * bins,
+    ]
     for hz in (50.0, 500.0):
         for name, folder in run_folders(hz, sweep):
             s: dict[str, Any] | None = summarize(folder, minutes)
@@ -92,13 +97,8 @@ def tables(sweep: pathlib.Path, minutes: float) -> list[str]:
                     f"| {iqm_text(s['per_seed'])} | {s['decisions_per_second']:.1f} "
                     f"| {s['duration']:.3f} | {s['wall_minutes_per_task_minute']:.2f} |"
                 )
-            ends, mean, _ = binned(folder, minutes)
-            if not bins_header:
-                curves[1] += " " + " | ".join(f"{e:g}" for e in ends) + " |"
-                curves.append("|---|" + "---:|" * ends.size)
-                bins_header = True
-            width = curves[1].count("|") - 2  # the bins of the first, finished, row
-            padded = np.concatenate([mean, np.full(max(0, width - mean.size), np.nan)])
+            _, mean, _ = binned(folder, minutes)
+            padded = np.concatenate([mean, np.full(max(0, bins - mean.size), np.nan)])
             values = " | ".join("-" if np.isnan(v) else f"{v:.2f}" for v in padded)
             curves.append(f"| {name}, {hz:g} Hz | {values} |")
     return lines + curves

@@ -116,22 +116,17 @@ def read_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
 
 
 def last_task_seconds(path: pathlib.Path) -> float:
-    """How far a run has got: the latest ``task_seconds`` among the last rows of its
-    metrics CSV (0 when it has none yet), read from the end of the file."""
+    """How far a run has got: the latest ``task_seconds`` in its metrics CSV (0 when it has
+    no rows yet; a row still being written is skipped)."""
     try:
-        with path.open("rb") as f:
-            header = f.readline().decode().strip().split(",")
-            rows_start, size = f.tell(), f.seek(0, 2)
-            f.seek(max(rows_start, size - 8192))
-            tail = f.read().decode(errors="replace").splitlines()
+        lines = path.read_text().splitlines()
     except FileNotFoundError:
         return 0.0
+    header = lines[0].split(",") if lines else []
     if "task_seconds" not in header:
         return 0.0
-    if size - 8192 > rows_start:
-        tail = tail[1:]  # the first line read is cut
     column = header.index("task_seconds")
-    reached = (_number(line.split(",")[column : column + 1]) for line in tail)
+    reached = (_number(line.split(",")[column : column + 1]) for line in lines[1:])
     return max([0.0, *(r for r in reached if r is not None)])
 
 

@@ -107,12 +107,13 @@ class Progress:
         statuses: Sequence[RunStatus],
         say: Callable[[str], None],
         *,
+        failed: Sequence[pathlib.Path] = (),
         every: float = 300.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.budget = {s.folder: s.spec.minutes * 60.0 for s in statuses}
         self.done = {s.folder for s in statuses if s.state == "done"}
-        self.failed: set[pathlib.Path] = set()
+        self.failed = set(failed)
         self.running = 0
         self.say, self.every, self.clock = say, every, clock
         self.start, self.seconds_at_start = clock(), self.task_seconds()[0]
@@ -184,8 +185,8 @@ def run_sweep(
     todo = [s for s in statuses if s.state in ("new", "partial") or s.folder.name in retried]
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
-    progress = Progress(statuses, say, every=report_every)
-    progress.failed = {s.folder for s in statuses if s.spec.folder in skipped}
+    skipped_folders = [s.folder for s in statuses if s.spec.folder in skipped]
+    progress = Progress(statuses, say, failed=skipped_folders, every=report_every)
     failed: dict[str, str] = {}
     run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
     if run_all is None:
