@@ -241,15 +241,31 @@ def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp
     write_metrics(tmp_path / b.folder, [6.0])
     now = [100.0]
     lines = []
-    progress = Progress(statuses, lines.append, clock=lambda: now[0])
+    progress = Progress(statuses, lines.append, workers=2, clock=lambda: now[0])
     progress.running = 2
     progress.report()
     assert lines[-1] == "sweep: 1/3 done, 2 running, 0 failed, 0 waiting; 36 of 90 task-s"
     write_metrics(tmp_path / b.folder, [18.0])  # b: 6 -> 18 task-s
     write_metrics(tmp_path / c.folder, [6.0])
-    now[0] = 118.0  # 18 task-s in 18 wall-s: 36 task-s left take 36 s, under 1 min
+    now[0] = 118.0  # 18 task-s in 2 x 18 busy s: b's 12 and c's 24 left end in 48 s
     progress.report()
     assert lines[-1].endswith("54 of 90 task-s, about 1 min left")
     progress.finished(tmp_path / c.folder, {"error": "ValueError: boom"})
     progress.report()  # the failed run owes nothing: b's 12 task-s are left
     assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 54 of 66")
+
+
+def test_time_left_counts_the_workers_the_remaining_runs_can_use():
+    from ctco.sweep import Progress
+
+    now = [0.0]
+    progress = Progress([], lambda line: None, workers=2, clock=lambda: now[0])
+    progress.running = 2
+    now[0] = 10.0  # 10 task-s trained in 2 x 10 busy s: 0.5 task-s per s and worker
+    assert progress.wall_seconds_left([30.0, 30.0, 30.0, 30.0], 10.0) == pytest.approx(120.0)
+    assert progress.wall_seconds_left([0.0, 30.0], 10.0) == pytest.approx(60.0)  # one run left
+    assert progress.wall_seconds_left([40.0, 10.0, 10.0], 10.0) == pytest.approx(80.0)
+    progress.running = 1  # from here one worker is busy: 5 more task-s in 10 s
+    now[0] = 20.0
+    assert progress.wall_seconds_left([30.0], 15.0) == pytest.approx(30.0 / (15.0 / 30.0))
+    assert Progress([], print, clock=lambda: 0.0).wall_seconds_left([30.0], 0.0) is None

@@ -97,10 +97,11 @@ class Progress:
     """Runs done / running / failed / waiting, the task time trained, and the time left.
 
     A run counts as far as its metrics say (its latest episode), so a sweep of a few long runs
-    shows progress long before the first of them finishes. The time left is the task time
-    left divided by the pace so far (task seconds trained by all runs together per wall second
-    since this sweep started): about right while every worker has a run, too low once
-    fewer runs than workers are left."""
+    shows progress long before the first of them finishes. The time left comes from the pace
+    of one run so far (task seconds trained per wall second of a busy worker, since this sweep
+    started): the unfinished runs, in the order they are started, are laid onto ``workers``
+    workers, each run going to the worker that frees up first, and the last to finish sets the
+    time. So the estimate stays right when fewer runs than workers are left."""
 
     def __init__(
         self,
@@ -109,14 +110,29 @@ class Progress:
         *,
         failed: Sequence[pathlib.Path] = (),
         every: float = 300.0,
+        workers: int = 1,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.budget = {s.folder: s.spec.minutes * 60.0 for s in statuses}
         self.done = {s.folder for s in statuses if s.state == "done"}
         self.failed = set(failed)
-        self.running = 0
-        self.say, self.every, self.clock = say, every, clock
-        self.start, self.seconds_at_start = clock(), self.task_seconds()[0]
+        self.say, self.every, self.workers, self.clock = say, every, workers, clock
+        self._running, self.busy_seconds, self._since = 0, 0.0, clock()
+        self.seconds_at_start = self.task_seconds()[0]
+
+    @property
+    def running(self) -> int:
+        return self._running
+
+    @running.setter
+    def running(self, count: int) -> None:
+        self._count_busy_time()
+        self._running = count
+
+    def _count_busy_time(self) -> None:
+        now = self.clock()
+        self.busy_seconds += self._running * (now - self._since)
+        self._since = now
 
     def finished(self, folder: pathlib.Path, outcome: dict[str, Any]) -> None:
         self.running -= 1
@@ -127,24 +143,41 @@ class Progress:
 
     def task_seconds(self) -> tuple[float, float]:
         """Task seconds trained and task seconds left (a failed run owes nothing)."""
-        trained = left = 0.0
-        for folder, budget in self.budget.items():
-            reached = budget if folder in self.done else self._reached(folder, budget)
-            trained += reached
-            left += 0.0 if folder in self.failed else budget - reached
-        return trained, left
+        trained, lefts = self._trained_and_left()
+        return trained, sum(lefts)
+
+    def _trained_and_left(self) -> tuple[float, list[float]]:
+        """Task seconds trained, and what each run still owes in the order the sweep starts
+        them (a failed run owes nothing)."""
+        reached = {f: b if f in self.done else self._reached(f, b) for f, b in self.budget.items()}
+        lefts = [self.budget[f] - r for f, r in reached.items() if f not in self.failed]
+        return sum(reached.values()), lefts
+
+    def wall_seconds_left(self, lefts: Sequence[float], trained_here: float) -> float | None:
+        """The time until the last run ends at this sweep's pace per busy worker (None before
+        any pace is known): runs go in order to the worker that frees up first."""
+        self._count_busy_time()
+        if trained_here <= 0 or self.busy_seconds <= 0:
+            return None
+        pace = trained_here / self.busy_seconds
+        free_at = [0.0] * max(1, self.workers)
+        for left in lefts:
+            first = free_at.index(min(free_at))
+            free_at[first] += left / pace
+        return max(free_at)
 
     def report(self) -> None:
         waiting = len(self.budget) - len(self.done) - len(self.failed) - self.running
-        trained, left = self.task_seconds()
+        trained, lefts = self._trained_and_left()
+        left = sum(lefts)
         line = (
             f"sweep: {len(self.done)}/{len(self.budget)} done, {self.running} running, "
             f"{len(self.failed)} failed, {max(0, waiting)} waiting; "
             f"{trained:,.0f} of {trained + left:,.0f} task-s"
         )
-        pace = (trained - self.seconds_at_start) / max(self.clock() - self.start, 1e-9)
-        if left > 0 and pace > 0:
-            line += f", about {_duration(left / pace)} left"
+        wall_left = self.wall_seconds_left(lefts, trained - self.seconds_at_start)
+        if left > 0 and wall_left is not None:
+            line += f", about {_duration(wall_left)} left"
         self.say(line)
 
     @staticmethod
@@ -186,7 +219,7 @@ def run_sweep(
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
     skipped_folders = [s.folder for s in statuses if s.spec.folder in skipped]
-    progress = Progress(statuses, say, failed=skipped_folders, every=report_every)
+    progress = Progress(statuses, say, failed=skipped_folders, every=report_every, workers=workers)
     failed: dict[str, str] = {}
     run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
     if run_all is None:
@@ -254,6 +287,7 @@ def _run_ray(
     remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
     pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
     cpus = int(ray.cluster_resources().get("CPU", 1))
+    progress.workers = cpus
     while pending:
         progress.running = min(len(pending), cpus)
         progress.report()  # at the start, after a run ended, or every `every` seconds
