@@ -190,3 +190,28 @@ def test_a_run_whose_budget_cut_its_last_episode_counts_as_finished(tmp_path):
     (result,) = load_results(tmp_path)
     assert result.completed and result.minutes == 1.0
     assert result.per_seed == [1.0, 2.0]  # the episodes ending in the budget's last 10%
+
+
+def test_the_report_goes_into_a_docs_page_block_with_its_figures_beside_it(tmp_path):
+    from ctco.cli import main
+
+    sweep = tmp_path / "table5_1"
+    sweep.mkdir()
+    fake_sweep(sweep, [1.0, 1.2, 0.8])
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    page = docs / "results.md"
+    block = "<!-- report-table5_1:begin -->\nold\n<!-- report-table5_1:end -->"
+    page.write_text(f"# Results\n\n{block}\nend\n")
+    assert main(["report", str(sweep), "--write", str(page)]) == 0
+    text = page.read_text()
+    assert "old" not in text and text.endswith("<!-- report-table5_1:end -->\nend\n")
+    assert "| 0.005 | 3 | 1.00 +- 0.23 / 1.04 +- 0.08 (agree) |" in text
+    assert "# Report of" not in text  # the page has its own heading
+    link = "![table5_1: final_vs_frequency](images/table5_1_final_vs_frequency.png)"
+    assert link in text
+    assert (docs / "images" / "table5_1_final_vs_frequency.png").stat().st_size > 1000
+    assert (sweep / "report.md").exists()
+    other = docs / "other.md"
+    other.write_text("no block here\n")
+    assert main(["report", str(sweep), "--write", str(other)]) == 2  # named, not a traceback

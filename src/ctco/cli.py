@@ -385,11 +385,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Turns a sweep folder into the thesis' tables and figures (report.md, PNG, PDF)."""
-    from ctco.report import write_report
+    from ctco.report import publish_report, write_report
 
-    path = write_report(args.sweep)
+    page = publish_report(args.sweep, args.write) if args.write else None
+    path = pathlib.Path(args.sweep) / "report.md" if page else write_report(args.sweep)
     print(path.read_text())
     print(f"wrote {path} and its figures")
+    if page:
+        print(f"wrote {page} (block report-{path.parent.name}, figures in its images/)")
     return 0
 
 
@@ -483,6 +486,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="a sweep's tables and figures, next to the thesis'")
     p.add_argument("sweep", help="the sweep folder (as ctco sweep wrote it)")
+    p.add_argument(
+        "--write",
+        metavar="PAGE",
+        help="also put the report into the page's report-<sweep folder> block, figures in "
+        "images/ beside it (docs/results.md does)",
+    )
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")

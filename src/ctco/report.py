@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import shutil
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ import numpy as np
 
 from ctco.evaluate import mean_and_interval
 from ctco.experiments import RunSpec
+from ctco.markdown import replace_block
 from ctco.run_log import final_performance, read_csv
 from ctco.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 
@@ -401,18 +403,47 @@ def plot_rbf_basis(out: pathlib.Path, n_rbf: int = 3, seed: int = 0) -> list[pat
 def write_report(root: str | pathlib.Path) -> pathlib.Path:
     """Writes ``report.md`` and the figures into the sweep folder; returns the report's path."""
     root = pathlib.Path(root)
+    return _write_report_md(root, *_report(root))
+
+
+def _write_report_md(
+    root: pathlib.Path, tables: list[str], figures: list[pathlib.Path]
+) -> pathlib.Path:
+    parts = [f"# Report of {root.name}", *tables]
+    parts += [f"![{p.stem}]({p.name})" for p in figures if p.suffix == ".png"]
+    path = root / "report.md"
+    path.write_text("\n\n".join(parts) + "\n")
+    return path
+
+
+def publish_report(root: str | pathlib.Path, page: str | pathlib.Path) -> pathlib.Path:
+    """Puts the sweep's report into block ``report-<sweep folder>`` of the markdown ``page``,
+    its PNG figures copied to ``images/<sweep folder>_<figure>.png`` beside the page (the way
+    docs/results.md shows a sweep); also writes ``report.md`` as `write_report` does."""
+    root, page = pathlib.Path(root), pathlib.Path(page)
+    tables, figures = _report(root)
+    _write_report_md(root, tables, figures)
+    images = page.parent / "images"
+    images.mkdir(exist_ok=True)
+    links = []
+    for figure in (p for p in figures if p.suffix == ".png"):
+        copy = images / f"{root.name}_{figure.name}"
+        shutil.copyfile(figure, copy)
+        links.append(f"![{root.name}: {figure.stem}](images/{copy.name})")
+    return replace_block(page, f"report-{root.name}", "\n\n".join([*tables, *links]))
+
+
+def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
+    """The report's text parts (method note and tables) and its figure files."""
     results = load_results(root)
     if not results:
         raise ValueError(f"{root}: no run has finished an episode yet")
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
     figures += plot_trajectories(results, root, root)
-    parts = [f"# Report of {root.name}", _method_note(results)]
-    parts += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
-    parts += cost_tables(results)
-    parts += [f"![{p.stem}]({p.name})" for p in figures if p.suffix == ".png"]
-    path = root / "report.md"
-    path.write_text("\n\n".join(parts) + "\n")
-    return path
+    tables = [_method_note(results)]
+    tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
+    tables += cost_tables(results)
+    return tables, figures
 
 
 def _method_note(results: Sequence[RunResult]) -> str:
