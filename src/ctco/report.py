@@ -2,7 +2,8 @@
 
 For every run it reads ``metrics.csv`` and computes the thesis' final performance: per seed, the
 mean discounted return (eq. 5.1) of the training episodes in the last 10% of the run's budget;
-over seeds, the mean and its 95% interval (1.96 standard errors, as Tables 5.1-5.3 print them).
+over seeds, the mean and its 95% interval (1.96 standard errors). Tables 5.1-5.3 print a mean
++- an interval they do not name; it is read as the 95% one that the thesis' figures name.
 A half-finished run is reported at the budget it has reached, marked as such.
 
 Where a run has at least five seeds, ``report.md`` also gives the interquartile mean with a 95%

@@ -1,7 +1,9 @@
 """Numbers the thesis publishes, for side-by-side reports (chapter 5).
 
-Tables 5.1-5.3: final performance (mean discounted return of eq. 5.1, with its 95% interval)
-of CTCO after 400 task-minutes, 30 seeds, for beta_h x N_RBF at F = 50, 100, 250, 500 Hz.
+Tables 5.1-5.3: final performance (mean discounted return of eq. 5.1, +- its interval) of
+CTCO after 400 task-minutes, 30 seeds, for beta_h x N_RBF at F = 50, 100, 250, 500 Hz. The
+tables do not say what their +- is; the captions of Figures 5.3, 5.4 and 5.6 call theirs a
+95% confidence interval, and the reports read the tables' +- the same way.
 """
 
 from __future__ import annotations
