@@ -157,7 +157,9 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
     assert "sac_visual_reacher_25hz_encoder_channels8_batch_size64 " in listing
     # a setting of the experiment's own grid is replaced, not repeated
     assert main([*args, "--agents", "ctco", "--set", "n_rbf=3"]) == 0
-    assert "ctco_visual_reacher_25hz_beta_h0.02_n_rbf3 " in capsys.readouterr().out
+    listing = capsys.readouterr().out
+    assert "ctco_visual_reacher_25hz_beta_h0.02_n_rbf3 " in listing
+    assert "ctco beta_h=0.02 N_RBF=3 " in listing  # the label follows
     for bad, message in (
         ("encoder_channels=0", "encoder_channels must be an integer >= 1, got 0"),
         ("beta_h=0.01", "SACConfig has no setting 'beta_h'"),
@@ -166,8 +168,9 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
         assert message in capsys.readouterr().err
 
 
-def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
-    import dataclasses
+def sweep_then_ctrl_c(root, runs, workers, ready):
+    """Starts a sweep as `ctco sweep` would, waits until ``ready()``, sends Ctrl-C to its
+    process group, and returns what it printed."""
     import os
     import signal
     import subprocess
@@ -175,14 +178,12 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     import textwrap
     import time
 
-    runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
-    long = [dataclasses.replace(r, minutes=5.0) for r in runs]
     script = textwrap.dedent(
         f"""
         from ctco.experiments import RunSpec
         from ctco.sweep import run_sweep
-        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in long]!r}]
-        run_sweep(runs, {str(tmp_path)!r}, workers=1)
+        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
+        run_sweep(runs, {str(root)!r}, workers={workers})
         """
     )
     sweep = subprocess.Popen(
@@ -192,18 +193,39 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
         stderr=subprocess.STDOUT,
         text=True,
     )
-    first = tmp_path / long[0].folder
     deadline = time.monotonic() + 300
-    while not (first / "metrics.csv").exists() and time.monotonic() < deadline:
+    while not ready() and time.monotonic() < deadline:
         time.sleep(0.5)
     time.sleep(5.0)  # it is learning
     os.killpg(sweep.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
     output, _ = sweep.communicate(timeout=300)
+    return output
+
+
+def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
+    import dataclasses
+
+    runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
+    long = [dataclasses.replace(r, minutes=5.0) for r in runs]
+    first = tmp_path / long[0].folder
+    output = sweep_then_ctrl_c(tmp_path, long, 1, (first / "metrics.csv").exists)
     assert (first / "checkpoint.npz").exists(), output
     assert json.loads((first / "summary.json").read_text())["completed"] is False
     for waiting in long[1:]:
         assert not (tmp_path / waiting.folder / "config.json").exists(), output
     assert status_of(long[0], tmp_path).state == "partial"
+
+
+def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
+    import dataclasses
+
+    long = dataclasses.replace(tiny(0.0, seeds=(0,)), minutes=5.0)
+    short = dataclasses.replace(tiny(0.01, seeds=(0,)), minutes=0.1)
+    ended = tmp_path / short.folder / "summary.json"
+    output = sweep_then_ctrl_c(tmp_path, [long, short], 2, ended.exists)
+    assert status_of(short, tmp_path).state == "done", output
+    assert (tmp_path / long.folder / "checkpoint.npz").exists(), output
+    assert status_of(long, tmp_path).state == "partial", output
 
 
 def write_metrics(folder, task_seconds):
@@ -269,3 +291,68 @@ def test_time_left_counts_the_workers_the_remaining_runs_can_use():
     now[0] = 20.0
     assert progress.wall_seconds_left([30.0], 15.0) == pytest.approx(30.0 / (15.0 / 30.0))
     assert Progress([], print, clock=lambda: 0.0).wall_seconds_left([30.0], 0.0) is None
+
+
+def test_no_two_runs_of_a_sweep_share_a_folder(tmp_path, capsys):
+    from ctco.cli import main
+    from ctco.experiments import experiment
+    from ctco.sweep import run_sweep
+
+    out = str(tmp_path / "t")
+    args = ["sweep", "table5_1", "--dry-run", "--tasks", "point_mass", "--seeds", "0", "--out", out]
+    assert main([*args, "--hz", "50", "50.0"]) == 0  # a frequency given twice runs once
+    assert capsys.readouterr().out.count("ctco_point_mass_50hz_beta_h0_n_rbf1 ") == 1
+    assert main([*args, "--hz", "50", "--set", "n_rbf=3"]) == 2  # 9 runs, 3 folders
+    assert "two runs of the sweep would train into" in capsys.readouterr().err
+    capsys.readouterr()
+    assert main([*args, "--hz", "50", "--set", "d-max=2"]) == 0  # typed, named as the grid's
+    assert "ctco_point_mass_50hz_beta_h0.01_n_rbf3_d_max2 " in capsys.readouterr().out
+    runs = experiment("table5_1").runs(seeds=[0], hz=[50], tasks=["point_mass"])
+    one = runs[0].with_settings({"d_max": 2.0})
+    assert one.folder == "ctco_point_mass_50hz_beta_h0_n_rbf1_d_max2"
+    assert one.label == "ctco beta_h=0 N_RBF=1 d_max=2" and dict(one.settings)["d_max"] == 2.0
+    with pytest.raises(ValueError, match="would train into"):
+        run_sweep([runs[0], runs[0]], tmp_path / "twice")
+
+
+CRASHING_SWEEP = """
+import json, os, pathlib, sys
+from ctco import sweep
+from ctco.experiments import RunSpec
+
+def dies_or_trains(spec_dict, folder, sender):
+    if "beta_h0.01" in folder:
+        os._exit(9)  # as a process killed for memory would, without a word
+    sweep.run_in_child(spec_dict, folder, sender)
+
+if __name__ == "__main__":
+    root = pathlib.Path(sys.argv[1])
+    runs = [RunSpec.from_dict(d) for d in json.loads(sys.argv[2])]
+    statuses = [sweep.status_of(r, root) for r in runs]
+    progress = sweep.Progress(statuses, print, workers=2)
+    outcomes = sweep._run_local(statuses, 2, None, progress, child=dies_or_trains)
+    print(json.dumps({s.spec.folder: o for s, o in outcomes}))
+"""
+
+
+def test_a_run_whose_process_dies_is_named_and_the_others_go_on(tmp_path):
+    import subprocess
+    import sys
+
+    runs = [tiny(0.0, seeds=(0,)), tiny(0.01, seeds=(0,)), tiny(0.02, seeds=(0,))]
+    script = tmp_path / "crashing_sweep.py"
+    script.write_text(CRASHING_SWEEP)
+    done = subprocess.run(
+        [sys.executable, str(script), str(tmp_path), json.dumps([r.as_dict() for r in runs])],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    outcomes = json.loads(done.stdout.strip().splitlines()[-1])
+    died = outcomes[runs[1].folder]["error"]
+    assert died == "the run's process died (exit code 9; out of memory?) before it returned"
+    assert outcomes[runs[0].folder] == outcomes[runs[2].folder] == {"completed": True}
+    assert status_of(runs[1], tmp_path).state == "failed"
+    assert died in (tmp_path / runs[1].folder / "error.txt").read_text()
+    assert [status_of(r, tmp_path).state for r in (runs[0], runs[2])] == ["done", "done"]

@@ -325,33 +325,28 @@ def cmd_settings(args: argparse.Namespace) -> int:
 
 
 def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
-    """Every run with the ``key=value`` settings added (they join its folder's name); each is
-    checked against the run's agent first."""
-    import dataclasses
-
-    extra = tuple(
-        (key.strip(), value.strip()) for key, _, value in (p.partition("=") for p in pairs)
-    )
+    """Every run with the ``key=value`` settings (replacing its own value of a key it sets),
+    each checked against the run's agent first."""
     out = []
     for run in runs:
         cls = AGENTS[run.agent].config_class
-        mine = dict(run.settings)
-        make_config(cls, {**mine, **parse_settings(cls, list(pairs))})  # names a bad one
-        settings = tuple((k, v) for k, v in run.settings if k not in dict(extra)) + extra
-        out.append(dataclasses.replace(run, settings=settings))
+        given = parse_settings(cls, list(pairs))  # names a bad key or value
+        make_config(cls, {**dict(run.settings), **given})  # names a value out of range
+        out.append(run.with_settings(given))
     return out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
     from ctco.experiments import experiment
-    from ctco.sweep import run_sweep, status_of
+    from ctco.sweep import check_own_folders, run_sweep, status_of
 
     spec = experiment(args.name)
     runs = spec.runs(
         seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks, agents=args.agents
     )
     runs = with_settings(runs, args.set or [])
+    check_own_folders(runs)
     out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")

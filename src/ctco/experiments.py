@@ -18,7 +18,7 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 THESIS_FREQUENCIES = (50.0, 100.0, 250.0, 500.0)
@@ -45,6 +45,19 @@ class RunSpec:
         parts = [self.agent, self.task, f"{self.hz:g}hz"]
         parts += [f"{key}{setting_text(value)}" for key, value in self.settings]
         return "_".join(parts)
+
+    def with_settings(self, given: dict[str, Any]) -> RunSpec:
+        """This run with ``given`` settings (typed values): one it has already is replaced in
+        place, a new one joins the end of its folder's name and its label."""
+        settings = {**dict(self.settings), **given}
+        names_itself = self.agent == "ctco" and {"beta_h", "n_rbf"} <= settings.keys()
+        label = ctco_label(settings["beta_h"], settings["n_rbf"]) if names_itself else self.label
+        others = [
+            f"{key}={setting_text(value)}"
+            for key, value in given.items()
+            if not (names_itself and key in ("beta_h", "n_rbf"))
+        ]
+        return replace(self, settings=tuple(settings.items()), label=" ".join([label, *others]))
 
     def setting_strings(self) -> list[str]:
         """The settings as ``ctco train --set`` takes them."""
@@ -105,7 +118,7 @@ class Experiment:
         agents: Sequence[str] | None = None,
     ) -> list[RunSpec]:
         """The runs, at the thesis' scale unless reduced by the overrides."""
-        chosen_hz = tuple(self.frequencies if hz is None else hz)
+        chosen_hz = tuple(dict.fromkeys(float(f) for f in (self.frequencies if hz is None else hz)))
         unknown = sorted(set(chosen_hz) - set(self.frequencies))
         if unknown:
             allowed = ", ".join(f"{f:g}" for f in self.frequencies)

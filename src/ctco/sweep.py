@@ -20,16 +20,19 @@ on a real cluster).
 
 from __future__ import annotations
 
-import concurrent.futures
 import json
 import multiprocessing
+import multiprocessing.connection
 import os
 import pathlib
+import signal
 import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any, cast
 
 from ctco.experiments import RunSpec
 from ctco.jax_cache import SINGLE_THREADED_XLA
@@ -68,6 +71,7 @@ def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
 
     path = pathlib.Path(folder)
     path.mkdir(parents=True, exist_ok=True)
+    (path / "error.txt").unlink(missing_ok=True)  # retried
     spec = RunSpec.from_dict(spec_dict)
     try:
         enable_compilation_cache()
@@ -204,13 +208,13 @@ def run_sweep(
     """Runs what is not finished yet; returns what finished and what failed. Says how far it
     has got when it starts, whenever a run ends and every ``report_every`` wall seconds."""
     root = pathlib.Path(root)
+    check_own_folders(runs)
     root.mkdir(parents=True, exist_ok=True)
     _check_same_sweep(root, runs)
     statuses = [status_of(spec, root) for spec in runs]
     skipped, retried = [], set()
     for s in (s for s in statuses if s.state == "failed"):
-        if retry_failed:
-            (s.folder / "error.txt").unlink()
+        if retry_failed:  # its error.txt goes when it starts again (`train_run`)
             retried.add(s.folder.name)
         else:
             skipped.append(s.spec.folder)
@@ -239,38 +243,78 @@ Outcomes = Any  # an iterator of (RunStatus, outcome dict) as runs finish
 
 
 def _run_local(
-    todo: list[RunStatus], workers: int, address: str | None, progress: Progress
+    todo: list[RunStatus],
+    workers: int,
+    address: str | None,
+    progress: Progress,
+    child: Callable[[dict[str, Any], str, Connection], None] | None = None,
 ) -> Outcomes:
+    """Each run in a process of its own (spawned), at most ``workers`` at a time.
+
+    A process of its own, not a pool: a run whose process dies (killed for memory, a crash in
+    native code) is named with its exit code and the others go on; and a Ctrl-C, which reaches
+    every process of the group, finds no idle worker to kill. The runs checkpoint and return;
+    none starts after it."""
     context = multiprocessing.get_context("spawn")
     waiting = list(todo)
-    running: dict[concurrent.futures.Future[dict[str, Any]], RunStatus] = {}
-    stopping = False
-    with concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_single_threaded_xla
-    ) as pool:
-        # submitted one by one as workers free up: the pool would start whatever it was given,
-        # and a Ctrl-C must start nothing new
-        try:
-            while waiting or running:
-                while waiting and len(running) < workers and not stopping:
-                    status = waiting.pop(0)
-                    running[pool.submit(train_run, status.spec.as_dict(), str(status.folder))] = (
-                        status
-                    )
-                progress.running = len(running)
-                if not running:
-                    return
-                progress.report()  # at the start, after a run ended, or every `every` seconds
-                finished, _ = concurrent.futures.wait(
-                    running, timeout=progress.every, return_when=concurrent.futures.FIRST_COMPLETED
-                )
-                for future in finished:
-                    outcome = future.result()
-                    stopping |= outcome.get("completed") is False  # stopped early: Ctrl-C
-                    yield running.pop(future), outcome
-        except KeyboardInterrupt:  # the running runs checkpoint and return; none starts
-            waiting.clear()
-            raise
+    running: dict[int, tuple[BaseProcess, Connection, RunStatus]] = {}
+    stopping = interrupted = False
+    try:
+        while waiting or running:
+            while waiting and len(running) < workers and not stopping:
+                status = waiting.pop(0)
+                receiver, sender = context.Pipe(duplex=False)
+                args = (status.spec.as_dict(), str(status.folder), sender)
+                started: BaseProcess = context.Process(target=child or run_in_child, args=args)
+                started.start()
+                sender.close()
+                running[started.sentinel] = (started, receiver, status)
+            progress.running = len(running)
+            if not running:
+                break
+            progress.report()  # at the start, after a run ended, or every `every` seconds
+            try:
+                ended = multiprocessing.connection.wait(list(running), timeout=progress.every)
+            except KeyboardInterrupt:  # the runs had it too: they checkpoint and return
+                stopping = interrupted = True
+                continue
+            for sentinel in ended:
+                process, receiver, status = running.pop(cast(int, sentinel))
+                outcome = _outcome(process, receiver, status)
+                stopping |= outcome.get("completed") is False  # stopped early: Ctrl-C
+                yield status, outcome
+    finally:  # however the sweep ends, no run is left behind half-written
+        for process, _, _ in running.values():
+            process.join()
+    if interrupted:
+        progress.report()
+        raise KeyboardInterrupt
+
+
+def run_in_child(spec_dict: dict[str, Any], folder: str, sender: Connection) -> None:
+    """A run's process: single-threaded XLA, `train_run`, its outcome sent back."""
+    _single_threaded_xla()
+    try:
+        outcome = train_run(spec_dict, folder)
+    except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, its checkpoint kept
+        outcome = {"completed": False}
+    sender.send(outcome)
+    sender.close()
+
+
+def _outcome(process: BaseProcess, receiver: Connection, status: RunStatus) -> dict[str, Any]:
+    """What the run's process sent, or, if it died without a word, an error naming how."""
+    process.join()
+    try:
+        return cast(dict[str, Any], receiver.recv())
+    except EOFError:  # it closed the pipe by dying
+        pass
+    code = process.exitcode or 0
+    how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
+    error = f"the run's process died ({how}; out of memory?) before it returned"
+    status.folder.mkdir(parents=True, exist_ok=True)
+    (status.folder / "error.txt").write_text(error + "\n")
+    return {"error": error}
 
 
 def _run_ray(
@@ -295,7 +339,13 @@ def _run_ray(
         if not ready:
             continue
         status = pending.pop(ready[0])
-        yield status, ray.get(ready[0])
+        try:
+            outcome = ray.get(ready[0])
+        except Exception as error:  # the task's worker died: the run failed, the sweep goes on
+            outcome = {"error": f"the run's Ray task failed: {type(error).__name__}: {error}"}
+            status.folder.mkdir(parents=True, exist_ok=True)
+            (status.folder / "error.txt").write_text(outcome["error"] + "\n")
+        yield status, outcome
 
 
 def _single_threaded_xla() -> None:
@@ -306,6 +356,18 @@ def _single_threaded_xla() -> None:
 def _train_run_single_threaded(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
     _single_threaded_xla()  # before this worker process first uses JAX
     return train_run(spec_dict, folder)
+
+
+def check_own_folders(runs: Sequence[RunSpec]) -> None:
+    """Two runs of one sweep must never train into one folder."""
+    seen: dict[str, RunSpec] = {}
+    for run in runs:
+        if run.folder in seen:
+            raise ValueError(
+                f"two runs of the sweep would train into {run.folder} ({seen[run.folder].label!r} "
+                f"and {run.label!r}): does a --set fix a setting that the experiment varies?"
+            )
+        seen[run.folder] = run
 
 
 def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
