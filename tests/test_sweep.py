@@ -249,6 +249,18 @@ def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path
     with (tmp_path / "long" / "metrics.csv").open("a") as f:
         f.write("3,801,160")  # a row being written
     assert last_task_seconds(tmp_path / "long" / "metrics.csv") == pytest.approx(16000.04)
+    episodes = read_csv(tmp_path / "long" / "metrics.csv")  # the report reads it meanwhile
+    assert len(episodes["task_seconds"]) == 4000 and episodes["task_seconds"].max() == 16000.04
+
+
+def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
+    from ctco.run_log import CsvTable
+
+    write_metrics(tmp_path, [20.0, 40.0, 60.0])
+    table = CsvTable(tmp_path / "metrics.csv", EPISODE_COLUMNS)
+    table.truncate(2)
+    assert list(read_csv(tmp_path / "metrics.csv")["task_seconds"]) == [20.0, 40.0]
+    assert [p.name for p in tmp_path.iterdir()] == ["metrics.csv"]  # no partial file left
 
 
 def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):

@@ -101,18 +101,28 @@ class CsvTable:
         """Keeps the header and the first ``rows`` rows (what a checkpoint had seen)."""
         with self.path.open(newline="") as f:
             lines = list(csv.reader(f))
-        with self.path.open("w", newline="") as f:
+        partial = self.path.with_name(self.path.name + ".partial")
+        with partial.open("w", newline="") as f:  # a kill midway leaves the old file whole
             csv.writer(f).writerows(lines[: rows + 1])
+        partial.replace(self.path)
         self.rows = rows
 
 
 def read_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
-    """Columns of a CSV written by `CsvTable`, as float arrays."""
+    """Columns of a CSV written by `CsvTable`, as float arrays (a last row still being
+    written by a running run is left out)."""
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
+    if rows and not _complete(rows[-1]):
+        rows.pop()
     if not rows:
         return {}
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def _complete(row: dict[str, Any]) -> bool:
+    """Whether every cell of a CSV row is there and reads as a number."""
+    return None not in row and all(v is not None and _number([v]) is not None for v in row.values())
 
 
 def last_task_seconds(path: pathlib.Path) -> float:
