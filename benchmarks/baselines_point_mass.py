@@ -10,8 +10,9 @@ from a sweep folder (``ctco sweep fig5_3 --tasks point_mass --hz 50 500 --seeds 
 60 task-minutes, whose first 30 minutes are a 30-minute run; earlier code). Final performance
 is the thesis' measure (eq. 5.1, training episodes in the last 10% of the budget, per seed);
 the interquartile mean and its 95% stratified-bootstrap interval come from rliable. The
-learning curves are the mean over seeds of each seed's mean return in 3-minute bins, with 1.96
-standard errors over seeds. A run not finished yet shows how far it got; its curve stops there.
+learning curves are the mean over seeds of each seed's mean return in 3-minute bins, with a 95%
+band over seeds (Student's t; the table recorded before 2026-12-14 used 1.96 standard
+errors). A run not finished yet shows how far it got; its curve stops there.
 """
 
 from __future__ import annotations

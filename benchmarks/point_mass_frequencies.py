@@ -8,7 +8,8 @@ at a time, with single-threaded XLA so that two processes do not fight over the 
 run is a folder ``runs/<agent>_pm_<hz>`` as ``ctco train`` writes it (``--resume`` works).
 ``report`` reads those folders. Final performance is the thesis' measure: the mean discounted
 return (eq. 5.1) of the training episodes in the last 10% of the budget, per seed; the table
-gives the mean over seeds and its 95% interval (1.96 standard errors, as Table 5.1 prints).
+gives the mean over seeds and its 95% interval (Student's t, `ctco.statistics`; tables
+recorded before 2026-12-14 used 1.96 standard errors).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 from _docs import replace_block, save_figure
 
 from ctco.run_log import final_performance, read_csv
+from ctco.statistics import half_width
 from ctco.thesis import SENSITIVITY_TABLES
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -138,7 +140,7 @@ def report(args: argparse.Namespace) -> str:
 
 def plot(args: argparse.Namespace) -> pathlib.Path | None:
     """Learning curves per frequency: mean over seeds of the discounted return in 1-minute bins,
-    with a 95% band (1.96 standard errors over seeds), and the mean chosen duration."""
+    with a 95% band over seeds (Student's t), and the mean chosen duration."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,7 +164,9 @@ def plot(args: argparse.Namespace) -> pathlib.Path | None:
                     if pick.any():
                         per_seed[i, j] = m[column][pick].mean()
             mean = np.nanmean(per_seed, axis=0)
-            half = 1.96 * np.nanstd(per_seed, axis=0) / np.sqrt(np.sum(np.isfinite(per_seed), 0))
+            count = np.sum(np.isfinite(per_seed), 0)
+            std = np.nanstd(per_seed, axis=0, ddof=1) if seeds.size > 1 else 0.0 * mean
+            half = np.nan_to_num(half_width(std, count))
             axis.plot(bins + 1, mean, label=f"{hz:g} Hz")
             axis.fill_between(bins + 1, mean - half, mean + half, alpha=0.2)
         drawn = True

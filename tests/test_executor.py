@@ -6,9 +6,10 @@ import pytest
 import ctco
 from ctco.agents import RandomOptions
 from ctco.decision import Decision
-from ctco.evaluate import mean_and_interval, run_episode
+from ctco.evaluate import run_episode
 from ctco.executor import execute
 from ctco.options import option_actions
+from ctco.statistics import mean_and_interval
 from ctco.timing import discounted_return, gamma_step, option_steps
 
 
@@ -87,4 +88,4 @@ def test_random_options_decide_the_same_in_task_time_at_every_rate():
 def test_mean_and_interval():
     mean, half = mean_and_interval([1.0, 2.0, 3.0, 4.0])
     assert mean == 2.5
-    assert half == pytest.approx(1.96 * np.std([1, 2, 3, 4], ddof=1) / 2)
+    assert half == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2)  # t(0.975, 3)

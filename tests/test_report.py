@@ -10,9 +10,9 @@ import pytest
 from ctco.experiments import RunSpec
 from ctco.report import (
     cost_tables,
-    intervals_overlap,
     iqm_tables,
     load_results,
+    means_agree,
     sensitivity_tables,
     write_report,
 )
@@ -58,19 +58,17 @@ def test_mean_and_95_percent_interval_of_known_numbers(tmp_path):
     (result,) = load_results(tmp_path)
     assert result.per_seed == [1.0, 1.2, 0.8]
     assert result.mean == pytest.approx(1.0)
-    assert result.ci == pytest.approx(1.96 * 0.2 / 3**0.5)  # sample std 0.2 over 3 seeds
+    assert result.ci == pytest.approx(4.302653 * 0.2 / 3**0.5)  # sample std 0.2, t(0.975, 2)
     assert result.completed
     (table,) = sensitivity_tables([result])
-    assert "| 0.005 | 3 | 1.00 +- 0.23 / 1.04 +- 0.08 (agree) |" in table
+    assert "| 0.005 | 3 | 1.00 +- 0.50 / 1.04 +- 0.08 (agree) |" in table
 
 
 def test_a_cell_outside_the_thesis_interval_is_not_marked(tmp_path):
     fake_sweep(tmp_path, [0.1, 0.2, 0.15])
     (table,) = sensitivity_tables(load_results(tmp_path))
     assert "/ 1.04 +- 0.08 |" in table and "agree" not in table
-    assert intervals_overlap((1.0, 0.1), (1.15, 0.06)) and not intervals_overlap(
-        (1.0, 0.1), (1.2, 0.06)
-    )
+    assert means_agree((1.0, 0.1), (1.1, 0.06)) and not means_agree((1.0, 0.1), (1.15, 0.06))
 
 
 def test_the_report_has_tables_and_figures(tmp_path):
@@ -206,7 +204,7 @@ def test_the_report_goes_into_a_docs_page_block_with_its_figures_beside_it(tmp_p
     assert main(["report", str(sweep), "--write", str(page)]) == 0
     text = page.read_text()
     assert "old" not in text and text.endswith("<!-- report-table5_1:end -->\nend\n")
-    assert "| 0.005 | 3 | 1.00 +- 0.23 / 1.04 +- 0.08 (agree) |" in text
+    assert "| 0.005 | 3 | 1.00 +- 0.50 / 1.04 +- 0.08 (agree) |" in text
     assert "# Report of" not in text  # the page has its own heading
     link = "![table5_1: final_vs_frequency](images/table5_1_final_vs_frequency.png)"
     assert link in text
@@ -215,3 +213,52 @@ def test_the_report_goes_into_a_docs_page_block_with_its_figures_beside_it(tmp_p
     other = docs / "other.md"
     other.write_text("no block here\n")
     assert main(["report", str(sweep), "--write", str(other)]) == 2  # named, not a traceback
+
+
+def test_an_archived_sweep_keeps_no_checkpoint_reports_the_same_and_counts_as_done(tmp_path):
+    import shutil
+
+    from ctco.cli import main
+    from ctco.sweep import status_of
+
+    root, dest = tmp_path / "table5_1", tmp_path / "kept" / "table5_1"
+    root.mkdir()
+    spec = fake_sweep(root, [0.5, 0.7, 0.9])
+    folder = root / spec.folder
+    (folder / "config.json").write_text(json.dumps({"seeds": [0, 1, 2], "task_seconds": 60.0}))
+    (folder / "summary.json").write_text(json.dumps({"completed": True}))
+    for heavy in ("checkpoint.npz", "model.npz"):
+        (folder / heavy).write_bytes(b"\0" * 1000)
+    assert main(["archive", str(root), str(dest)]) == 0
+    assert sorted(p.name for p in (dest / spec.folder).iterdir()) == [
+        "config.json",
+        "metrics.csv",
+        "summary.json",
+    ]
+    assert (
+        (write_report(dest).read_text().split("![")[0])
+        == (write_report(root).read_text().split("![")[0])
+    )
+    assert "0.70 +- 0.50" in (dest / "report.md").read_text()
+
+    fresh = tmp_path / "next_machine"
+    shutil.copytree(dest, fresh)  # a new checkout restores its finished runs
+    assert status_of(spec, fresh).state == "done"
+    other = RunSpec(**{**spec.__dict__, "seeds": (0, 1, 2, 3)})
+    status = status_of(other, fresh)
+    assert status.state == "failed" and "seeds [0, 1, 2] for 60 task-s" in status.error
+    assert main(["archive", str(tmp_path / "nothing"), str(dest)]) == 2  # named, no traceback
+
+
+def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():
+    from ctco.run_log import final_performance
+
+    ends = np.arange(20.0, 401.0, 20.0)  # 20-second episodes of one seed, a 400-s run
+    episodes = {"seed": np.zeros_like(ends), "task_seconds": ends, "discounted_return": ends}
+    # at 200 s the last 10% is (180, 200]: the episode ending at 180 ran before it
+    assert final_performance(episodes, [0], 200.0)["per_seed"]["0"] == 200.0
+    # the 400-s run read at 400 s: 380 and 400; read at 300 s: nothing after 300 counts
+    assert final_performance(episodes, [0], 400.0)["per_seed"]["0"] == 390.0
+    assert final_performance(episodes, [0], 300.0)["per_seed"]["0"] == 290.0
+    # a budget of a few episodes still counts the last episode it holds
+    assert final_performance(episodes, [0], 50.0)["per_seed"]["0"] == 40.0

@@ -14,8 +14,9 @@ import numpy as np
 from ctco.agents import AGENTS, RandomOptions
 from ctco.config import describe, make_config, parse_settings
 from ctco.envs import TASKS, ControlTask, make, task_names, task_spec
-from ctco.evaluate import mean_and_interval, run_episode
+from ctco.evaluate import run_episode
 from ctco.experiments import RunSpec
+from ctco.statistics import mean_and_interval
 
 
 def _positive_float(text: str) -> float:
@@ -391,6 +392,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_archive(args: argparse.Namespace) -> int:
+    """Copies a sweep's finished runs without their checkpoints, to keep in version control."""
+    from ctco.sweep import archive_sweep
+
+    copied = archive_sweep(args.sweep, args.dest, models=args.models)
+    print(f"copied {len(copied)} finished runs of {args.sweep} to {args.dest}")
+    for name in copied:
+        print(f"  {name}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ctco import bench
     from ctco.markdown import replace_block
@@ -488,6 +500,16 @@ def build_parser() -> argparse.ArgumentParser:
         "images/ beside it (docs/results.md does)",
     )
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "archive",
+        help="copy a sweep's finished runs without checkpoints (what ctco report reads; copied "
+        "back into a sweep folder they count as done)",
+    )
+    p.add_argument("sweep", help="the sweep folder (as ctco sweep wrote it)")
+    p.add_argument("dest", help="where to copy them (a sweep folder of its own)")
+    p.add_argument("--models", action="store_true", help="keep each run's model.npz too")
+    p.set_defaults(func=cmd_archive)
 
     p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")
     p.add_argument("--quick", action="store_true", help="short measurements (under 2 minutes)")

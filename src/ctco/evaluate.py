@@ -104,11 +104,3 @@ def record_episode(env: ControlTask, policy: Policy, seed: int | None = None) ->
         np.asarray(observations),
         np.asarray(starts),
     )
-
-
-def mean_and_interval(values: Any) -> tuple[float, float]:
-    """Mean and the half-width of its normal-approximation 95% interval (1.96 standard errors)."""
-    x = np.asarray(values, dtype=np.float64)
-    if x.size < 2:
-        return float(x.mean()), float("nan")
-    return float(x.mean()), float(1.96 * x.std(ddof=1) / np.sqrt(x.size))

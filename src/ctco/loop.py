@@ -42,6 +42,7 @@ from ctco.run_log import (
     TensorBoard,
     episode_row,
     final_performance,
+    final_window,
     plot_learning_curve,
     read_csv,
     write_json,
@@ -475,7 +476,7 @@ class _Loop:
             "wall_seconds": self._wall(),
         }
         if self.rows:
-            late = episodes["task_seconds"] >= 0.9 * self.budget
+            late = final_window(episodes["task_seconds"], self.budget)
             late = late if late.any() else np.ones_like(late, dtype=bool)
             summary["decisions_per_second"] = float(episodes["decisions_per_second"][late].mean())
             summary["duration_mean"] = float(episodes["duration_mean"][late].mean())

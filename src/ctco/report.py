@@ -2,16 +2,17 @@
 
 For every run it reads ``metrics.csv`` and computes the thesis' final performance: per seed, the
 mean discounted return (eq. 5.1) of the training episodes in the last 10% of the run's budget;
-over seeds, the mean and its 95% interval (1.96 standard errors). Tables 5.1-5.3 print a mean
-+- an interval they do not name; it is read as the 95% one that the thesis' figures name.
+over seeds, the mean and its 95% interval (Student's t, `ctco.statistics`). Tables 5.1-5.3
+print a mean +- an interval they do not name; it is read as the 95% one the figures name.
 A half-finished run is reported at the budget it has reached, marked as such.
 
 Where a run has at least five seeds, ``report.md`` also gives the interquartile mean with a 95%
 stratified-bootstrap interval from rliable (``pip install 'ctco[stats]'``).
 
 Outputs in the sweep folder: ``report.md`` (the tables; for Tables 5.1-5.3 each cell next to
-the thesis' value, marked where the two intervals overlap), ``final_vs_frequency.png/.pdf``
-(final performance against F per configuration and task) and ``learning_curves.png/.pdf``.
+the thesis' value, marked where the two agree within the interval of their difference),
+``final_vs_frequency.png/.pdf`` (final performance against F per configuration and task) and
+``learning_curves.png/.pdf``.
 """
 
 from __future__ import annotations
@@ -26,10 +27,10 @@ from typing import Any
 
 import numpy as np
 
-from ctco.evaluate import mean_and_interval
 from ctco.experiments import RunSpec
 from ctco.markdown import replace_block
-from ctco.run_log import final_performance, read_csv
+from ctco.run_log import final_performance, final_window, read_csv
+from ctco.statistics import half_width, mean_and_interval
 from ctco.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 
 
@@ -94,13 +95,16 @@ def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = Fal
     return RunResult(spec, values, mean, ci, min(budget, reached) / 60.0, completed, episodes)
 
 
-def intervals_overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
-    """Whether ``mean +- half-width`` intervals overlap."""
-    return abs(a[0] - b[0]) <= a[1] + b[1]
+def means_agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether two ``mean +- 95% half-width`` estimates agree: their difference lies within
+    the difference's own 95% interval, sqrt(h_a^2 + h_b^2) (stricter than intervals that
+    merely overlap, whose half-widths add)."""
+    return abs(a[0] - b[0]) <= float(np.hypot(a[1], b[1]))
 
 
 def _cell(r: RunResult) -> str:
-    mark = "" if r.completed else f" (at {r.minutes:.0f} min)"
+    reached = f"{r.minutes:.0f}" if r.minutes >= 1 else f"{r.minutes:.2g}"
+    mark = "" if r.completed else f" (at {reached} min)"
     ci = "" if np.isnan(r.ci) else f" +- {r.ci:.2f}"
     return f"{r.mean:.2f}{ci}{mark}"
 
@@ -140,7 +144,7 @@ def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
                     continue
                 text = _cell(r)
                 if thesis is not None:
-                    agree = intervals_overlap((r.mean, 0.0 if np.isnan(r.ci) else r.ci), thesis)
+                    agree = means_agree((r.mean, 0.0 if np.isnan(r.ci) else r.ci), thesis)
                     text += f" / {thesis[0]:.2f} +- {thesis[1]:.2f}{' (agree)' if agree else ''}"
                 cells.append(text)
             lines.append(f"| {beta_h:g} | {n_rbf} | " + " | ".join(cells) + " |")
@@ -197,7 +201,8 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
         ]
         for r in (r for r in results if r.spec.task == task):
             e = r.episodes
-            late = e["task_seconds"] >= 0.9 * 60.0 * r.minutes
+            late = final_window(e["task_seconds"], 60.0 * r.minutes)
+            late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
             lines.append(
                 f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
                 f"| {r.minutes:.0f} | {e['wall_seconds'].max() / r.minutes:.1f} "
@@ -366,7 +371,7 @@ def binned_curve(
         mean = np.nanmean(table, axis=0)
         std = np.where(count > 1, np.nanstd(table, axis=0, ddof=1), 0.0)
     ends = minutes_per_bin * np.arange(1, table.shape[1] + 1)
-    return ends, mean, 1.96 * std / np.sqrt(np.maximum(count, 1))
+    return ends, mean, np.nan_to_num(half_width(std, count))
 
 
 def plot_rbf_basis(out: pathlib.Path, n_rbf: int = 3, seed: int = 0) -> list[pathlib.Path]:
@@ -451,8 +456,10 @@ def _method_note(results: Sequence[RunResult]) -> str:
     unfinished = [r.spec.folder for r in results if not r.completed]
     note = (
         "Final performance: per seed, the mean discounted return (eq. 5.1) of the training "
-        "episodes in the last 10% of the budget; mean over seeds +- 1.96 standard errors. "
-        "'(agree)' marks a cell whose interval overlaps the thesis'."
+        "episodes in the last 10% of the budget; mean over seeds +- its 95% interval "
+        "(Student's t). '(agree)' marks a cell whose mean differs from the thesis' by less "
+        "than the 95% interval of the difference (sqrt(h^2 + h_thesis^2)); at a budget "
+        "below the thesis' 400 minutes that compares an earlier point of learning with its end."
     )
     if unfinished:
         note += f" Not finished (reported where they are): {', '.join(unfinished)}."

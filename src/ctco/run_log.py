@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from ctco.statistics import mean_and_interval
+
 EPISODE_COLUMNS = [
     "seed",
     "episode",
@@ -210,26 +212,44 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serializable: {value!r}")
 
 
+FINAL_FRACTION = 0.1
+"""Final performance is over the training episodes of the last 10% of the budget."""
+
+
+def final_window(
+    task_seconds: np.ndarray, budget: float, fraction: float = FINAL_FRACTION
+) -> np.ndarray:
+    """Which episodes end in the final ``fraction`` of the budget: after ``(1 - fraction) *
+    budget`` (an episode ending exactly there ran before it) and by ``budget`` (a longer run
+    read at a shorter budget is read where that budget ends)."""
+    eps = 1e-9 * max(budget, 1.0)
+    return (task_seconds > (1 - fraction) * budget + eps) & (task_seconds <= budget + eps)
+
+
 def final_performance(
-    episodes: dict[str, np.ndarray], seeds: Sequence[int], budget: float, fraction: float = 0.1
+    episodes: dict[str, np.ndarray],
+    seeds: Sequence[int],
+    budget: float,
+    fraction: float = FINAL_FRACTION,
 ) -> dict[str, Any]:
     """Mean discounted return of the training episodes ending in the final ``fraction`` of the
-    budget (at least each seed's last episode, for budgets of a few episodes), per seed and
-    over seeds (mean and 95% interval across seeds)."""
+    budget (`final_window`; at least each seed's last episode by the budget, for budgets of a
+    few episodes), per seed and over seeds (mean and 95% t interval across seeds)."""
     per_seed: dict[str, float | None] = {}
     for s in seeds:
         if not episodes:
             per_seed[str(s)] = None
             continue
         mine = episodes["seed"] == s
-        late = mine & (episodes["task_seconds"] >= (1 - fraction) * budget)
+        late = mine & final_window(episodes["task_seconds"], budget, fraction)
+        mine &= episodes["task_seconds"] <= budget + 1e-9 * max(budget, 1.0)
         if mine.any() and not late.any():
             late = mine & (episodes["task_seconds"] == episodes["task_seconds"][mine].max())
         values = episodes["discounted_return"][late]
         per_seed[str(s)] = float(values.mean()) if values.size else None
     finite = np.array([v for v in per_seed.values() if v is not None])
     mean = float(finite.mean()) if finite.size else None
-    half = float(1.96 * finite.std(ddof=1) / np.sqrt(finite.size)) if finite.size > 1 else None
+    half = mean_and_interval(finite)[1] if finite.size > 1 else None
     return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": fraction * budget}
 
 

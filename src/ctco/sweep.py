@@ -25,6 +25,7 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import pathlib
+import shutil
 import signal
 import time
 import traceback
@@ -49,8 +50,12 @@ class RunStatus:
 
 
 def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
-    """What the run's folder says about it."""
+    """What the run's folder says about it (a folder whose ``config.json`` has other seeds or
+    another budget than the spec, one copied in from elsewhere, is failed, never done)."""
     folder = root / spec.folder
+    other = _other_run(spec, folder)
+    if other:
+        return RunStatus(spec, folder, "failed", other)
     summary = folder / "summary.json"
     if summary.exists() and json.loads(summary.read_text()).get("completed"):
         return RunStatus(spec, folder, "done")
@@ -60,6 +65,23 @@ def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
     if (folder / "checkpoint.npz").exists():
         return RunStatus(spec, folder, "partial")
     return RunStatus(spec, folder, "new")
+
+
+def _other_run(spec: RunSpec, folder: pathlib.Path) -> str:
+    """Why the run in ``folder`` is not the one ``spec`` asks for ('' when it is, or when the
+    folder has no ``config.json`` yet)."""
+    path = folder / "config.json"
+    if not path.exists():
+        return ""
+    config = json.loads(path.read_text())
+    have = (list(config.get("seeds", [])), float(config.get("task_seconds", -1.0)))
+    want = (list(spec.seeds), spec.minutes * 60.0)
+    if have == want:
+        return ""
+    return (
+        f"{folder} holds a run of seeds {have[0]} for {have[1]:g} task-s, not the sweep's "
+        f"seeds {want[0]} for {want[1]:g} task-s; move it away or use another --out"
+    )
 
 
 def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
@@ -88,6 +110,37 @@ def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
     except Exception as error:  # reported in error.txt, never fatal to the sweep
         (path / "error.txt").write_text(traceback.format_exc())
         return {"error": f"{type(error).__name__}: {error}"}
+
+
+ARCHIVED_FILES = ("config.json", "metrics.csv", "eval.csv", "summary.json")
+"""What `archive_sweep` keeps of a finished run: all that `ctco report` reads for its tables
+and curves (``model.npz`` too on request, for figures drawn from trained policies)."""
+
+
+def archive_sweep(
+    root: pathlib.Path | str, dest: pathlib.Path | str, *, models: bool = False
+) -> list[str]:
+    """Copies the finished runs of the sweep in ``root`` to ``dest`` without their checkpoints:
+    kilobytes per run, to keep under version control. ``dest`` is a sweep folder that `ctco
+    report` reads as it reads ``root``; copied back into a sweep folder, its runs count as done.
+    Returns the runs copied."""
+    root, dest = pathlib.Path(root), pathlib.Path(dest)
+    if not (root / "sweep.json").exists():
+        raise ValueError(f"{root} is not a sweep folder (it has no sweep.json)")
+    specs = [RunSpec.from_dict(d) for d in json.loads((root / "sweep.json").read_text()).values()]
+    dest.mkdir(parents=True, exist_ok=True)
+    _check_same_sweep(dest, specs)
+    names = ARCHIVED_FILES + (("model.npz",) if models else ())
+    copied = []
+    for spec in specs:
+        if status_of(spec, root).state != "done":
+            continue
+        (dest / spec.folder).mkdir(exist_ok=True)
+        for name in names:
+            if (root / spec.folder / name).exists():
+                shutil.copyfile(root / spec.folder / name, dest / spec.folder / name)
+        copied.append(spec.folder)
+    return copied
 
 
 @dataclass
