@@ -1,6 +1,7 @@
 """Sweeps: named experiments, the local and Ray backends, and nothing lost or redone."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -368,3 +369,22 @@ def test_a_run_whose_process_dies_is_named_and_the_others_go_on(tmp_path):
     assert status_of(runs[1], tmp_path).state == "failed"
     assert died in (tmp_path / runs[1].folder / "error.txt").read_text()
     assert [status_of(r, tmp_path).state for r in (runs[0], runs[2])] == ["done", "done"]
+
+
+def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are_named(
+    tmp_path, capsys
+):
+    from ctco.cli import main
+    from ctco.sweep import _only_sweep_in
+
+    busy = rf"another sweep is running in .* \(process {os.getpid()}\)"
+    with _only_sweep_in(tmp_path), pytest.raises(ValueError, match=busy):  # a sweep there
+        run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
+    assert not (tmp_path / tiny(0.0).folder).exists()  # nothing started
+    run_sweep([], tmp_path, say=lambda _: None)  # free again once it ends
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(ValueError, match="is a file; name a folder"):
+        run_sweep([tiny(0.0)], tmp_path / "a_file", say=lambda _: None)
+    with pytest.raises(SystemExit):
+        main(["sweep", "table5_1", "--seeds", "5-2", "--dry-run"])
+    assert "the seed range 5-2 runs backwards; write 2-5" in capsys.readouterr().err

@@ -94,6 +94,10 @@ def parse_seeds(text: str) -> list[int]:
     try:
         for part in text.split(","):
             first, sep, last = part.partition("-")
+            if sep and int(last) < int(first):
+                raise argparse.ArgumentTypeError(
+                    f"the seed range {part} runs backwards; write {last}-{first}"
+                )
             seeds.extend(range(int(first), int(last) + 1) if sep else [int(first)])
     except ValueError:
         raise argparse.ArgumentTypeError(

@@ -52,6 +52,8 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
     """The runs of ``root/sweep.json`` that have episodes, in the sweep's order."""
     root = pathlib.Path(root)
     path = root / "sweep.json"
+    if not root.exists():
+        raise ValueError(f"there is no folder {root}")
     if not path.exists():
         raise ValueError(f"{root} is not a sweep folder (no sweep.json); see ctco sweep --help")
     results = []

@@ -20,6 +20,8 @@ on a real cluster).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import multiprocessing
 import multiprocessing.connection
@@ -29,7 +31,7 @@ import shutil
 import signal
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
@@ -125,6 +127,8 @@ def archive_sweep(
     report` reads as it reads ``root``; copied back into a sweep folder, its runs count as done.
     Returns the runs copied."""
     root, dest = pathlib.Path(root), pathlib.Path(dest)
+    if not root.exists():
+        raise ValueError(f"there is no folder {root}")
     if not (root / "sweep.json").exists():
         raise ValueError(f"{root} is not a sweep folder (it has no sweep.json)")
     specs = [RunSpec.from_dict(d) for d in json.loads((root / "sweep.json").read_text()).values()]
@@ -262,7 +266,43 @@ def run_sweep(
     has got when it starts, whenever a run ends and every ``report_every`` wall seconds."""
     root = pathlib.Path(root)
     check_own_folders(runs)
+    if root.exists() and not root.is_dir():
+        raise ValueError(f"the sweep folder {root} is a file; name a folder")
     root.mkdir(parents=True, exist_ok=True)
+    with _only_sweep_in(root):
+        return _run_sweep(runs, root, backend, workers, address, retry_failed, say, report_every)
+
+
+@contextlib.contextmanager
+def _only_sweep_in(root: pathlib.Path) -> Iterator[None]:
+    """Holds ``root/sweep.lock`` while a sweep runs there: a second sweep started on the same
+    folder is refused rather than training the same runs twice (the lock goes with the
+    process, however it ends)."""
+    with (root / "sweep.lock").open("a+") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            raise ValueError(
+                f"another sweep is running in {root} (process {lock.read().strip() or '?'}); "
+                "wait for it to end or stop it first"
+            ) from None
+        lock.truncate(0)
+        lock.write(str(os.getpid()))
+        lock.flush()
+        yield
+
+
+def _run_sweep(
+    runs: Sequence[RunSpec],
+    root: pathlib.Path,
+    backend: str,
+    workers: int | None,
+    address: str | None,
+    retry_failed: bool,
+    say: Callable[[str], None],
+    report_every: float,
+) -> SweepResult:
     _check_same_sweep(root, runs)
     statuses = [status_of(spec, root) for spec in runs]
     skipped, retried = [], set()
@@ -436,4 +476,6 @@ def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
                     "use another folder for a sweep with another budget or seeds"
                 )
         mine = {**stored, **mine}
-    path.write_text(json.dumps(mine, indent=2))
+    partial = path.with_name("sweep.json.partial")  # a kill midway leaves the old file whole
+    partial.write_text(json.dumps(mine, indent=2))
+    partial.replace(path)
