@@ -236,6 +236,8 @@ class Progress:
             f"{len(self.failed)} failed, {max(0, waiting)} waiting; "
             f"{trained:,.0f} of {trained + left:,.0f} task-s"
         )
+        # a resumed run first cuts its metrics back to its checkpoint
+        self.seconds_at_start = min(self.seconds_at_start, trained)
         wall_left = self.wall_seconds_left(lefts, trained - self.seconds_at_start)
         if left > 0 and wall_left is not None:
             line += f", about {_duration(wall_left)} left"
