@@ -262,3 +262,12 @@ def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():
     assert final_performance(episodes, [0], 300.0)["per_seed"]["0"] == 290.0
     # a budget of a few episodes still counts the last episode it holds
     assert final_performance(episodes, [0], 50.0)["per_seed"]["0"] == 40.0
+
+
+def test_metrics_of_none_of_the_runs_seeds_are_named(tmp_path):
+    spec = fake_sweep(tmp_path, [0.5, 0.7])
+    sweep = json.loads((tmp_path / "sweep.json").read_text())
+    sweep[spec.folder]["seeds"] = [7, 8]
+    (tmp_path / "sweep.json").write_text(json.dumps(sweep))
+    with pytest.raises(ValueError, match=r"seeds \[0, 1\], none of the run's seeds \[7, 8\]"):
+        load_results(tmp_path)

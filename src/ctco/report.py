@@ -65,6 +65,11 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
         if not episodes or len(episodes["seed"]) == 0:
             continue
         spec = RunSpec.from_dict(spec_dict)
+        if not np.isin(episodes["seed"], spec.seeds).any():
+            raise ValueError(
+                f"{metrics} has episodes of seeds {sorted({int(s) for s in episodes['seed']})}, "
+                f"none of the run's seeds {list(spec.seeds)}; is it another run's folder?"
+            )
         results.append(_result(spec, episodes, _summary_says_done(root / name, spec.minutes)))
     return results
 
