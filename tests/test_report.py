@@ -244,10 +244,23 @@ def test_an_archived_sweep_keeps_no_checkpoint_reports_the_same_and_counts_as_do
     fresh = tmp_path / "next_machine"
     shutil.copytree(dest, fresh)  # a new checkout restores its finished runs
     assert status_of(spec, fresh).state == "done"
-    other = RunSpec(**{**spec.__dict__, "seeds": (0, 1, 2, 3)})
-    status = status_of(other, fresh)
-    assert status.state == "failed" and "seeds [0, 1, 2] for 60 task-s" in status.error
+    for other in (
+        RunSpec(**{**spec.__dict__, "seeds": (0, 1, 2, 3)}),
+        RunSpec(**{**spec.__dict__, "minutes": 2.0}),
+    ):
+        status = status_of(other, fresh)
+        assert status.state == "foreign" and "seeds [0, 1, 2] for 60 task-s" in status.error
+    # never trained over, not even with --retry-failed: the copied run stays as it was
+    from ctco.sweep import run_sweep
+
+    before = (fresh / spec.folder / "metrics.csv").read_text()
+    other = RunSpec(**{**spec.__dict__, "minutes": 2.0})
+    (fresh / "sweep.json").unlink()
+    result = run_sweep([other], fresh, retry_failed=True, say=lambda _: None)
+    assert result.skipped_failed == [spec.folder] and not result.done and not result.failed
+    assert (fresh / spec.folder / "metrics.csv").read_text() == before
     assert main(["archive", str(tmp_path / "nothing"), str(dest)]) == 2  # named, no traceback
+    assert main(["archive", str(root), str(root)]) == 2
 
 
 def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():

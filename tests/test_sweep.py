@@ -388,3 +388,24 @@ def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are
     with pytest.raises(SystemExit):
         main(["sweep", "table5_1", "--seeds", "5-2", "--dry-run"])
     assert "the seed range 5-2 runs backwards; write 2-5" in capsys.readouterr().err
+
+
+def test_a_runs_process_is_interrupted_when_the_sweeps_process_dies():
+    import ctypes
+    import signal
+    import sys
+
+    from ctco.sweep import interrupt_when_parent_dies
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("PR_SET_PDEATHSIG is Linux's")
+    previous = ctypes.c_int(0)
+    libc = ctypes.CDLL(None)
+    libc.prctl(2, ctypes.byref(previous), 0, 0, 0)  # PR_GET_PDEATHSIG
+    try:
+        assert interrupt_when_parent_dies()
+        asked = ctypes.c_int(0)
+        libc.prctl(2, ctypes.byref(asked), 0, 0, 0)
+        assert asked.value == signal.SIGINT
+    finally:
+        libc.prctl(1, previous.value, 0, 0, 0)

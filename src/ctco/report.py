@@ -65,11 +65,13 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
         if not episodes or len(episodes["seed"]) == 0:
             continue
         spec = RunSpec.from_dict(spec_dict)
-        if not np.isin(episodes["seed"], spec.seeds).any():
+        mine = np.isin(episodes["seed"], spec.seeds)
+        if not mine.any():
             raise ValueError(
                 f"{metrics} has episodes of seeds {sorted({int(s) for s in episodes['seed']})}, "
                 f"none of the run's seeds {list(spec.seeds)}; is it another run's folder?"
             )
+        episodes = {k: v[mine] for k, v in episodes.items()}  # curves and costs: its seeds only
         results.append(_result(spec, episodes, _summary_says_done(root / name, spec.minutes)))
     return results
 

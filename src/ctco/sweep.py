@@ -7,6 +7,8 @@ A sweep lives in one folder: ``sweep.json`` (its runs) and one sub-folder per ru
 - half-finished (a ``checkpoint.npz``): resumed from its checkpoint;
 - failed (an ``error.txt`` with the exception): reported and skipped, or retried from its
   checkpoint with ``retry_failed``;
+- foreign (its ``config.json`` has other seeds or another budget, a folder copied in from
+  elsewhere): reported and skipped, never trained over;
 - new: started.
 
 A run that raises writes ``error.txt`` and the sweep goes on with the others. Stopping a sweep
@@ -21,6 +23,7 @@ on a real cluster).
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import fcntl
 import json
 import multiprocessing
@@ -29,6 +32,7 @@ import os
 import pathlib
 import shutil
 import signal
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -47,19 +51,24 @@ class RunStatus:
     spec: RunSpec
     folder: pathlib.Path
     state: str
-    """``done``, ``partial``, ``failed`` or ``new``."""
+    """``done``, ``partial``, ``failed``, ``new``, or ``foreign``: the folder holds another run
+    (other seeds or another budget), which the sweep never trains over, not even to retry."""
     error: str = ""
 
 
 def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
     """What the run's folder says about it (a folder whose ``config.json`` has other seeds or
-    another budget than the spec, one copied in from elsewhere, is failed, never done)."""
+    another budget than the spec, one copied in from elsewhere, is ``foreign``, never done)."""
     folder = root / spec.folder
-    other = _other_run(spec, folder)
+    try:
+        other = _other_run(spec, folder)
+        summary = folder / "summary.json"
+        completed = summary.exists() and json.loads(summary.read_text()).get("completed")
+    except ValueError as error:  # a JSON file cut short
+        return RunStatus(spec, folder, "foreign", f"{folder}: unreadable ({error})")
     if other:
-        return RunStatus(spec, folder, "failed", other)
-    summary = folder / "summary.json"
-    if summary.exists() and json.loads(summary.read_text()).get("completed"):
+        return RunStatus(spec, folder, "foreign", other)
+    if completed:
         return RunStatus(spec, folder, "done")
     if (folder / "error.txt").exists():
         last = (folder / "error.txt").read_text().strip().splitlines()
@@ -94,9 +103,12 @@ def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
     from ctco.jax_cache import enable_compilation_cache
 
     path = pathlib.Path(folder)
+    spec = RunSpec.from_dict(spec_dict)
+    other = _other_run(spec, path)
+    if other:  # never train over another run's folder
+        return {"error": other}
     path.mkdir(parents=True, exist_ok=True)
     (path / "error.txt").unlink(missing_ok=True)  # retried
-    spec = RunSpec.from_dict(spec_dict)
     try:
         enable_compilation_cache()
         cls = AGENTS[spec.agent]
@@ -127,6 +139,8 @@ def archive_sweep(
     report` reads as it reads ``root``; copied back into a sweep folder, its runs count as done.
     Returns the runs copied."""
     root, dest = pathlib.Path(root), pathlib.Path(dest)
+    if dest.resolve() == root.resolve():
+        raise ValueError(f"the archive {dest} is the sweep folder itself; name another folder")
     if not root.exists():
         raise ValueError(f"there is no folder {root}")
     if not (root / "sweep.json").exists():
@@ -308,6 +322,9 @@ def _run_sweep(
     _check_same_sweep(root, runs)
     statuses = [status_of(spec, root) for spec in runs]
     skipped, retried = [], set()
+    for s in (s for s in statuses if s.state == "foreign"):
+        skipped.append(s.spec.folder)
+        say(f"sweep: skipped: {s.error}")
     for s in (s for s in statuses if s.state == "failed"):
         if retry_failed:  # its error.txt goes when it starts again (`train_run`)
             retried.add(s.folder.name)
@@ -387,7 +404,10 @@ def _run_local(
 
 
 def run_in_child(spec_dict: dict[str, Any], folder: str, sender: Connection) -> None:
-    """A run's process: single-threaded XLA, `train_run`, its outcome sent back."""
+    """A run's process: single-threaded XLA, `train_run`, its outcome sent back. If the sweep's
+    process dies first (killed), the run gets a Ctrl-C: it checkpoints and ends, rather than
+    training on beside the next sweep that resumes it."""
+    interrupt_when_parent_dies()
     _single_threaded_xla()
     try:
         outcome = train_run(spec_dict, folder)
@@ -395,6 +415,21 @@ def run_in_child(spec_dict: dict[str, Any], folder: str, sender: Connection) -> 
         outcome = {"completed": False}
     sender.send(outcome)
     sender.close()
+
+
+def interrupt_when_parent_dies() -> bool:
+    """Asks Linux to send this process SIGINT when its parent dies (prctl PR_SET_PDEATHSIG);
+    False where that is not available."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return bool(libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGINT), 0, 0, 0) == 0)
+    except (OSError, AttributeError):
+        return False
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 def _outcome(process: BaseProcess, receiver: Connection, status: RunStatus) -> dict[str, Any]:
