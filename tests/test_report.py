@@ -284,3 +284,62 @@ def test_metrics_of_none_of_the_runs_seeds_are_named(tmp_path):
     (tmp_path / "sweep.json").write_text(json.dumps(sweep))
     with pytest.raises(ValueError, match=r"seeds \[0, 1\], none of the run's seeds \[7, 8\]"):
         load_results(tmp_path)
+
+
+def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
+    """`ctco sweep --seeds-per-run`: the parts' seeds together give the same cell as one
+    population of the same seeds, finished only when every part is."""
+    from dataclasses import replace
+
+    from ctco.experiments import split_seeds
+    from ctco.sweep import _check_same_sweep, plan_runs
+
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    spec = fake_sweep(whole, [1.0, 1.2, 0.8])
+    (cell,) = load_results(whole)
+
+    parted = tmp_path / "parted"
+    parts = split_seeds(spec, 2)
+    assert [p.folder for p in parts] == [spec.folder + "_seeds0-1", spec.folder + "_seed2"]
+    assert "part" not in spec.as_dict()  # a whole run's record is as before parts existed
+    (parted / parts[0].folder).mkdir(parents=True)
+    (parted / parts[1].folder).mkdir()
+    (parted / "sweep.json").write_text(json.dumps({p.folder: p.as_dict() for p in parts}))
+    lines = (whole / spec.folder / "metrics.csv").read_text().splitlines()
+    for part in parts:
+        rows = [r for r in lines[1:] if int(float(r.split(",")[0])) in part.seeds]
+        (parted / part.folder / "metrics.csv").write_text("\n".join([lines[0], *rows]) + "\n")
+    (joined,) = load_results(parted)
+    assert joined.spec.seeds == (0, 1, 2) and joined.per_seed == cell.per_seed
+    assert (joined.mean, joined.ci, joined.completed) == (cell.mean, cell.ci, True)
+    assert joined.wall_seconds == pytest.approx(2 * cell.wall_seconds)  # two parts, one core
+    assert sensitivity_tables([joined]) == sensitivity_tables([cell])
+
+    (parted / parts[1].folder / "metrics.csv").unlink()  # a part not started yet
+    (short,) = load_results(parted)
+    assert short.per_seed == [1.0, 1.2] and not short.completed
+
+    # the sweep keeps the folder's split: the parts it holds, the seeds they miss as parts
+    more = replace(spec, seeds=(0, 1, 2, 3))
+    planned = plan_runs([more], parted)
+    assert [p.folder for p in planned] == [p.folder for p in parts] + [spec.folder + "_seed3"]
+    assert [p.folder for p in plan_runs([spec], whole, seeds_per_run=1)] == [spec.folder]
+    fresh = [p.folder for p in plan_runs([spec], tmp_path / "new", seeds_per_run=2)]
+    assert fresh == [p.folder for p in parts]
+    listed = tmp_path / "listed"  # a sweep that listed the run whole but never started it
+    listed.mkdir()
+    (listed / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
+    assert plan_runs([spec], listed, seeds_per_run=2) == parts
+    _check_same_sweep(listed, parts)
+    assert sorted(json.loads((listed / "sweep.json").read_text())) == sorted(
+        p.folder for p in parts
+    )
+
+    twice = {p.folder: p.as_dict() for p in parts}
+    twice[spec.folder] = spec.as_dict()
+    (parted / "sweep.json").write_text(json.dumps(twice))
+    (parted / spec.folder).mkdir()
+    (parted / spec.folder / "metrics.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match="train some seeds twice"):
+        load_results(parted)

@@ -344,7 +344,7 @@ def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
     from ctco.experiments import experiment
-    from ctco.sweep import check_own_folders, run_sweep, status_of
+    from ctco.sweep import check_own_folders, plan_runs, run_sweep, status_of
 
     spec = experiment(args.name)
     runs = spec.runs(
@@ -353,6 +353,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs = with_settings(runs, args.set or [])
     check_own_folders(runs)
     out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
+    runs = plan_runs(runs, out, args.seeds_per_run)
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
         for run in runs:
@@ -488,6 +489,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", metavar="KEY=VALUE", help="a setting for every run (repeatable)"
     )
     p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
+    p.add_argument(
+        "--seeds-per-run",
+        type=_positive_int,
+        metavar="K",
+        help="train each configuration's seeds as runs of K seeds (the report joins them; "
+        "a configuration the folder holds already stays as it is there)",
+    )
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")
     p.add_argument("--address", help="Ray cluster address (default: a local Ray instance)")

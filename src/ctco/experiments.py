@@ -1,7 +1,8 @@
 """The thesis' experiments as named specs: each is a list of runs, each run one `ctco train`.
 
 A run is one agent configuration on one task at one frequency, with all its seeds trained as
-one population (``vmap`` over seeds is faster on one core than seeds one after another). Every
+one population (``vmap`` over seeds is faster on one core than seeds one after another), or
+some of them as one part of the configuration (`split_seeds`, ``--seeds-per-run``). Every
 experiment takes overrides for a reduced version: fewer seeds, fewer task-minutes, a subset of
 the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 
@@ -38,13 +39,24 @@ class RunSpec:
     settings: tuple[tuple[str, Any], ...] = ()
     label: str = ""
     """How the report names the configuration (e.g. ``ctco beta_h=0.005 N_RBF=3``)."""
+    part: bool = False
+    """Some of a configuration's seeds, trained as a run of their own (`split_seeds`); the
+    report joins the parts of one configuration."""
 
     @property
-    def folder(self) -> str:
-        """The run's folder name inside the sweep's folder; unique per configuration."""
+    def configuration(self) -> str:
+        """The configuration's name: agent, task, frequency and settings."""
         parts = [self.agent, self.task, f"{self.hz:g}hz"]
         parts += [f"{key}{setting_text(value)}" for key, value in self.settings]
         return "_".join(parts)
+
+    @property
+    def folder(self) -> str:
+        """The run's folder name inside the sweep's folder: the configuration's name, and for a
+        part its seeds (``..._seeds0-1``, ``..._seed4``)."""
+        if not self.part:
+            return self.configuration
+        return f"{self.configuration}_{seeds_text(self.seeds)}"
 
     def with_settings(self, given: dict[str, Any]) -> RunSpec:
         """This run with ``given`` settings (typed values): one it has already is replaced in
@@ -72,6 +84,7 @@ class RunSpec:
             "minutes": self.minutes,
             "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in self.settings},
             "label": self.label,
+            **({"part": True} if self.part else {}),
         }
 
     @staticmethod
@@ -84,7 +97,30 @@ class RunSpec:
             float(d["minutes"]),
             tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["settings"].items()),
             d.get("label", ""),
+            bool(d.get("part", False)),
         )
+
+
+def seeds_text(seeds: Sequence[int]) -> str:
+    """``(4,) -> "seed4"``, ``(0, 1, 2) -> "seeds0-2"``, ``(0, 2) -> "seeds0+2"``."""
+    if len(seeds) == 1:
+        return f"seed{seeds[0]}"
+    if list(seeds) == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"seeds{seeds[0]}-{seeds[-1]}"
+    return "seeds" + "+".join(str(s) for s in seeds)
+
+
+def split_seeds(run: RunSpec, per_run: int) -> list[RunSpec]:
+    """The run as runs of at most ``per_run`` of its seeds each (parts of one configuration).
+    On one CPU core a population of S seeds trains at 0.8-0.9 S times the cost of one seed
+    (the learner's rates in docs/benchmarks.md), so parts cost 10-20% more in all, but each
+    ends sooner: a sweep stopped at the end of a working session loses less."""
+    if per_run < 1:
+        raise ValueError(f"seeds per run must be >= 1, got {per_run}")
+    if len(run.seeds) <= per_run:
+        return [run]
+    chunks = [run.seeds[i : i + per_run] for i in range(0, len(run.seeds), per_run)]
+    return [replace(run, seeds=chunk, part=True) for chunk in chunks]
 
 
 def setting_text(value: Any) -> str:

@@ -22,8 +22,8 @@ import pathlib
 import shutil
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, cast
 
 import numpy as np
 
@@ -46,6 +46,10 @@ class RunResult:
     """The budget the numbers are for: the run's own, or what a half-finished run reached."""
     completed: bool
     episodes: dict[str, np.ndarray]
+    wall_seconds: float = float("nan")
+    """Wall time of the configuration's runs, added up (one run: its population's)."""
+    folders: tuple[str, ...] = ()
+    """The run folders it joins (one, or a configuration's parts)."""
 
 
 def load_results(root: str | pathlib.Path) -> list[RunResult]:
@@ -56,15 +60,15 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
         raise ValueError(f"there is no folder {root}")
     if not path.exists():
         raise ValueError(f"{root} is not a sweep folder (no sweep.json); see ctco sweep --help")
-    results = []
+    runs: dict[str, list[tuple[RunSpec, dict[str, np.ndarray], bool]]] = {}
     for name, spec_dict in json.loads(path.read_text()).items():
-        metrics = root / name / "metrics.csv"
-        if not metrics.exists():
-            continue
-        episodes = read_csv(metrics)
-        if not episodes or len(episodes["seed"]) == 0:
-            continue
         spec = RunSpec.from_dict(spec_dict)
+        group = runs.setdefault(f"{spec.configuration} {spec.minutes:g}", [])
+        metrics = root / name / "metrics.csv"
+        episodes = read_csv(metrics) if metrics.exists() else {}
+        if not episodes or len(episodes["seed"]) == 0:
+            group.append((spec, {}, False))
+            continue
         mine = np.isin(episodes["seed"], spec.seeds)
         if not mine.any():
             raise ValueError(
@@ -72,8 +76,37 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
                 f"none of the run's seeds {list(spec.seeds)}; is it another run's folder?"
             )
         episodes = {k: v[mine] for k, v in episodes.items()}  # curves and costs: its seeds only
-        results.append(_result(spec, episodes, _summary_says_done(root / name, spec.minutes)))
-    return results
+        group.append((spec, episodes, _summary_says_done(root / name, spec.minutes)))
+    return [_joined(_started(group)) for group in runs.values() if any(e for _, e, _ in group)]
+
+
+def _started(
+    group: list[tuple[RunSpec, dict[str, np.ndarray], bool]],
+) -> list[tuple[RunSpec, dict[str, np.ndarray], bool]]:
+    """A configuration's runs, less a whole run never started where it is trained in parts."""
+    if not any(spec.part for spec, _, _ in group):
+        return group
+    return [(spec, e, done) for spec, e, done in group if spec.part or e]
+
+
+def _joined(group: Sequence[tuple[RunSpec, dict[str, np.ndarray], bool]]) -> RunResult:
+    """One configuration's result from its run, or from its parts (runs of some of its seeds
+    each, `ctco sweep --seeds-per-run`): their seeds and episodes together, finished when
+    every part is."""
+    seeds = [s for spec, _, _ in group for s in spec.seeds]
+    if len(set(seeds)) != len(seeds):
+        folders = ", ".join(spec.folder for spec, _, _ in group)
+        raise ValueError(f"runs {folders} train some seeds twice; keep one of them")
+    with_episodes = [(spec, e) for spec, e, _ in group if e]
+    episodes = {k: np.concatenate([e[k] for _, e in with_episodes]) for k in with_episodes[0][1]}
+    first = group[0][0]
+    spec = replace(first, seeds=tuple(sorted(seeds)), part=False) if first.part else first
+    result = _result(spec, episodes, all(done for _, _, done in group))
+    return replace(
+        result,
+        wall_seconds=sum(float(e["wall_seconds"].max()) for _, e in with_episodes),
+        folders=tuple(spec.folder for spec, _, _ in group),
+    )
 
 
 def _summary_says_done(folder: pathlib.Path, minutes: float) -> bool:
@@ -96,7 +129,8 @@ def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = Fal
         for s in spec.seeds
         if (episodes["seed"] == s).any()
     )
-    completed = finished or reached >= budget - 1e-9
+    every_seed = all((episodes["seed"] == s).any() for s in spec.seeds)
+    completed = every_seed and (finished or reached >= budget - 1e-9)
     reached = budget if completed else reached
     final = final_performance(episodes, list(spec.seeds), min(budget, reached))
     values = [v for v in final["per_seed"].values() if v is not None]
@@ -197,7 +231,8 @@ def comparison_tables(results: Sequence[RunResult]) -> list[str]:
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
     """Per task: what each run cost and how often it decided. Wall seconds per task-minute are
-    the population's (all its seeds at once, as the sweep ran it); decisions per task second
+    the population's (all its seeds at once, as the sweep ran it; a configuration trained in
+    parts adds up its parts' wall times, as one core would spend them); decisions per task second
     and the mean chosen duration are over the episodes of the final 10% of the budget."""
     tables = []
     for task in sorted({r.spec.task for r in results}):
@@ -214,7 +249,7 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
             late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
             lines.append(
                 f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
-                f"| {r.minutes:.0f} | {e['wall_seconds'].max() / r.minutes:.1f} "
+                f"| {r.minutes:.0f} | {r.wall_seconds / r.minutes:.1f} "
                 f"| {e['decisions_per_second'][late].mean():.2f} "
                 f"| {e['duration_mean'][late].mean():.3f} |"
             )
@@ -307,6 +342,12 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     return _save(fig, out / "learning_curves")
 
 
+def _model(result: RunResult, root: pathlib.Path) -> pathlib.Path | None:
+    """The saved model of the configuration's first run (its first seed) that has one."""
+    models = (root / folder / "model.npz" for folder in result.folders or (result.spec.folder,))
+    return next((m for m in models if m.exists()), None)
+
+
 TRAJECTORY_LABELS = ("figar", "ctco beta_h=0.005 N_RBF=2", "ctco beta_h=0.005 N_RBF=3")
 """The trained agents whose action trajectories Figure 5.5 shows (point_mass_obstacle)."""
 
@@ -329,14 +370,14 @@ def plot_trajectories(
         for r in results
         if r.spec.task == "point_mass_obstacle"
         and (r.spec.label or r.spec.agent) == label
-        and (root / r.spec.folder / "model.npz").exists()
+        and _model(r, root) is not None
     ]
     if not runs:
         return []
     plt = _pyplot()
     fig, axes = plt.subplots(2, len(runs), figsize=(4.2 * len(runs), 7.0), squeeze=False)
     for column, run in enumerate(runs):
-        agent = AGENTS[run.spec.agent].load(root / run.spec.folder / "model.npz")
+        agent = AGENTS[run.spec.agent].load(cast(pathlib.Path, _model(run, root)))
         env = agent.envs[0]
         path = record_episode(
             env, agent.deterministic_policy(0), seed=run.spec.seeds[0] + EVAL_SEED_OFFSET

@@ -36,12 +36,12 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any, cast
 
-from ctco.experiments import RunSpec
+from ctco.experiments import RunSpec, split_seeds
 from ctco.jax_cache import SINGLE_THREADED_XLA
 from ctco.run_log import last_task_seconds
 
@@ -488,6 +488,39 @@ def _train_run_single_threaded(spec_dict: dict[str, Any], folder: str) -> dict[s
     return train_run(spec_dict, folder)
 
 
+def plan_runs(
+    runs: Sequence[RunSpec], root: pathlib.Path, seeds_per_run: int | None = None
+) -> list[RunSpec]:
+    """The runs to train for ``runs`` in the sweep folder ``root``: each configuration as the
+    folder already holds it, whole (its folder exists) or in parts (listed in ``sweep.json``),
+    so that no seed is trained twice; any other whole, or in parts of ``seeds_per_run`` seeds
+    (`split_seeds`)."""
+    stored_path = root / "sweep.json"
+    stored = json.loads(stored_path.read_text()) if stored_path.exists() else {}
+    held = [RunSpec.from_dict(d) for d in stored.values()]
+    planned: list[RunSpec] = []
+    for run in runs:
+        parts = [
+            h
+            for h in held
+            if h.part
+            and h.configuration == run.configuration
+            and h.minutes == run.minutes
+            and set(h.seeds) <= set(run.seeds)
+        ]
+        whole_held = (root / run.folder).exists()
+        if whole_held or not (parts or seeds_per_run):
+            planned.append(run)
+            continue
+        covered = {s for h in parts for s in h.seeds}
+        rest = tuple(s for s in run.seeds if s not in covered)
+        planned += parts
+        if rest:
+            new = split_seeds(replace(run, seeds=rest), seeds_per_run or len(rest))
+            planned += [replace(r, part=True) for r in new] if parts else new
+    return planned
+
+
 def check_own_folders(runs: Sequence[RunSpec]) -> None:
     """Two runs of one sweep must never train into one folder."""
     seen: dict[str, RunSpec] = {}
@@ -512,6 +545,12 @@ def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
                     f"{root} already holds run {name} with other settings ({stored[name]}); "
                     "use another folder for a sweep with another budget or seeds"
                 )
+        split = {(r.configuration, r.minutes) for r in runs if r.part}
+        for name, spec in list(stored.items()):  # a run never started, now trained in parts
+            whole = RunSpec.from_dict(spec)
+            planned = (whole.configuration, whole.minutes) in split
+            if planned and not whole.part and not (root / name).exists():
+                del stored[name]
         mine = {**stored, **mine}
     partial = path.with_name("sweep.json.partial")  # a kill midway leaves the old file whole
     partial.write_text(json.dumps(mine, indent=2))
