@@ -279,15 +279,16 @@ def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp
     progress = Progress(statuses, lines.append, workers=2, clock=lambda: now[0])
     progress.running = 2
     progress.report()
-    assert lines[-1] == "sweep: 1/3 done, 2 running, 0 failed, 0 waiting; 36 of 90 task-s"
+    # two seeds each: a task second of a run is two seed-task-seconds
+    assert lines[-1] == "sweep: 1/3 done, 2 running, 0 failed, 0 waiting; 72 of 180 seed-task-s"
     write_metrics(tmp_path / b.folder, [18.0])  # b: 6 -> 18 task-s
     write_metrics(tmp_path / c.folder, [6.0])
     now[0] = 118.0  # 18 task-s in 2 x 18 busy s: b's 12 and c's 24 left end in 48 s
     progress.report()
-    assert lines[-1].endswith("54 of 90 task-s, about 1 min left")
+    assert lines[-1].endswith("108 of 180 seed-task-s, about 1 min left")
     progress.finished(tmp_path / c.folder, {"error": "ValueError: boom"})
     progress.report()  # the failed run owes nothing: b's 12 task-s are left
-    assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 54 of 66")
+    assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 108 of 132")
 
 
 def test_time_left_counts_the_workers_the_remaining_runs_can_use():
@@ -364,7 +365,7 @@ def test_a_run_whose_process_dies_is_named_and_the_others_go_on(tmp_path):
     assert done.returncode == 0, done.stderr
     outcomes = json.loads(done.stdout.strip().splitlines()[-1])
     died = outcomes[runs[1].folder]["error"]
-    assert died == "the run's process died (exit code 9; out of memory?) before it returned"
+    assert died == "the run's process died (exit code 9) before it returned"
     assert outcomes[runs[0].folder] == outcomes[runs[2].folder] == {"completed": True}
     assert status_of(runs[1], tmp_path).state == "failed"
     assert died in (tmp_path / runs[1].folder / "error.txt").read_text()
@@ -409,3 +410,27 @@ def test_a_runs_process_is_interrupted_when_the_sweeps_process_dies():
         assert asked.value == signal.SIGINT
     finally:
         libc.prctl(1, previous.value, 0, 0, 0)
+
+
+def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
+    import signal
+
+    from ctco.sweep import RunStatus, _outcome
+
+    class Died:
+        def __init__(self, code):
+            self.exitcode = code
+
+        def join(self):
+            pass
+
+    class Closed:
+        def recv(self):
+            raise EOFError
+
+    status = RunStatus(tiny(0.0), tmp_path / "run", "new")
+    assert _outcome(Died(-signal.SIGINT), Closed(), status) == {"completed": False}
+    assert not (tmp_path / "run" / "error.txt").exists()
+    killed = _outcome(Died(-signal.SIGKILL), Closed(), status)["error"]
+    assert killed == "the run's process died (killed by SIGKILL; out of memory?) before it returned"
+    assert "memory" not in _outcome(Died(3), Closed(), status)["error"]  # exit code 3

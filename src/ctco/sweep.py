@@ -171,9 +171,11 @@ class SweepResult:
 class Progress:
     """Runs done / running / failed / waiting, the task time trained, and the time left.
 
-    A run counts as far as its metrics say (its latest episode), so a sweep of a few long runs
+    Task time is counted per seed (seed-task-seconds: a 5-seed population's task second is
+    five), so populations and parts of one seed (`split_seeds`) weigh what they cost. A run
+    counts as far as its metrics say (its latest episode), so a sweep of a few long runs
     shows progress long before the first of them finishes. The time left comes from the pace
-    of one run so far (task seconds trained per wall second of a busy worker, since this sweep
+    of one run so far (seed-task-seconds per wall second of a busy worker, since this sweep
     started): the unfinished runs, in the order they are started, are laid onto ``workers``
     workers, each run going to the worker that frees up first, and the last to finish sets the
     time. So the estimate stays right when fewer runs than workers are left."""
@@ -189,6 +191,7 @@ class Progress:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.budget = {s.folder: s.spec.minutes * 60.0 for s in statuses}
+        self.seeds = {s.folder: len(s.spec.seeds) for s in statuses}
         self.done = {s.folder for s in statuses if s.state == "done"}
         self.failed = set(failed)
         self.say, self.every, self.workers, self.clock = say, every, workers, clock
@@ -217,16 +220,18 @@ class Progress:
             self.done.add(folder)
 
     def task_seconds(self) -> tuple[float, float]:
-        """Task seconds trained and task seconds left (a failed run owes nothing)."""
+        """Seed-task-seconds trained and left (a failed run owes nothing)."""
         trained, lefts = self._trained_and_left()
         return trained, sum(lefts)
 
     def _trained_and_left(self) -> tuple[float, list[float]]:
-        """Task seconds trained, and what each run still owes in the order the sweep starts
+        """Seed-task-seconds trained, and what each run still owes in the order the sweep starts
         them (a failed run owes nothing)."""
         reached = {f: b if f in self.done else self._reached(f, b) for f, b in self.budget.items()}
-        lefts = [self.budget[f] - r for f, r in reached.items() if f not in self.failed]
-        return sum(reached.values()), lefts
+        lefts = [
+            (self.budget[f] - r) * self.seeds[f] for f, r in reached.items() if f not in self.failed
+        ]
+        return sum(r * self.seeds[f] for f, r in reached.items()), lefts
 
     def wall_seconds_left(self, lefts: Sequence[float], trained_here: float) -> float | None:
         """The time until the last run ends at this sweep's pace per busy worker (None before
@@ -248,7 +253,7 @@ class Progress:
         line = (
             f"sweep: {len(self.done)}/{len(self.budget)} done, {self.running} running, "
             f"{len(self.failed)} failed, {max(0, waiting)} waiting; "
-            f"{trained:,.0f} of {trained + left:,.0f} task-s"
+            f"{trained:,.0f} of {trained + left:,.0f} seed-task-s"
         )
         # a resumed run first cuts its metrics back to its checkpoint
         self.seconds_at_start = min(self.seconds_at_start, trained)
@@ -440,8 +445,11 @@ def _outcome(process: BaseProcess, receiver: Connection, status: RunStatus) -> d
     except EOFError:  # it closed the pipe by dying
         pass
     code = process.exitcode or 0
+    if code == -signal.SIGINT:  # a Ctrl-C before its loop was there to checkpoint: not failed
+        return {"completed": False}
     how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
-    error = f"the run's process died ({how}; out of memory?) before it returned"
+    memory = "; out of memory?" if code == -signal.SIGKILL else ""
+    error = f"the run's process died ({how}{memory}) before it returned"
     status.folder.mkdir(parents=True, exist_ok=True)
     (status.folder / "error.txt").write_text(error + "\n")
     return {"error": error}
