@@ -147,7 +147,12 @@ def means_agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
 
 def _cell(r: RunResult) -> str:
     reached = f"{r.minutes:.0f}" if r.minutes >= 1 else f"{r.minutes:.2g}"
-    mark = "" if r.completed else f" (at {reached} min)"
+    notes = []
+    if len(r.per_seed) < len(r.spec.seeds):  # a configuration trained in parts, some not yet
+        notes.append(f"{len(r.per_seed)} of {len(r.spec.seeds)} seeds")
+    if not r.completed and (r.minutes < r.spec.minutes - 1e-9 or not notes):
+        notes.append(f"at {reached} min")
+    mark = f" ({', '.join(notes)})" if notes else ""
     ci = "" if np.isnan(r.ci) else f" +- {r.ci:.2f}"
     return f"{r.mean:.2f}{ci}{mark}"
 
