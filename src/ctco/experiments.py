@@ -112,9 +112,9 @@ def seeds_text(seeds: Sequence[int]) -> str:
 
 def split_seeds(run: RunSpec, per_run: int) -> list[RunSpec]:
     """The run as runs of at most ``per_run`` of its seeds each (parts of one configuration).
-    On one CPU core a population of S seeds trains at 0.8-0.9 S times the cost of one seed
-    (the learner's rates in docs/benchmarks.md), so parts cost 10-20% more in all, but each
-    ends sooner: a sweep stopped at the end of a working session loses less."""
+    On this project's CPU five one-seed parts of CTCO cost about what one population of five
+    does (docs/results.md, the table5_1 section), and each ends sooner: a sweep stopped at the
+    end of a working session loses less."""
     if per_run < 1:
         raise ValueError(f"seeds per run must be >= 1, got {per_run}")
     if len(run.seeds) <= per_run:
