@@ -71,6 +71,16 @@ def test_a_cell_outside_the_thesis_interval_is_not_marked(tmp_path):
     assert means_agree((1.0, 0.1), (1.1, 0.06)) and not means_agree((1.0, 0.1), (1.15, 0.06))
 
 
+def test_a_seed_that_diverged_makes_the_cell_nan_and_says_so(tmp_path):
+    fake_sweep(tmp_path, [1.0, float("nan"), 0.8, 0.9, 1.1])
+    results = load_results(tmp_path)
+    (table,) = sensitivity_tables(results)
+    assert "| 0.005 | 3 | nan (1 seed not finite) / 1.04 +- 0.08 |" in table
+    pytest.importorskip("rliable")
+    (iqm,) = iqm_tables(results, reps=50)
+    assert "nan (1 of 5 seeds not finite)" in iqm
+
+
 def test_the_report_has_tables_and_figures(tmp_path):
     fake_sweep(tmp_path, [1.0, 1.2, 0.8])
     path = write_report(tmp_path)

@@ -434,3 +434,16 @@ def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
     killed = _outcome(Died(-signal.SIGKILL), Closed(), status)["error"]
     assert killed == "the run's process died (killed by SIGKILL; out of memory?) before it returned"
     assert "memory" not in _outcome(Died(3), Closed(), status)["error"]  # exit code 3
+
+
+def test_fig5_5_uses_fig5_4s_folder_by_default(tmp_path, monkeypatch, capsys):
+    """Figure 5.5 draws fig5_4's trained runs, so its sweep must find them, not train anew."""
+    from ctco.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "fig5_5", "--dry-run", "--seeds", "0"]) == 0
+    listing = capsys.readouterr().out
+    assert "3 runs in runs/sweeps/fig5_4" in listing
+    assert main(["sweep", "fig5_4", "--dry-run", "--seeds", "0"]) == 0
+    assert "8 runs in runs/sweeps/fig5_4" in capsys.readouterr().out
+    assert not (tmp_path / "runs").exists()  # a dry run writes nothing

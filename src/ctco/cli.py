@@ -352,7 +352,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
     runs = with_settings(runs, args.set or [])
     check_own_folders(runs)
-    out = pathlib.Path(args.out or f"runs/sweeps/{args.name}")
+    out = pathlib.Path(args.out or spec.default_folder)
     runs = plan_runs(runs, out, args.seeds_per_run)
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
@@ -488,7 +488,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="a setting for every run (repeatable)"
     )
-    p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
+    p.add_argument(
+        "--out", help="sweep folder (default runs/sweeps/<name>; fig5_5: fig5_4's, its runs)"
+    )
     p.add_argument(
         "--seeds-per-run",
         type=_positive_int,

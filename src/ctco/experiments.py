@@ -144,6 +144,13 @@ class Experiment:
     seeds: int = THESIS_SEEDS
     minutes: float = THESIS_MINUTES
     notes: str = ""
+    folder: str = ""
+    """The sweep folder's name under runs/sweeps/ when it is not the experiment's own (fig5_5
+    shares fig5_4's runs)."""
+
+    @property
+    def default_folder(self) -> str:
+        return f"runs/sweeps/{self.folder or self.name}"
 
     def runs(
         self,
@@ -304,6 +311,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         trajectory_grid,
         frequencies=(50.0,),
         notes="the same runs as fig5_4's FiGAR and CTCO N_RBF 2, 3",
+        folder="fig5_4",
     ),
     "fig4_2": Experiment(
         "fig4_2",

@@ -150,6 +150,9 @@ def _cell(r: RunResult) -> str:
     notes = []
     if len(r.per_seed) < len(r.spec.seeds):  # a configuration trained in parts, some not yet
         notes.append(f"{len(r.per_seed)} of {len(r.spec.seeds)} seeds")
+    not_finite = sum(not np.isfinite(v) for v in r.per_seed)
+    if not_finite:  # a diverged seed: the mean is nan, and the cell says why
+        notes.append(f"{not_finite} {'seed' if not_finite == 1 else 'seeds'} not finite")
     if not r.completed and (r.minutes < r.spec.minutes - 1e-9 or not notes):
         notes.append(f"at {reached} min")
     mark = f" ({', '.join(notes)})" if notes else ""
@@ -278,6 +281,9 @@ def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
         return ["Interval estimates with rliable: pip install 'ctco[stats]'."]
 
     def cell(run: RunResult) -> str:
+        not_finite = sum(not np.isfinite(v) for v in run.per_seed)
+        if not_finite:
+            return f"nan ({not_finite} of {len(run.per_seed)} seeds not finite)"
         iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
         return f"{iqm:.2f} [{low:.2f}, {high:.2f}]"
 
