@@ -123,3 +123,16 @@ def test_task_options_are_parsed_to_their_values_and_checked_against_the_task():
     assert parse_task_options("point_mass_obstacle", ["gains=(10, 0, 2)"]) == {"gains": (10, 0, 2)}
     with pytest.raises(ValueError, match=r"visual_reacher's options \(fovy, images"):
         parse_task_options("visual_reacher", ["colour=red"])
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback(tmp_path):
+    """`ctco sweep ... --dry-run | head -1`: the pipe closes after the first of 1081 lines
+    (140 kB, more than a pipe holds, so the writer meets the closed pipe)."""
+    listing = [sys.executable, "-m", "ctco.cli", "sweep", "table5_1", "--dry-run"]
+    listing += ["--seeds-per-run", "1", "--out", str(tmp_path / "sweep")]
+    with subprocess.Popen(listing, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as child:
+        assert child.stdout is not None and child.stderr is not None
+        assert child.stdout.readline().startswith(b"Table 5.1")
+        child.stdout.close()
+        errors = child.stderr.read().decode()
+    assert child.returncode == 1 and "Traceback" not in errors, errors

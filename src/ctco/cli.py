@@ -562,6 +562,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ctco: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # whoever read the output left (`ctco sweep ... --dry-run | head`)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no error again at exit
+        return 1
 
 
 if __name__ == "__main__":
