@@ -447,3 +447,18 @@ def test_fig5_5_uses_fig5_4s_folder_by_default(tmp_path, monkeypatch, capsys):
     assert main(["sweep", "fig5_4", "--dry-run", "--seeds", "0"]) == 0
     assert "8 runs in runs/sweeps/fig5_4" in capsys.readouterr().out
     assert not (tmp_path / "runs").exists()  # a dry run writes nothing
+
+
+def test_configs_pick_runs_by_label_and_an_unknown_one_is_named(tmp_path, capsys):
+    from ctco.cli import main
+
+    out = str(tmp_path / "obstacle")
+    args = ["sweep", "fig5_4", "--dry-run", "--seeds", "0", "--out", out, "--configs"]
+    assert main([*args, "ctco beta_h=0.005 N_RBF=3", "figar"]) == 0
+    listing = capsys.readouterr().out
+    assert "2 runs in" in listing
+    assert "ctco_point_mass_obstacle_50hz_beta_h0.005_n_rbf3 " in listing
+    assert "figar_point_mass_obstacle_50hz " in listing
+    assert main([*args, "ctco N_RBF=3"]) == 2
+    error = capsys.readouterr().err
+    assert "has no label 'ctco N_RBF=3'; its labels: 'ctco beta_h=0 N_RBF=1'," in error

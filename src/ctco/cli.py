@@ -348,7 +348,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     spec = experiment(args.name)
     runs = spec.runs(
-        seeds=args.seeds, minutes=args.minutes, hz=args.hz, tasks=args.tasks, agents=args.agents
+        seeds=args.seeds,
+        minutes=args.minutes,
+        hz=args.hz,
+        tasks=args.tasks,
+        agents=args.agents,
+        labels=args.configs,
     )
     runs = with_settings(runs, args.set or [])
     check_own_folders(runs)
@@ -485,6 +490,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
     p.add_argument("--tasks", nargs="+", help="a subset of the tasks")
     p.add_argument("--agents", nargs="+", help="a subset of the agents (ctco, sac, figar, dac)")
+    p.add_argument(
+        "--configs",
+        nargs="+",
+        metavar="LABEL",
+        help="a subset of the configurations by label, e.g. 'ctco beta_h=0.005 N_RBF=3' figar",
+    )
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="a setting for every run (repeatable)"
     )

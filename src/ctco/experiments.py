@@ -159,8 +159,10 @@ class Experiment:
         hz: Sequence[float] | None = None,
         tasks: Sequence[str] | None = None,
         agents: Sequence[str] | None = None,
+        labels: Sequence[str] | None = None,
     ) -> list[RunSpec]:
-        """The runs, at the thesis' scale unless reduced by the overrides."""
+        """The runs, at the thesis' scale unless reduced by the overrides; ``tasks``,
+        ``agents`` and ``labels`` (configurations, as ``ctco_label`` names them) pick a subset."""
         chosen_hz = tuple(dict.fromkeys(float(f) for f in (self.frequencies if hz is None else hz)))
         unknown = sorted(set(chosen_hz) - set(self.frequencies))
         if unknown:
@@ -176,20 +178,23 @@ class Experiment:
             raise ValueError(f"minutes must be > 0, got {budget}")
         runs = self.grid(chosen_hz, seed_list, budget)
         runs = self._subset(runs, "task", tasks)
-        return self._subset(runs, "agent", agents)
+        runs = self._subset(runs, "agent", agents)
+        return self._subset(runs, "label", labels)
 
     def _subset(
         self, runs: list[RunSpec], field_name: str, wanted: Sequence[str] | None
     ) -> list[RunSpec]:
-        """The runs whose ``field_name`` (task or agent) is one of ``wanted`` (None: all)."""
+        """The runs whose ``field_name`` (task, agent or label) is one of ``wanted`` (None:
+        all)."""
         if wanted is None:
             return runs
         known = sorted({getattr(r, field_name) for r in runs})
         unknown = sorted(set(wanted) - set(known))
         if unknown:
+            names = [repr(k) for k in known] if field_name == "label" else known
             raise ValueError(
                 f"experiment {self.name!r} has no {field_name} {unknown[0]!r}; "
-                f"its {field_name}s: {', '.join(known)}"
+                f"its {field_name}s: {', '.join(names)}"
             )
         return [r for r in runs if getattr(r, field_name) in wanted]
 
