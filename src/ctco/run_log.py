@@ -110,10 +110,10 @@ class CsvTable:
         self.rows = rows
 
 
-def read_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
+def read_csv(path: str | pathlib.Path) -> dict[str, np.ndarray]:
     """Columns of a CSV written by `CsvTable`, as float arrays (a last row still being
     written by a running run is left out)."""
-    with path.open(newline="") as f:
+    with pathlib.Path(path).open(newline="") as f:
         rows = list(csv.DictReader(f))
     if rows and not _complete(rows[-1]):
         rows.pop()
