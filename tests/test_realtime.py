@@ -147,16 +147,20 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
     task = RobotReacher(arm.connect(timeout=0.3), hz=25)
     runner = RealTimeRunner(agent, task, tmp_path / "run")
 
+    killed_at = []
+
     def kill_the_arm(updates):
-        if runner.steps >= 50:
+        if runner.steps >= 50 and not killed_at:
             arm.kill()
+            killed_at.append(time.perf_counter())
 
     runner.learner_fault = kill_the_arm
-    start = time.perf_counter()
     with pytest.raises(RobotError, match="did not answer"):
         runner.run(8.0)
     task.robot.disconnect()
-    assert time.perf_counter() - start < 60
+    # the arm's death ends the run at its next cycle (0.3 s timeouts), not at some later
+    # deadline; measured from the kill, so that a slow start on a loaded machine does not count
+    assert time.perf_counter() - killed_at[0] < 20
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
     assert 50 <= saved.replay.size[0] == runner.steps
     # the action of the cycle that failed went out (its lateness is recorded), its result not
