@@ -144,7 +144,8 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
         encoder_layers=1,
     )
     arm = SimArmProcess()
-    task = RobotReacher(arm.connect(timeout=0.3), hz=25)
+    # 2 s: an arm process starved of CPU (a loaded 2-core machine) may be late, not dead
+    task = RobotReacher(arm.connect(timeout=2.0), hz=25)
     runner = RealTimeRunner(agent, task, tmp_path / "run")
 
     killed_at = []
@@ -158,7 +159,8 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
     with pytest.raises(RobotError, match="did not answer"):
         runner.run(8.0)
     task.robot.disconnect()
-    # the arm's death ends the run at its next cycle (0.3 s timeouts), not at some later
+    assert killed_at, "the arm stopped answering before it was killed"
+    # the arm's death ends the run at its next cycle (one 2 s timeout), not at some later
     # deadline; measured from the kill, so that a slow start on a loaded machine does not count
     assert time.perf_counter() - killed_at[0] < 20
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
