@@ -143,26 +143,26 @@ def test_the_visual_reacher_learns_in_real_time_against_the_arm_process_and_surv
         encoder_channels=4,
         encoder_layers=1,
     )
-    arm = SimArmProcess()
-    # 2 s: an arm process starved of CPU (a loaded 2-core machine) may be late, not dead
-    task = RobotReacher(arm.connect(timeout=2.0), hz=25)
-    runner = RealTimeRunner(agent, task, tmp_path / "run")
+    with SimArmProcess() as arm:  # a failing assertion must not leave the arm running
+        # 2 s: an arm process starved of CPU (a loaded 2-core machine) may be late, not dead
+        task = RobotReacher(arm.connect(timeout=2.0), hz=25)
+        runner = RealTimeRunner(agent, task, tmp_path / "run")
 
-    killed_at = []
+        killed_at = []
 
-    def kill_the_arm(updates):
-        if runner.steps >= 50 and not killed_at:
-            arm.kill()
-            killed_at.append(time.perf_counter())
+        def kill_the_arm(updates):
+            if runner.steps >= 50 and not killed_at:
+                arm.kill()
+                killed_at.append(time.perf_counter())
 
-    runner.learner_fault = kill_the_arm
-    with pytest.raises(RobotError, match="did not answer"):
-        runner.run(8.0)
-    task.robot.disconnect()
-    assert killed_at, "the arm stopped answering before it was killed"
-    # the arm's death ends the run at its next cycle (one 2 s timeout), not at some later
-    # deadline; measured from the kill, so that a slow start on a loaded machine does not count
-    assert time.perf_counter() - killed_at[0] < 20
+        runner.learner_fault = kill_the_arm
+        with pytest.raises(RobotError, match="did not answer"):
+            runner.run(8.0)
+        task.robot.disconnect()
+        assert killed_at, "the arm stopped answering before it was killed"
+        # the arm's death ends the run at its next cycle (one 2 s timeout), not at some later
+        # deadline; measured from the kill, so that a slow start on a loaded machine does not count
+        assert time.perf_counter() - killed_at[0] < 20
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
     assert 50 <= saved.replay.size[0] == runner.steps
     # the action of the cycle that failed went out (its lateness is recorded), its result not
