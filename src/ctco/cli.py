@@ -499,9 +499,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="a setting for every run (repeatable)"
     )
-    p.add_argument(
-        "--out", help="sweep folder (default runs/sweeps/<name>; fig5_5: fig5_4's, its runs)"
-    )
+    p.add_argument("--out", help="sweep folder (default runs/sweeps/<name>; fig5_5 uses fig5_4's)")
     p.add_argument(
         "--seeds-per-run",
         type=_positive_int,

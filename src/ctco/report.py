@@ -145,12 +145,17 @@ def means_agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return abs(a[0] - b[0]) <= float(np.hypot(a[1], b[1]))
 
 
+def _not_finite(r: RunResult) -> int:
+    """How many of the run's seeds have a value that is not finite (a diverged learner)."""
+    return sum(not np.isfinite(v) for v in r.per_seed)
+
+
 def _cell(r: RunResult) -> str:
     reached = f"{r.minutes:.0f}" if r.minutes >= 1 else f"{r.minutes:.2g}"
     notes = []
     if len(r.per_seed) < len(r.spec.seeds):  # a configuration trained in parts, some not yet
         notes.append(f"{len(r.per_seed)} of {len(r.spec.seeds)} seeds")
-    not_finite = sum(not np.isfinite(v) for v in r.per_seed)
+    not_finite = _not_finite(r)
     if not_finite:  # a diverged seed: the mean is nan, and the cell says why
         notes.append(f"{not_finite} {'seed' if not_finite == 1 else 'seeds'} not finite")
     if not r.completed and (r.minutes < r.spec.minutes - 1e-9 or not notes):
@@ -281,7 +286,7 @@ def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
         return ["Interval estimates with rliable: pip install 'ctco[stats]'."]
 
     def cell(run: RunResult) -> str:
-        not_finite = sum(not np.isfinite(v) for v in run.per_seed)
+        not_finite = _not_finite(run)
         if not_finite:
             return f"nan ({not_finite} of {len(run.per_seed)} seeds not finite)"
         iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
