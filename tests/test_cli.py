@@ -1,5 +1,6 @@
 """The command line: listings, the random-option comparison, and clear errors."""
 
+import json
 import subprocess
 import sys
 
@@ -77,7 +78,13 @@ def test_train_then_eval_at_another_frequency(tmp_path, capsys):
     assert main(args) == 2  # the folder holds a run now
     assert "already holds a run" in capsys.readouterr().err
     assert main([*args, "--overwrite"]) == 0
-    capsys.readouterr()
+    longer = [*args, "--minutes", "0.75", "--extend"]  # the later --minutes wins
+    assert main(longer) == 0
+    assert "0.75 task-minutes" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["task_seconds"] == 45.0 and min(summary["task_seconds_done"]) >= 45.0
+    assert main([*longer, "--overwrite"]) == 2
+    assert "--overwrite would delete it" in capsys.readouterr().err
     assert main(["eval", "--run", str(out), "--hz", "250", "--episodes", "2"]) == 0
     printed = capsys.readouterr().out
     assert "evaluated at 250 Hz" in printed and printed.count("J =") == 3

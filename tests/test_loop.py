@@ -87,6 +87,40 @@ def test_resume_refuses_other_settings_and_a_fresh_start_refuses_an_existing_run
         short_run(tmp_path / "other", seconds=20.0, resume=True)
 
 
+def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(tmp_path):
+    # 30 s is off the evaluation schedule (every 20 s): the extended run keeps the shorter
+    # run's closing evaluation at 30 s and otherwise evaluates where the longer run does
+    longer = short_run(tmp_path / "longer", seconds=80.0)
+    short_run(tmp_path / "run", seconds=30.0)
+    extended = short_run(tmp_path / "run", seconds=80.0, extend=True)
+    assert extended.summary["completed"] and extended.summary["task_seconds"] == 80.0
+    for column in COMPARED:
+        np.testing.assert_array_equal(
+            extended.episodes[column], longer.episodes[column], err_msg=column
+        )
+    times = extended.evaluations["task_seconds"]
+    assert np.count_nonzero(times == 30.0) == 1
+    np.testing.assert_allclose(times[times != 30.0], longer.evaluations["task_seconds"])
+    np.testing.assert_array_equal(
+        extended.evaluations["discounted_return_mean"][times != 30.0],
+        longer.evaluations["discounted_return_mean"],
+    )
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["task_seconds"] == 80.0
+    assert extended.summary["final_performance"] == longer.summary["final_performance"]
+
+
+def test_extend_needs_a_longer_budget_and_a_plain_resume_names_it(tmp_path):
+    short_run(tmp_path / "run", seconds=20.0)
+    with pytest.raises(
+        ValueError,
+        match=r"task_seconds=20; extending it needs a budget of "
+        r"at least that, not 10",
+    ):
+        short_run(tmp_path / "run", seconds=10.0, extend=True)
+    with pytest.raises(ValueError, match=r"not 40\.0; resume with the same settings \(or extend"):
+        short_run(tmp_path / "run", seconds=40.0, resume=True)
+
+
 def test_resume_does_not_depend_on_the_order_of_the_stored_settings(tmp_path):
     short_run(tmp_path / "run", seconds=20.0)
     path = tmp_path / "run" / "checkpoint.npz"

@@ -2,13 +2,15 @@
 
 import json
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from ctco import sweep
 from ctco.experiments import EXPERIMENTS, RunSpec, experiment
 from ctco.run_log import EPISODE_COLUMNS, read_csv
-from ctco.sweep import run_sweep, status_of
+from ctco.sweep import plan_runs, run_sweep, status_of
 
 SECONDS = 0.5  # task-minutes per run: a 30-second run of point_mass_dense, learning included
 COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
@@ -125,6 +127,47 @@ def test_a_folder_refuses_the_same_run_with_another_budget(tmp_path):
     (tmp_path / "sweep.json").write_text(json.dumps({tiny(0.0).folder: {"minutes": 99}}))
     with pytest.raises(ValueError, match=r"already holds run .* with other settings"):
         run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
+
+
+def test_extend_trains_a_shorter_run_on_to_the_longer_budget_keeping_what_it_did(tmp_path):
+    # that an extended run equals one started with the longer budget: tests/test_loop.py
+    quiet = lambda _: None  # noqa: E731
+    short = tiny(0.0, seeds=(0,))  # one 20-second episode
+    long = replace(short, minutes=0.75)  # two
+    assert run_sweep([short], tmp_path, say=quiet).done
+    before = read_csv(tmp_path / short.folder / "metrics.csv")
+
+    # without --extend the longer sweep is refused; with it the run trains on
+    with pytest.raises(ValueError, match=r"other settings .* extend it to this budget"):
+        run_sweep([long], tmp_path, say=quiet)
+    assert status_of(long, tmp_path).state == "foreign"
+    assert status_of(long, tmp_path, extend=True).state == "shorter"
+    assert run_sweep([long], tmp_path, extend=True, say=quiet).done == [long.folder]
+    assert status_of(long, tmp_path).state == "done"
+    summary = json.loads((tmp_path / long.folder / "summary.json").read_text())
+    assert summary["task_seconds"] == 45.0 and min(summary["task_seconds_done"]) >= 45.0
+    after = read_csv(tmp_path / long.folder / "metrics.csv")
+    assert len(before["seed"]) == 1 and len(after["seed"]) == 2
+    for column in COMPARED:
+        np.testing.assert_array_equal(after[column][: len(before["seed"])], before[column])
+
+    # a shorter run without its checkpoint (an archived copy) cannot be extended
+    (tmp_path / long.folder / "checkpoint.npz").unlink()
+    status = status_of(replace(long, minutes=1.0), tmp_path, extend=True)
+    assert status.state == "foreign" and "no checkpoint to extend from" in status.error
+
+
+def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
+    parts = plan_runs([tiny(0.0)], tmp_path, seeds_per_run=1)
+    sweep._check_same_sweep(tmp_path, parts)  # as a sweep that trained them records them
+    long = replace(tiny(0.0), minutes=2 * SECONDS)
+    assert plan_runs([long], tmp_path) == [long]  # another budget: another run
+    longer = plan_runs([long], tmp_path, extend=True)
+    assert [r.folder for r in longer] == [r.folder for r in parts]
+    assert {r.minutes for r in longer} == {2 * SECONDS}
+    sweep._check_same_sweep(tmp_path, longer, extend=True)
+    stored = json.loads((tmp_path / "sweep.json").read_text())
+    assert {d["minutes"] for d in stored.values()} == {2 * SECONDS}
 
 
 def test_the_ray_backend_gives_the_same_run_folders(tmp_path, monkeypatch):

@@ -112,6 +112,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     """Trains an agent on a task for a budget of task minutes and writes the run folder."""
     cls = AGENTS[args.agent]
     settings = parse_settings(cls.config_class, args.set or [])
+    _check_extend_arguments(args)
     if args.out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
@@ -134,6 +135,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,
         resume=args.resume,
+        extend=args.extend,
         progress=not args.no_progress,
     )
     summary = result.summary
@@ -181,6 +183,17 @@ def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:
         except (ValueError, SyntaxError):
             out[key] = text
     return out
+
+
+def _check_extend_arguments(args: argparse.Namespace) -> None:
+    if not args.extend:
+        return
+    if args.out is None:
+        raise ValueError("--extend trains an existing run on: name its folder with --out")
+    if args.overwrite:
+        raise ValueError("--extend keeps the run in --out; --overwrite would delete it")
+    if args.realtime:
+        raise ValueError("--extend is for simulated runs; a real-time run resumes with --resume")
 
 
 def train_realtime(args: argparse.Namespace, agent: Any, options: dict[str, Any]) -> int:
@@ -358,11 +371,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs = with_settings(runs, args.set or [])
     check_own_folders(runs)
     out = pathlib.Path(args.out or spec.default_folder)
-    runs = plan_runs(runs, out, args.seeds_per_run)
+    runs = plan_runs(runs, out, args.seeds_per_run, args.extend)
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
         for run in runs:
-            state = status_of(run, out).state
+            state = status_of(run, out, args.extend).state
             print(
                 f"  {run.folder:<48} {run.label:<28} seeds {list(run.seeds)}, "
                 f"{run.minutes:g} task-min  [{state}]"
@@ -382,6 +395,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         retry_failed=args.retry_failed,
+        extend=args.extend,
     )
     print(f"{len(result.done)} of {len(runs)} runs done in {out}")
     for name, error in result.failed.items():
@@ -454,6 +468,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz_<time>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a setting (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument(
+        "--extend",
+        action="store_true",
+        help="train the run in --out (finished or not) on to a longer --minutes",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
     p.add_argument("--eval-every", type=float, default=300.0, help="task seconds (0: never)")
     p.add_argument("--eval-episodes", type=_positive_int, default=3)
@@ -511,6 +530,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")
     p.add_argument("--address", help="Ray cluster address (default: a local Ray instance)")
     p.add_argument("--retry-failed", action="store_true", help="retry runs that raised")
+    p.add_argument(
+        "--extend",
+        action="store_true",
+        help="train runs the folder holds for a shorter budget on to --minutes, from their "
+        "checkpoints (without it they are skipped as another budget's)",
+    )
     p.add_argument("--dry-run", action="store_true", help="list the runs and their state")
     p.set_defaults(func=cmd_sweep)
 

@@ -74,6 +74,7 @@ def train(
     eval_episodes: int = 3,
     checkpoint_every: float | None = 600.0,
     resume: bool = False,
+    extend: bool = False,
     progress: bool = True,
     callback: Callback | None = None,
 ) -> TrainResult:
@@ -86,6 +87,11 @@ def train(
         eval_episodes: episodes per evaluation.
         checkpoint_every: seconds of task time between checkpoints (None: only at the end).
         resume: continue the run in ``run_dir`` from its checkpoint.
+        extend: continue it to a budget longer than the one it was started with (implies
+            ``resume``; a finished run trains on from its last checkpoint). Its course is the
+            one a run started with the longer budget takes; only an evaluation at the old
+            budget's end, which that run would not make unless it falls on its schedule,
+            stays in ``eval.csv``.
         progress: show a progress bar in task time.
         callback: called with a dict (``kind``, ``row``, ``agent``) after every decision
             (``kind`` "decision", like SB3's ``on_step``), training episode ("episode") and
@@ -94,8 +100,8 @@ def train(
     loop = _Loop(
         agent, task_seconds, run_dir, eval_every, eval_episodes, checkpoint_every, callback
     )
-    if resume:
-        loop.restore()
+    if resume or extend:
+        loop.restore(extend=extend)
     else:
         loop.start()
     return loop.run(progress)
@@ -422,7 +428,7 @@ class _Loop:
             for w in self.tb.writers.values():
                 w.flush()
 
-    def restore(self) -> None:
+    def restore(self, extend: bool = False) -> None:
         if self.dir is None:
             raise ValueError("resume needs the run's folder (run_dir)")
         path = self.dir / "checkpoint.npz"
@@ -431,6 +437,9 @@ class _Loop:
         with np.load(path, allow_pickle=False) as f:
             meta = json.loads(str(f["__meta__"]))
             tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
+        started_with = float(meta["task_seconds"])
+        if extend:
+            meta = {**meta, "task_seconds": self._longer_budget(started_with)}
         _check_same_settings(self.dir, meta, self._meta(), self.agent.config)
         self.agent.load_state_dict(tree["agent"])
         loop = tree["loop"]
@@ -458,6 +467,30 @@ class _Loop:
         self.evals.truncate(int(loop["eval_rows"]))
         self.rows = _rows(read_csv(self.metrics.path))
         self.eval_rows = _rows(read_csv(self.evals.path))
+        if self.budget > started_with:
+            self._extend_eval_schedule(started_with)
+            write_json(self.dir / "config.json", self._meta())
+            (self.dir / "summary.json").unlink(missing_ok=True)  # it is the shorter run's
+
+    def _longer_budget(self, started_with: float) -> float:
+        if self.budget < started_with:
+            raise ValueError(
+                f"{self.dir} was started with task_seconds={started_with:g}; extending it "
+                f"needs a budget of at least that, not {self.budget:g}"
+            )
+        return self.budget
+
+    def _extend_eval_schedule(self, old_budget: float) -> None:
+        """Moves evaluations that were due at the old budget's end onto the regular schedule
+        (0, E, 2E, ...), as a run started with the longer budget has them."""
+        if self.eval_every is None:
+            return
+        every = self.eval_every
+        after_old = (np.floor(old_budget / every + 1e-9) + 1) * every  # evaluated at the end
+        at_or_after_old = np.ceil(old_budget / every - 1e-9) * every  # not yet evaluated there
+        moved = np.where(np.isinf(self.next_eval), after_old, at_or_after_old)
+        due_at_end = self.next_eval >= old_budget - 1e-9
+        self.next_eval[due_at_end] = np.minimum(moved[due_at_end], self.budget)
 
     # ----------------------------------------------------------------------------- finish
     def _finish(self) -> dict[str, Any]:
@@ -617,9 +650,11 @@ def _check_same_settings(
     flat_mine.pop("config", None)
     for k in sorted(flat_mine):
         if _canonical(flat_mine[k]) != _canonical(flat_saved.get(k)):
+            longer = k == "task_seconds" and flat_mine[k] > flat_saved.get(k, np.inf)
+            hint = " (or extend it to the longer budget: extend=True, --extend)" if longer else ""
             raise ValueError(
                 f"{run_dir} was started with {k}={flat_saved.get(k)!r}, not {flat_mine[k]!r}; "
-                "resume with the same settings"
+                f"resume with the same settings{hint}"
             )
 
 

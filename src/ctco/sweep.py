@@ -9,6 +9,8 @@ A sweep lives in one folder: ``sweep.json`` (its runs) and one sub-folder per ru
   checkpoint with ``retry_failed``;
 - foreign (its ``config.json`` has other seeds or another budget, a folder copied in from
   elsewhere): reported and skipped, never trained over;
+- shorter (the same seeds trained, or being trained, for a shorter budget), with ``extend``:
+  trained on from its checkpoint to the sweep's budget (without ``extend`` it is foreign);
 - new: started.
 
 A run that raises writes ``error.txt`` and the sweep goes on with the others. Stopping a sweep
@@ -51,21 +53,33 @@ class RunStatus:
     spec: RunSpec
     folder: pathlib.Path
     state: str
-    """``done``, ``partial``, ``failed``, ``new``, or ``foreign``: the folder holds another run
-    (other seeds or another budget), which the sweep never trains over, not even to retry."""
+    """``done``, ``partial``, ``failed``, ``new``, ``shorter`` (the same seeds for a shorter
+    budget, to extend), or ``foreign``: the folder holds another run (other seeds or another
+    budget), which the sweep never trains over, not even to retry."""
     error: str = ""
 
+    @property
+    def extends(self) -> bool:
+        """Whether training it extends a shorter run."""
+        return self.state == "shorter"
 
-def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
+
+def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunStatus:
     """What the run's folder says about it (a folder whose ``config.json`` has other seeds or
-    another budget than the spec, one copied in from elsewhere, is ``foreign``, never done)."""
+    another budget than the spec, one copied in from elsewhere, is ``foreign``, never done;
+    with ``extend``, one of the same seeds and a shorter budget is ``shorter``)."""
     folder = root / spec.folder
     try:
         other = _other_run(spec, folder)
+        shorter = extend and bool(other) and _shorter_run(spec, folder)
         summary = folder / "summary.json"
-        completed = summary.exists() and json.loads(summary.read_text()).get("completed")
+        completed = summary.exists() and _completed(json.loads(summary.read_text()), spec)
     except ValueError as error:  # a JSON file cut short
         return RunStatus(spec, folder, "foreign", f"{folder}: unreadable ({error})")
+    if shorter and (folder / "checkpoint.npz").exists():
+        return RunStatus(spec, folder, "shorter")
+    if shorter:
+        other += " (it has no checkpoint to extend from: an archived copy?)"
     if other:
         return RunStatus(spec, folder, "foreign", other)
     if completed:
@@ -76,6 +90,17 @@ def status_of(spec: RunSpec, root: pathlib.Path) -> RunStatus:
     if (folder / "checkpoint.npz").exists():
         return RunStatus(spec, folder, "partial")
     return RunStatus(spec, folder, "new")
+
+
+def _completed(summary: dict[str, Any], spec: RunSpec) -> bool:
+    return bool(summary.get("completed")) and summary.get("task_seconds") == spec.minutes * 60.0
+
+
+def _shorter_run(spec: RunSpec, folder: pathlib.Path) -> bool:
+    """Whether ``folder`` holds the spec's seeds trained for a shorter budget."""
+    config = json.loads((folder / "config.json").read_text())
+    budget = float(config.get("task_seconds", float("inf")))
+    return list(config.get("seeds", [])) == list(spec.seeds) and budget < spec.minutes * 60.0
 
 
 def _other_run(spec: RunSpec, folder: pathlib.Path) -> str:
@@ -95,8 +120,9 @@ def _other_run(spec: RunSpec, folder: pathlib.Path) -> str:
     )
 
 
-def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
-    """Trains one run into ``folder`` (resuming it if it has a checkpoint); never raises:
+def train_run(spec_dict: dict[str, Any], folder: str, extend: bool = False) -> dict[str, Any]:
+    """Trains one run into ``folder`` (resuming it if it has a checkpoint; with ``extend``, a
+    run of the same seeds and a shorter budget is trained on to the spec's); never raises:
     an exception is written to ``folder/error.txt`` and returned as ``{"error": ...}``."""
     from ctco.agents import AGENTS
     from ctco.config import parse_settings
@@ -105,7 +131,7 @@ def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
     path = pathlib.Path(folder)
     spec = RunSpec.from_dict(spec_dict)
     other = _other_run(spec, path)
-    if other:  # never train over another run's folder
+    if other and not (extend and _shorter_run(spec, path)):  # never train over another run
         return {"error": other}
     path.mkdir(parents=True, exist_ok=True)
     (path / "error.txt").unlink(missing_ok=True)  # retried
@@ -114,10 +140,12 @@ def train_run(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
         cls = AGENTS[spec.agent]
         settings = parse_settings(cls.config_class, spec.setting_strings())
         agent = cls(spec.task, hz=spec.hz, seeds=list(spec.seeds), **settings)
+        has_checkpoint = (path / "checkpoint.npz").exists()
         result = agent.learn(
             spec.minutes * 60.0,
             run_dir=path,
-            resume=(path / "checkpoint.npz").exists(),
+            resume=has_checkpoint,
+            extend=extend and has_checkpoint,
             progress=False,
         )
         return {"completed": bool(result.summary["completed"])}
@@ -280,18 +308,22 @@ def run_sweep(
     workers: int | None = None,
     address: str | None = None,
     retry_failed: bool = False,
+    extend: bool = False,
     say: Callable[[str], None] = print,
     report_every: float = 300.0,
 ) -> SweepResult:
     """Runs what is not finished yet; returns what finished and what failed. Says how far it
-    has got when it starts, whenever a run ends and every ``report_every`` wall seconds."""
+    has got when it starts, whenever a run ends and every ``report_every`` wall seconds. With
+    ``extend``, runs the folder holds for a shorter budget are trained on to the sweep's."""
     root = pathlib.Path(root)
     check_own_folders(runs)
     if root.exists() and not root.is_dir():
         raise ValueError(f"the sweep folder {root} is a file; name a folder")
     root.mkdir(parents=True, exist_ok=True)
     with _only_sweep_in(root):
-        return _run_sweep(runs, root, backend, workers, address, retry_failed, say, report_every)
+        return _run_sweep(
+            runs, root, backend, workers, address, retry_failed, extend, say, report_every
+        )
 
 
 @contextlib.contextmanager
@@ -321,11 +353,12 @@ def _run_sweep(
     workers: int | None,
     address: str | None,
     retry_failed: bool,
+    extend: bool,
     say: Callable[[str], None],
     report_every: float,
 ) -> SweepResult:
-    _check_same_sweep(root, runs)
-    statuses = [status_of(spec, root) for spec in runs]
+    _check_same_sweep(root, runs, extend)
+    statuses = [status_of(spec, root, extend) for spec in runs]
     skipped, retried = [], set()
     for s in (s for s in statuses if s.state == "foreign"):
         skipped.append(s.spec.folder)
@@ -336,7 +369,9 @@ def _run_sweep(
         else:
             skipped.append(s.spec.folder)
             say(f"sweep: {s.spec.folder} failed before ({s.error}); --retry-failed to retry")
-    todo = [s for s in statuses if s.state in ("new", "partial") or s.folder.name in retried]
+    todo = [
+        s for s in statuses if s.state in ("new", "partial", "shorter") or s.folder.name in retried
+    ]
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
     skipped_folders = [s.folder for s in statuses if s.spec.folder in skipped]
@@ -381,7 +416,7 @@ def _run_local(
             while waiting and len(running) < workers and not stopping:
                 status = waiting.pop(0)
                 receiver, sender = context.Pipe(duplex=False)
-                args = (status.spec.as_dict(), str(status.folder), sender)
+                args = (status.spec.as_dict(), str(status.folder), sender, status.extends)
                 started: BaseProcess = context.Process(target=child or run_in_child, args=args)
                 started.start()
                 sender.close()
@@ -408,14 +443,16 @@ def _run_local(
         raise KeyboardInterrupt
 
 
-def run_in_child(spec_dict: dict[str, Any], folder: str, sender: Connection) -> None:
+def run_in_child(
+    spec_dict: dict[str, Any], folder: str, sender: Connection, extend: bool = False
+) -> None:
     """A run's process: single-threaded XLA, `train_run`, its outcome sent back. If the sweep's
     process dies first (killed), the run gets a Ctrl-C: it checkpoints and ends, rather than
     training on beside the next sweep that resumes it."""
     interrupt_when_parent_dies()
     _single_threaded_xla()
     try:
-        outcome = train_run(spec_dict, folder)
+        outcome = train_run(spec_dict, folder, extend)
     except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, its checkpoint kept
         outcome = {"completed": False}
     sender.send(outcome)
@@ -467,7 +504,7 @@ def _run_ray(
             os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address=address)
     remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
-    pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve())): s for s in todo}
+    pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve()), s.extends): s for s in todo}
     cpus = int(ray.cluster_resources().get("CPU", 1))
     progress.workers = cpus
     while pending:
@@ -491,29 +528,34 @@ def _single_threaded_xla() -> None:
     os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
 
 
-def _train_run_single_threaded(spec_dict: dict[str, Any], folder: str) -> dict[str, Any]:
+def _train_run_single_threaded(
+    spec_dict: dict[str, Any], folder: str, extend: bool
+) -> dict[str, Any]:
     _single_threaded_xla()  # before this worker process first uses JAX
-    return train_run(spec_dict, folder)
+    return train_run(spec_dict, folder, extend)
 
 
 def plan_runs(
-    runs: Sequence[RunSpec], root: pathlib.Path, seeds_per_run: int | None = None
+    runs: Sequence[RunSpec],
+    root: pathlib.Path,
+    seeds_per_run: int | None = None,
+    extend: bool = False,
 ) -> list[RunSpec]:
     """The runs to train for ``runs`` in the sweep folder ``root``: each configuration as the
-    folder already holds it, whole (its folder exists) or in parts (listed in ``sweep.json``),
-    so that no seed is trained twice; any other whole, or in parts of ``seeds_per_run`` seeds
-    (`split_seeds`)."""
+    folder already holds it, whole (its folder exists) or in parts (listed in ``sweep.json``;
+    with ``extend``, parts of a shorter budget too, now with the longer one), so that no seed
+    is trained twice; any other whole, or in parts of ``seeds_per_run`` seeds (`split_seeds`)."""
     stored_path = root / "sweep.json"
     stored = json.loads(stored_path.read_text()) if stored_path.exists() else {}
     held = [RunSpec.from_dict(d) for d in stored.values()]
     planned: list[RunSpec] = []
     for run in runs:
         parts = [
-            h
+            replace(h, minutes=run.minutes)
             for h in held
             if h.part
             and h.configuration == run.configuration
-            and h.minutes == run.minutes
+            and _same_budget(h, run, extend)
             and set(h.seeds) <= set(run.seeds)
         ]
         whole_held = (root / run.folder).exists()
@@ -529,6 +571,15 @@ def plan_runs(
     return planned
 
 
+def _extends(stored: dict[str, Any], spec: dict[str, Any], extend: bool) -> bool:
+    """Whether ``spec`` is the run ``stored`` with a longer budget, and extending is asked for."""
+    try:
+        old, new = RunSpec.from_dict(stored), RunSpec.from_dict(spec)
+    except (KeyError, TypeError, ValueError):
+        return False
+    return extend and old.minutes < new.minutes and replace(old, minutes=new.minutes) == new
+
+
 def check_own_folders(runs: Sequence[RunSpec]) -> None:
     """Two runs of one sweep must never train into one folder."""
     seen: dict[str, RunSpec] = {}
@@ -541,22 +592,36 @@ def check_own_folders(runs: Sequence[RunSpec]) -> None:
         seen[run.folder] = run
 
 
-def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec]) -> None:
-    """``sweep.json`` records the runs; a folder holds one sweep (more runs may be added)."""
+def _same_budget(held: RunSpec, run: RunSpec, extend: bool) -> bool:
+    """Whether ``held`` is ``run``'s budget, or, extending, a shorter one."""
+    return held.minutes == run.minutes or (extend and held.minutes < run.minutes)
+
+
+def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec], extend: bool = False) -> None:
+    """``sweep.json`` records the runs; a folder holds one sweep (more runs may be added;
+    extending, a run recorded with a shorter budget is recorded again with the longer one)."""
     path = root / "sweep.json"
     mine = {r.folder: r.as_dict() for r in runs}
     if path.exists():
         stored = json.loads(path.read_text())
         for name, spec in mine.items():
-            if name in stored and stored[name] != spec:
+            if name in stored and stored[name] != spec and not _extends(stored[name], spec, extend):
+                hint = (
+                    " or extend it to this budget (--extend)"
+                    if _extends(stored[name], spec, True)
+                    else ""
+                )
                 raise ValueError(
                     f"{root} already holds run {name} with other settings ({stored[name]}); "
-                    "use another folder for a sweep with another budget or seeds"
+                    f"use another folder for a sweep with another budget or seeds{hint}"
                 )
-        split = {(r.configuration, r.minutes) for r in runs if r.part}
+        split = [r for r in runs if r.part]
         for name, spec in list(stored.items()):  # a run never started, now trained in parts
             whole = RunSpec.from_dict(spec)
-            planned = (whole.configuration, whole.minutes) in split
+            planned = any(
+                whole.configuration == r.configuration and _same_budget(whole, r, extend)
+                for r in split
+            )
             if planned and not whole.part and not (root / name).exists():
                 del stored[name]
         mine = {**stored, **mine}
