@@ -505,3 +505,18 @@ def test_configs_pick_runs_by_label_and_an_unknown_one_is_named(tmp_path, capsys
     assert main([*args, "ctco N_RBF=3"]) == 2
     error = capsys.readouterr().err
     assert "has no label 'ctco N_RBF=3'; its labels: 'ctco beta_h=0 N_RBF=1'," in error
+
+
+def test_order_seeds_trains_every_configurations_first_seed_before_any_second(tmp_path, capsys):
+    from ctco.cli import main
+
+    args = ["sweep", "fig5_4", "--dry-run", "--seeds", "0-1", "--seeds-per-run", "1"]
+    assert main([*args, "--out", str(tmp_path), "--order", "seeds"]) == 0
+    folders = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert len(folders) == 16
+    assert all(f.endswith("_seed0") for f in folders[:8])
+    assert all(f.endswith("_seed1") for f in folders[8:])
+    assert [f[: -len("_seed0")] for f in folders[:8]] == [f[: -len("_seed1")] for f in folders[8:]]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    by_configs = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert by_configs[:2] == [folders[0], folders[8]]  # a configuration's seeds together

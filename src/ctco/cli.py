@@ -357,7 +357,7 @@ def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
     from ctco.experiments import experiment
-    from ctco.sweep import check_own_folders, plan_runs, run_sweep, status_of
+    from ctco.sweep import check_own_folders, plan_runs, run_sweep, seeds_first, status_of
 
     spec = experiment(args.name)
     runs = spec.runs(
@@ -372,6 +372,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_own_folders(runs)
     out = pathlib.Path(args.out or spec.default_folder)
     runs = plan_runs(runs, out, args.seeds_per_run, args.extend)
+    if args.order == "seeds":
+        runs = seeds_first(runs)
     if args.dry_run:
         print(f"{spec.title}: {len(runs)} runs in {out}")
         for run in runs:
@@ -525,6 +527,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="train each configuration's seeds as runs of K seeds (the report joins them; "
         "a configuration the folder holds already stays as it is there)",
+    )
+    p.add_argument(
+        "--order",
+        choices=["configs", "seeds"],
+        default="configs",
+        help="train a configuration's seeds one after another (configs), or every "
+        "configuration's first seed before any second (seeds; with --seeds-per-run 1)",
     )
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=_positive_int, help="local runs at once (default: cores)")

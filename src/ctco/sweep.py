@@ -580,6 +580,13 @@ def _extends(stored: dict[str, Any], spec: dict[str, Any], extend: bool) -> bool
     return extend and old.minutes < new.minutes and replace(old, minutes=new.minutes) == new
 
 
+def seeds_first(runs: Sequence[RunSpec]) -> list[RunSpec]:
+    """The runs with every configuration's first seed before any second seed, and so on (a
+    stable sort by a run's first seed): a sweep of one-seed parts stopped midway has then
+    trained each configuration about as far as the others."""
+    return sorted(runs, key=lambda run: min(run.seeds))
+
+
 def check_own_folders(runs: Sequence[RunSpec]) -> None:
     """Two runs of one sweep must never train into one folder."""
     seen: dict[str, RunSpec] = {}
