@@ -87,38 +87,69 @@ def test_resume_refuses_other_settings_and_a_fresh_start_refuses_an_existing_run
         short_run(tmp_path / "other", seconds=20.0, resume=True)
 
 
-def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(tmp_path):
-    # 30 s is off the evaluation schedule (every 20 s): the extended run keeps the shorter
-    # run's closing evaluation at 30 s and otherwise evaluates where the longer run does
-    longer = short_run(tmp_path / "longer", seconds=80.0)
-    short_run(tmp_path / "run", seconds=30.0)
-    extended = short_run(tmp_path / "run", seconds=80.0, extend=True)
-    assert extended.summary["completed"] and extended.summary["task_seconds"] == 80.0
+def run_for(seconds, run_dir, eval_every, **kwargs):
+    agent = CTCO("point_mass_dense", hz=50, seeds=[0], **SMALL)
+    return agent.learn(
+        seconds, run_dir=run_dir, eval_every=eval_every, eval_episodes=1, progress=False, **kwargs
+    )
+
+
+@pytest.mark.parametrize(
+    ("old", "every", "extra"),
+    [
+        (30.0, 20.0, 1),  # the old end is off the schedule: its closing evaluation is extra
+        (30.0, 15.0, 1),  # on it, mid-episode: the last option ran past it, evaluated again
+        (40.0, 20.0, 0),  # on it, at an episode's end: the closing one is the longer run's
+    ],
+)
+def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(
+    tmp_path, old, every, extra
+):
+    longer = run_for(60.0, tmp_path / "longer", every)
+    run_for(old, tmp_path / "run", every)
+    extended = run_for(60.0, tmp_path / "run", every, extend=True)
+    assert extended.summary["completed"] and extended.summary["task_seconds"] == 60.0
     for column in COMPARED:
         np.testing.assert_array_equal(
             extended.episodes[column], longer.episodes[column], err_msg=column
         )
-    times = extended.evaluations["task_seconds"]
-    assert np.count_nonzero(times == 30.0) == 1
-    np.testing.assert_allclose(times[times != 30.0], longer.evaluations["task_seconds"])
-    np.testing.assert_array_equal(
-        extended.evaluations["discounted_return_mean"][times != 30.0],
-        longer.evaluations["discounted_return_mean"],
-    )
-    assert json.loads((tmp_path / "run" / "config.json").read_text())["task_seconds"] == 80.0
+    times, values = (extended.evaluations[c] for c in ("task_seconds", "discounted_return_mean"))
+    kept = np.ones(len(times), dtype=bool)
+    if extra:
+        assert np.count_nonzero(times == old) == 1 and old not in longer.evaluations["task_seconds"]
+        kept = times != old
+    np.testing.assert_array_equal(times[kept], longer.evaluations["task_seconds"])
+    np.testing.assert_array_equal(values[kept], longer.evaluations["discounted_return_mean"])
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["task_seconds"] == 60.0
     assert extended.summary["final_performance"] == longer.summary["final_performance"]
+
+
+def test_an_extension_stopped_midway_resumes_as_the_longer_run(tmp_path):
+    longer = run_for(60.0, tmp_path / "longer", 20.0)
+    run_for(30.0, tmp_path / "run", 20.0)
+    stop = lambda event: event["kind"] != "episode"  # noqa: E731  (after the next episode)
+    stopped = run_for(60.0, tmp_path / "run", 20.0, extend=True, callback=stop)
+    assert not stopped.summary["completed"]
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["task_seconds"] == 60.0
+    resumed = run_for(60.0, tmp_path / "run", 20.0, resume=True)  # a plain resume now
+    for column in COMPARED:
+        np.testing.assert_array_equal(
+            resumed.episodes[column], longer.episodes[column], err_msg=column
+        )
 
 
 def test_extend_needs_a_longer_budget_and_a_plain_resume_names_it(tmp_path):
     short_run(tmp_path / "run", seconds=20.0)
     with pytest.raises(
-        ValueError,
-        match=r"task_seconds=20; extending it needs a budget of "
-        r"at least that, not 10",
+        ValueError, match=r"task_seconds=20; extending it needs a budget of at least that, not 10"
     ):
         short_run(tmp_path / "run", seconds=10.0, extend=True)
     with pytest.raises(ValueError, match=r"not 40\.0; resume with the same settings \(or extend"):
         short_run(tmp_path / "run", seconds=40.0, resume=True)
+    (tmp_path / "realtime").mkdir()  # a real-time run's checkpoint has no budget
+    np.savez(tmp_path / "realtime" / "checkpoint.npz", __meta__=np.array(json.dumps({})))
+    with pytest.raises(ValueError, match="holds a real-time run, which has no budget to extend"):
+        short_run(tmp_path / "realtime", seconds=40.0, extend=True)
 
 
 def test_resume_does_not_depend_on_the_order_of_the_stored_settings(tmp_path):

@@ -151,10 +151,21 @@ def test_extend_trains_a_shorter_run_on_to_the_longer_budget_keeping_what_it_did
     for column in COMPARED:
         np.testing.assert_array_equal(after[column][: len(before["seed"])], before[column])
 
-    # a shorter run without its checkpoint (an archived copy) cannot be extended
+    # a failed extension is failed (retried with --retry-failed, as an extension)
+    further = replace(long, minutes=1.0)
+    (tmp_path / long.folder / "error.txt").write_text("RuntimeError: boom\n")
+    status = status_of(further, tmp_path, extend=True)
+    assert status.state == "failed" and status.extends and "boom" in status.error
+    (tmp_path / long.folder / "error.txt").unlink()
+
+    # a shorter run without its checkpoint (an archived copy) cannot be extended: it is
+    # skipped, and sweep.json keeps its budget
     (tmp_path / long.folder / "checkpoint.npz").unlink()
-    status = status_of(replace(long, minutes=1.0), tmp_path, extend=True)
+    status = status_of(further, tmp_path, extend=True)
     assert status.state == "foreign" and "no checkpoint to extend from" in status.error
+    result = run_sweep([further], tmp_path, extend=True, say=quiet)
+    assert result.skipped_failed == [further.folder] and not result.done
+    assert json.loads((tmp_path / "sweep.json").read_text())[long.folder]["minutes"] == 0.75
 
 
 def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
@@ -377,10 +388,10 @@ import json, os, pathlib, sys
 from ctco import sweep
 from ctco.experiments import RunSpec
 
-def dies_or_trains(spec_dict, folder, sender):
+def dies_or_trains(spec_dict, folder, sender, extend):
     if "beta_h0.01" in folder:
         os._exit(9)  # as a process killed for memory would, without a word
-    sweep.run_in_child(spec_dict, folder, sender)
+    sweep.run_in_child(spec_dict, folder, sender, extend)
 
 if __name__ == "__main__":
     root = pathlib.Path(sys.argv[1])

@@ -108,11 +108,16 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+DEFAULT_MINUTES = 20.0
+"""`ctco train`'s budget when --minutes is not given."""
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Trains an agent on a task for a budget of task minutes and writes the run folder."""
     cls = AGENTS[args.agent]
     settings = parse_settings(cls.config_class, args.set or [])
     _check_extend_arguments(args)
+    args.minutes = DEFAULT_MINUTES if args.minutes is None else args.minutes
     if args.out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
@@ -188,6 +193,8 @@ def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:
 def _check_extend_arguments(args: argparse.Namespace) -> None:
     if not args.extend:
         return
+    if args.minutes is None:
+        raise ValueError("--extend needs --minutes: the longer budget to train the run on to")
     if args.out is None:
         raise ValueError("--extend trains an existing run on: name its folder with --out")
     if args.overwrite:
@@ -465,7 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
     p.add_argument("--task", choices=task_names(), default="point_mass")
     p.add_argument("--hz", type=_positive_float, default=50.0, help="interaction frequency")
-    p.add_argument("--minutes", type=_positive_float, default=20.0, help="task minutes per seed")
+    p.add_argument("--minutes", type=_positive_float, help="task minutes per seed (default: 20)")
     p.add_argument("--seeds", type=parse_seeds, default=[0], help="e.g. 0-4 or 0,2,5")
     p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz_<time>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a setting (repeatable)")
@@ -543,7 +550,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--extend",
         action="store_true",
         help="train runs the folder holds for a shorter budget on to --minutes, from their "
-        "checkpoints (without it they are skipped as another budget's)",
+        "checkpoints (without it a longer --minutes than the folder's is refused)",
     )
     p.add_argument("--dry-run", action="store_true", help="list the runs and their state")
     p.set_defaults(func=cmd_sweep)

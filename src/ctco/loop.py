@@ -223,7 +223,7 @@ class _Loop:
         while True:
             seconds = self.base_steps * self.dt
             active = seconds < self.budget
-            owed = agent.updates_owed(np.minimum(seconds, self.budget))
+            owed = agent.updates_owed(seconds, self.budget)
             self._evaluate_due(owed == 0)
             if self.stop_requested:
                 return
@@ -237,7 +237,7 @@ class _Loop:
             if deciding.any():
                 self._decide_and_execute(deciding)
                 seconds = self.base_steps * self.dt
-                owed = agent.updates_owed(np.minimum(seconds, self.budget))
+                owed = agent.updates_owed(seconds, self.budget)
             if owed.any():
                 self._record_updates(agent.update(owed), owed > 0)
             bar.update(
@@ -437,9 +437,9 @@ class _Loop:
         with np.load(path, allow_pickle=False) as f:
             meta = json.loads(str(f["__meta__"]))
             tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
-        started_with = float(meta["task_seconds"])
+        started_with = self._budget_to_extend(meta) if extend else self.budget
         if extend:
-            meta = {**meta, "task_seconds": self._longer_budget(started_with)}
+            meta = {**meta, "task_seconds": self.budget}
         _check_same_settings(self.dir, meta, self._meta(), self.agent.config)
         self.agent.load_state_dict(tree["agent"])
         loop = tree["loop"]
@@ -467,30 +467,67 @@ class _Loop:
         self.evals.truncate(int(loop["eval_rows"]))
         self.rows = _rows(read_csv(self.metrics.path))
         self.eval_rows = _rows(read_csv(self.evals.path))
-        if self.budget > started_with:
-            self._extend_eval_schedule(started_with)
-            write_json(self.dir / "config.json", self._meta())
-            (self.dir / "summary.json").unlink(missing_ok=True)  # it is the shorter run's
+        if extend:
+            self._extend(started_with)
 
-    def _longer_budget(self, started_with: float) -> float:
-        if self.budget < started_with:
+    def _budget_to_extend(self, meta: dict[str, Any]) -> float:
+        """The budget the checkpoint was written for, which extending may only lengthen."""
+        started_with = meta.get("task_seconds")
+        if started_with is None:
             raise ValueError(
-                f"{self.dir} was started with task_seconds={started_with:g}; extending it "
-                f"needs a budget of at least that, not {self.budget:g}"
+                f"{self.dir} holds a real-time run, which has no budget to extend; "
+                "resume it with --realtime --resume"
             )
-        return self.budget
+        if self.budget < float(started_with):
+            raise ValueError(
+                f"{self.dir} was started with task_seconds={float(started_with):g}; extending "
+                f"it needs a budget of at least that, not {self.budget:g}"
+            )
+        return float(started_with)
+
+    def _extend(self, old_budget: float) -> None:
+        """Makes the restored run one of the longer budget: first in its checkpoint, then in
+        ``config.json``, so that a run stopped or killed at any point resumes as the longer
+        run; the shorter run's ``summary.json`` goes (the run's end writes the new one)."""
+        assert self.dir is not None
+        if self.budget > old_budget:
+            self._extend_eval_schedule(old_budget)
+            self.clock = time.perf_counter()
+            self._checkpoint()
+        write_json(self.dir / "config.json", self._meta())
+        summary = self.dir / "summary.json"
+        if summary.exists() and json.loads(summary.read_text()).get("task_seconds") != self.budget:
+            summary.unlink()
 
     def _extend_eval_schedule(self, old_budget: float) -> None:
-        """Moves evaluations that were due at the old budget's end onto the regular schedule
-        (0, E, 2E, ...), as a run started with the longer budget has them."""
+        """Puts each seed's next evaluation where a run started with the longer budget has it.
+
+        A run evaluates at 0, E, 2E, ... (at the first moment a seed has caught up with its
+        updates after each) and at the end of its budget. The shorter run's closing evaluation
+        stands for the longer run's pending one only if the seed ended exactly at the old
+        budget; a seed whose last option ran past it is evaluated again, where the longer run
+        is (the capped evaluation stays, as an extra row)."""
         if self.eval_every is None:
             return
         every = self.eval_every
-        after_old = (np.floor(old_budget / every + 1e-9) + 1) * every  # evaluated at the end
-        at_or_after_old = np.ceil(old_budget / every - 1e-9) * every  # not yet evaluated there
-        moved = np.where(np.isinf(self.next_eval), after_old, at_or_after_old)
-        due_at_end = self.next_eval >= old_budget - 1e-9
-        self.next_eval[due_at_end] = np.minimum(moved[due_at_end], self.budget)
+
+        def following(t: float) -> float:
+            return float((np.floor(t / every + 1e-9) + 1) * every)
+
+        done = self.base_steps * self.dt
+        for s, seed in enumerate(self.agent.seeds):
+            if np.isinf(self.next_eval[s]):  # evaluated at the old end, capped there
+                earlier = [
+                    float(r["task_seconds"])
+                    for r in self.eval_rows
+                    if r["seed"] == seed and r["task_seconds"] < old_budget - 1e-9
+                ]
+                due = following(max(earlier)) if earlier else 0.0
+                ended_there = done[s] <= old_budget + 1e-9
+                self.next_eval[s] = following(old_budget) if ended_there else due
+            elif self.next_eval[s] >= old_budget - 1e-9:  # due at the old end, not reached
+                self.next_eval[s] = np.ceil(old_budget / every - 1e-9) * every
+            self.next_eval[s] = min(self.next_eval[s], self.budget)
 
     # ----------------------------------------------------------------------------- finish
     def _finish(self) -> dict[str, Any]:

@@ -9,8 +9,9 @@ A sweep lives in one folder: ``sweep.json`` (its runs) and one sub-folder per ru
   checkpoint with ``retry_failed``;
 - foreign (its ``config.json`` has other seeds or another budget, a folder copied in from
   elsewhere): reported and skipped, never trained over;
-- shorter (the same seeds trained, or being trained, for a shorter budget), with ``extend``:
-  trained on from its checkpoint to the sweep's budget (without ``extend`` it is foreign);
+- shorter (the same seeds trained, or being trained, for a shorter budget, with a
+  checkpoint), with ``extend``: trained on from its checkpoint to the sweep's budget (without
+  ``extend`` it is foreign, and a sweep folder that records the shorter budget refuses);
 - new: started.
 
 A run that raises writes ``error.txt`` and the sweep goes on with the others. Stopping a sweep
@@ -57,11 +58,8 @@ class RunStatus:
     budget, to extend), or ``foreign``: the folder holds another run (other seeds or another
     budget), which the sweep never trains over, not even to retry."""
     error: str = ""
-
-    @property
-    def extends(self) -> bool:
-        """Whether training it extends a shorter run."""
-        return self.state == "shorter"
+    extends: bool = False
+    """Whether training it extends a shorter run (``shorter``, or ``failed`` while extending)."""
 
 
 def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunStatus:
@@ -76,17 +74,21 @@ def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunSta
         completed = summary.exists() and _completed(json.loads(summary.read_text()), spec)
     except ValueError as error:  # a JSON file cut short
         return RunStatus(spec, folder, "foreign", f"{folder}: unreadable ({error})")
-    if shorter and (folder / "checkpoint.npz").exists():
-        return RunStatus(spec, folder, "shorter")
-    if shorter:
+    if shorter and not (folder / "checkpoint.npz").exists():
         other += " (it has no checkpoint to extend from: an archived copy?)"
+    elif other and not extend and _shorter_run(spec, folder):
+        other += ", or extend it to this budget (--extend)"
+    elif shorter:
+        other = ""
     if other:
         return RunStatus(spec, folder, "foreign", other)
     if completed:
         return RunStatus(spec, folder, "done")
     if (folder / "error.txt").exists():
         last = (folder / "error.txt").read_text().strip().splitlines()
-        return RunStatus(spec, folder, "failed", last[-1] if last else "")
+        return RunStatus(spec, folder, "failed", last[-1] if last else "", extends=shorter)
+    if shorter:
+        return RunStatus(spec, folder, "shorter", extends=True)
     if (folder / "checkpoint.npz").exists():
         return RunStatus(spec, folder, "partial")
     return RunStatus(spec, folder, "new")
@@ -175,7 +177,7 @@ def archive_sweep(
         raise ValueError(f"{root} is not a sweep folder (it has no sweep.json)")
     specs = [RunSpec.from_dict(d) for d in json.loads((root / "sweep.json").read_text()).values()]
     dest.mkdir(parents=True, exist_ok=True)
-    _check_same_sweep(dest, specs)
+    _check_same_sweep(dest, specs, suggest_extend=False)
     names = ARCHIVED_FILES + (("model.npz",) if models else ())
     copied = []
     for spec in specs:
@@ -399,7 +401,7 @@ def _run_local(
     workers: int,
     address: str | None,
     progress: Progress,
-    child: Callable[[dict[str, Any], str, Connection], None] | None = None,
+    child: Callable[[dict[str, Any], str, Connection, bool], None] | None = None,
 ) -> Outcomes:
     """Each run in a process of its own (spawned), at most ``workers`` at a time.
 
@@ -571,6 +573,20 @@ def plan_runs(
     return planned
 
 
+def _can_extend(folder: pathlib.Path, spec: RunSpec) -> bool:
+    """Whether ``folder`` can become ``spec``'s run by extending: nothing trained there yet, an
+    extension begun, or the spec's seeds trained for less with a checkpoint to go on from."""
+    config = folder / "config.json"
+    if not config.exists():
+        return True
+    have = json.loads(config.read_text())
+    budget = float(have.get("task_seconds", float("inf")))
+    same_seeds = list(have.get("seeds", [])) == list(spec.seeds)
+    if budget == spec.minutes * 60.0:
+        return same_seeds
+    return same_seeds and budget < spec.minutes * 60.0 and (folder / "checkpoint.npz").exists()
+
+
 def _extends(stored: dict[str, Any], spec: dict[str, Any], extend: bool) -> bool:
     """Whether ``spec`` is the run ``stored`` with a longer budget, and extending is asked for."""
     try:
@@ -604,24 +620,29 @@ def _same_budget(held: RunSpec, run: RunSpec, extend: bool) -> bool:
     return held.minutes == run.minutes or (extend and held.minutes < run.minutes)
 
 
-def _check_same_sweep(root: pathlib.Path, runs: Sequence[RunSpec], extend: bool = False) -> None:
+def _check_same_sweep(
+    root: pathlib.Path, runs: Sequence[RunSpec], extend: bool = False, suggest_extend: bool = True
+) -> None:
     """``sweep.json`` records the runs; a folder holds one sweep (more runs may be added;
-    extending, a run recorded with a shorter budget is recorded again with the longer one)."""
+    extending, a run recorded with a shorter budget is recorded again with the longer one
+    where its folder can be extended, and stays as it was where it cannot)."""
     path = root / "sweep.json"
     mine = {r.folder: r.as_dict() for r in runs}
     if path.exists():
         stored = json.loads(path.read_text())
-        for name, spec in mine.items():
-            if name in stored and stored[name] != spec and not _extends(stored[name], spec, extend):
-                hint = (
-                    " or extend it to this budget (--extend)"
-                    if _extends(stored[name], spec, True)
-                    else ""
-                )
-                raise ValueError(
-                    f"{root} already holds run {name} with other settings ({stored[name]}); "
-                    f"use another folder for a sweep with another budget or seeds{hint}"
-                )
+        for name, spec in list(mine.items()):
+            if name not in stored or stored[name] == spec:
+                continue
+            if _extends(stored[name], spec, extend):
+                if not _can_extend(root / name, RunSpec.from_dict(spec)):
+                    mine[name] = stored[name]  # it stays the shorter run (skipped as foreign)
+                continue
+            longer = suggest_extend and _extends(stored[name], spec, True)
+            hint = " or extend it to this budget (--extend)" if longer else ""
+            raise ValueError(
+                f"{root} already holds run {name} with other settings ({stored[name]}); "
+                f"use another folder for a sweep with another budget or seeds{hint}"
+            )
         split = [r for r in runs if r.part]
         for name, spec in list(stored.items()):  # a run never started, now trained in parts
             whole = RunSpec.from_dict(spec)

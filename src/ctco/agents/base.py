@@ -127,8 +127,9 @@ class Agent(ABC):
         """Learns what ``decision`` did on seed ``seed``'s task."""
 
     @abstractmethod
-    def updates_owed(self, task_seconds: np.ndarray) -> np.ndarray:
-        """Gradient updates each seed owes at these task times."""
+    def updates_owed(self, task_seconds: np.ndarray, until: float = np.inf) -> np.ndarray:
+        """Gradient updates each seed owes at these task times, none for task time past
+        ``until`` (the end of the budget)."""
 
     @abstractmethod
     def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
@@ -390,11 +391,13 @@ class OffPolicyAgent(Agent):
     ) -> None:
         self.replay.add(seed, self.replay_row(observation, decision, segment))
 
-    def updates_owed(self, task_seconds: np.ndarray) -> np.ndarray:
-        """``floor(update_rate * (t - t_start)) - updates_done`` once learning has started.
+    def updates_owed(self, task_seconds: np.ndarray, until: float = np.inf) -> np.ndarray:
+        """``floor(update_rate * (min(t, until) - t_start)) - updates_done`` once learning has
+        started.
 
         Learning starts for a seed at the first call where the warm-up is over and its replay
-        holds a batch; ``t_start`` is that task time.
+        holds a batch; ``t_start`` is that task time (not capped at ``until``: so a run
+        extended past its budget counts as one started with the longer budget).
         """
         ready = (task_seconds >= self.config.warmup_seconds) & (
             self.replay.size >= self.config.batch_size
@@ -402,7 +405,8 @@ class OffPolicyAgent(Agent):
         start = np.isnan(self.learning_since) & ready
         self.learning_since[start] = task_seconds[start]
         since = np.where(np.isnan(self.learning_since), task_seconds, self.learning_since)
-        target = np.floor(self.config.update_rate * (task_seconds - since) + 1e-9).astype(np.int64)
+        elapsed = np.minimum(task_seconds, until) - since
+        target = np.floor(self.config.update_rate * elapsed + 1e-9).astype(np.int64)
         return np.maximum(target - self.updates, 0)
 
     def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:

@@ -348,7 +348,7 @@ class DAC(Agent):
         if segment.episode_over:
             self.initial[seed] = True
 
-    def updates_owed(self, task_seconds: np.ndarray) -> np.ndarray:
+    def updates_owed(self, task_seconds: np.ndarray, until: float = np.inf) -> np.ndarray:
         """One PPO update (both MDPs) for every seed whose rollout is complete."""
         return (self.filled >= self.rollout_steps).astype(np.int64)
 
