@@ -124,6 +124,21 @@ def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(
     assert extended.summary["final_performance"] == longer.summary["final_performance"]
 
 
+def test_a_run_extended_twice_equals_a_run_started_with_the_longest_budget(tmp_path):
+    longer = run_for(60.0, tmp_path / "longer", 15.0)
+    run_for(30.0, tmp_path / "run", 15.0)
+    run_for(45.0, tmp_path / "run", 15.0, extend=True)
+    extended = run_for(60.0, tmp_path / "run", 15.0, extend=True)
+    for column in COMPARED:
+        np.testing.assert_array_equal(
+            extended.episodes[column], longer.episodes[column], err_msg=column
+        )
+    times, values = (extended.evaluations[c] for c in ("task_seconds", "discounted_return_mean"))
+    extra = np.isin(times, [30.0, 45.0]) & ~np.isin(times, longer.evaluations["task_seconds"])
+    np.testing.assert_array_equal(times[~extra], longer.evaluations["task_seconds"])
+    np.testing.assert_array_equal(values[~extra], longer.evaluations["discounted_return_mean"])
+
+
 def test_an_extension_stopped_midway_resumes_as_the_longer_run(tmp_path):
     longer = run_for(60.0, tmp_path / "longer", 20.0)
     run_for(30.0, tmp_path / "run", 20.0)

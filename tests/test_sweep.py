@@ -167,6 +167,17 @@ def test_extend_trains_a_shorter_run_on_to_the_longer_budget_keeping_what_it_did
     assert result.skipped_failed == [further.folder] and not result.done
     assert json.loads((tmp_path / "sweep.json").read_text())[long.folder]["minutes"] == 0.75
 
+    # one killed before its first checkpoint (no summary either) starts afresh at the budget
+    (tmp_path / long.folder / "summary.json").unlink()
+    assert status_of(further, tmp_path, extend=True).state == "shorter"
+
+
+def test_sweep_extend_needs_minutes(capsys):
+    from ctco.cli import main
+
+    assert main(["sweep", "table5_1", "--extend", "--dry-run"]) == 2
+    assert "--extend needs --minutes" in capsys.readouterr().err
+
 
 def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
     parts = plan_runs([tiny(0.0)], tmp_path, seeds_per_run=1)

@@ -367,6 +367,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ctco.sweep import check_own_folders, plan_runs, run_sweep, seeds_first, status_of
 
     spec = experiment(args.name)
+    if args.extend and args.minutes is None:
+        raise ValueError("--extend needs --minutes: the longer budget to train the runs on to")
     runs = spec.runs(
         seeds=args.seeds,
         minutes=args.minutes,

@@ -143,6 +143,7 @@ class _Loop:
         self.ep_durations: list[list[float]] = [[] for _ in range(S)]
         self.episode = np.zeros(S, dtype=np.int64)
         self.next_eval = np.zeros(S) if self.eval_every is not None else np.full(S, np.inf)
+        self.next_on_schedule = self.next_eval.copy()  # the same, not capped at the budget
         self.next_checkpoint = self.checkpoint_every or np.inf
         self.wall_before = 0.0
         self.update_sums: dict[str, np.ndarray] = {}
@@ -331,13 +332,16 @@ class _Loop:
 
         Evaluations are due at 0, E, 2E, ... seconds of task time and at the end of the budget.
         """
-        seconds = np.minimum(self.base_steps * self.dt, self.budget)
+        reached = self.base_steps * self.dt
+        seconds = np.minimum(reached, self.budget)
         for s in np.flatnonzero(caught_up & (seconds >= self.next_eval)):
             t = float(seconds[s])
             self._evaluate(int(s), t)
             assert self.eval_every is not None
             following = (np.floor(t / self.eval_every + 1e-9) + 1) * self.eval_every
             self.next_eval[s] = np.inf if t >= self.budget else min(following, self.budget)
+            if reached[s] <= t + 1e-9:  # not a closing evaluation capped at the budget
+                self.next_on_schedule[s] = following
 
     def _evaluate(self, s: int, seconds: float) -> None:
         policy = self.agent.deterministic_policy(s)
@@ -411,6 +415,7 @@ class _Loop:
             "ep_durations": _padded(self.ep_durations),
             "episode": self.episode,
             "next_eval": self.next_eval,
+            "next_on_schedule": self.next_on_schedule,
             "next_checkpoint": np.array(self.next_checkpoint),
             "wall_seconds": np.array(self._wall()),
             "metric_rows": np.array(self.metrics.rows if self.metrics else 0),
@@ -467,8 +472,14 @@ class _Loop:
         self.evals.truncate(int(loop["eval_rows"]))
         self.rows = _rows(read_csv(self.metrics.path))
         self.eval_rows = _rows(read_csv(self.evals.path))
+        if "next_on_schedule" in loop:
+            self.next_on_schedule[...] = loop["next_on_schedule"]
+        else:  # a checkpoint written before ctco recorded it
+            self.next_on_schedule[...] = self._next_on_schedule_from_evaluations(started_with)
         if extend:
             self._extend(started_with)
+        elif _read_json(self.dir / "config.json").get("task_seconds") != self.budget:
+            write_json(self.dir / "config.json", self._meta())  # killed while extending
 
     def _budget_to_extend(self, meta: dict[str, Any]) -> float:
         """The budget the checkpoint was written for, which extending may only lengthen."""
@@ -500,15 +511,19 @@ class _Loop:
             summary.unlink()
 
     def _extend_eval_schedule(self, old_budget: float) -> None:
-        """Puts each seed's next evaluation where a run started with the longer budget has it.
+        """Puts each seed's evaluation that was due at the old budget's end where a run started
+        with the longer budget has it: at its next time on the schedule 0, E, 2E, ... That is
+        not the capped closing evaluation's when the seed's last option ran past the old end,
+        so that one stays in ``eval.csv`` as an extra row."""
+        pending = self.next_eval >= old_budget - 1e-9
+        self.next_eval[pending] = np.minimum(self.next_on_schedule[pending], self.budget)
 
-        A run evaluates at 0, E, 2E, ... (at the first moment a seed has caught up with its
-        updates after each) and at the end of its budget. The shorter run's closing evaluation
-        stands for the longer run's pending one only if the seed ended exactly at the old
-        budget; a seed whose last option ran past it is evaluated again, where the longer run
-        is (the capped evaluation stays, as an extra row)."""
+    def _next_on_schedule_from_evaluations(self, budget: float) -> np.ndarray:
+        """``next_on_schedule`` worked out from ``eval.csv`` and the seeds' task times (right
+        unless the run was extended before)."""
+        out = self.next_eval.copy()
         if self.eval_every is None:
-            return
+            return out
         every = self.eval_every
 
         def following(t: float) -> float:
@@ -516,18 +531,17 @@ class _Loop:
 
         done = self.base_steps * self.dt
         for s, seed in enumerate(self.agent.seeds):
-            if np.isinf(self.next_eval[s]):  # evaluated at the old end, capped there
+            if np.isinf(self.next_eval[s]):  # evaluated at the end, capped there
                 earlier = [
                     float(r["task_seconds"])
                     for r in self.eval_rows
-                    if r["seed"] == seed and r["task_seconds"] < old_budget - 1e-9
+                    if r["seed"] == seed and r["task_seconds"] < budget - 1e-9
                 ]
                 due = following(max(earlier)) if earlier else 0.0
-                ended_there = done[s] <= old_budget + 1e-9
-                self.next_eval[s] = following(old_budget) if ended_there else due
-            elif self.next_eval[s] >= old_budget - 1e-9:  # due at the old end, not reached
-                self.next_eval[s] = np.ceil(old_budget / every - 1e-9) * every
-            self.next_eval[s] = min(self.next_eval[s], self.budget)
+                out[s] = following(budget) if done[s] <= budget + 1e-9 else due
+            elif self.next_eval[s] >= budget - 1e-9:  # due at the end, not reached
+                out[s] = np.ceil(budget / every - 1e-9) * every
+        return out
 
     # ----------------------------------------------------------------------------- finish
     def _finish(self) -> dict[str, Any]:
@@ -618,6 +632,10 @@ class _ProgressBar:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _read_json(path: pathlib.Path) -> dict[str, Any]:
+    return json.loads(path.read_text()) if path.exists() else {}
 
 
 def _padded(lists: list[list[float]]) -> np.ndarray:

@@ -69,14 +69,16 @@ def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunSta
     folder = root / spec.folder
     try:
         other = _other_run(spec, folder)
-        shorter = extend and bool(other) and _shorter_run(spec, folder)
+        is_shorter = bool(other) and _shorter_run(spec, folder)
         summary = folder / "summary.json"
         completed = summary.exists() and _completed(json.loads(summary.read_text()), spec)
     except ValueError as error:  # a JSON file cut short
         return RunStatus(spec, folder, "foreign", f"{folder}: unreadable ({error})")
-    if shorter and not (folder / "checkpoint.npz").exists():
+    extendable = is_shorter and _extendable(folder)
+    shorter = extend and extendable
+    if extend and is_shorter and not extendable:
         other += " (it has no checkpoint to extend from: an archived copy?)"
-    elif other and not extend and _shorter_run(spec, folder):
+    elif extendable and not extend:
         other += ", or extend it to this budget (--extend)"
     elif shorter:
         other = ""
@@ -573,18 +575,21 @@ def plan_runs(
     return planned
 
 
+def _extendable(folder: pathlib.Path) -> bool:
+    """Whether a shorter run in ``folder`` can be trained on: from its checkpoint, or afresh if
+    it never wrote one; not a finished run without its checkpoint (an archived copy)."""
+    return (folder / "checkpoint.npz").exists() or not (folder / "summary.json").exists()
+
+
 def _can_extend(folder: pathlib.Path, spec: RunSpec) -> bool:
     """Whether ``folder`` can become ``spec``'s run by extending: nothing trained there yet, an
-    extension begun, or the spec's seeds trained for less with a checkpoint to go on from."""
-    config = folder / "config.json"
-    if not config.exists():
-        return True
-    have = json.loads(config.read_text())
-    budget = float(have.get("task_seconds", float("inf")))
-    same_seeds = list(have.get("seeds", [])) == list(spec.seeds)
-    if budget == spec.minutes * 60.0:
-        return same_seeds
-    return same_seeds and budget < spec.minutes * 60.0 and (folder / "checkpoint.npz").exists()
+    extension begun, or the spec's seeds trained for less, extendable."""
+    try:
+        if not _other_run(spec, folder):
+            return True
+        return _shorter_run(spec, folder) and _extendable(folder)
+    except ValueError:  # an unreadable config.json: status_of reports it
+        return False
 
 
 def _extends(stored: dict[str, Any], spec: dict[str, Any], extend: bool) -> bool:

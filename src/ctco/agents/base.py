@@ -4,7 +4,7 @@ An agent is driven by the one training loop (``ctco.loop``) through four calls:
 
 - ``decide(observations, task_seconds, deciding)``: a `Decision` for every seed that decides now;
 - ``observe(seed_index, observation, decision, segment)``: what the decision did (one replay row);
-- ``updates_owed(task_seconds)`` and ``update(counts)``: the gradient updates it owes;
+- ``updates_owed(task_seconds, until)`` and ``update(counts)``: the gradient updates it owes;
 - ``state_dict()`` / ``load_state_dict()``: everything a checkpoint needs.
 
 On top of these, the surface users know from Stable-Baselines3: ``learn``, ``predict``,
