@@ -13,6 +13,9 @@ from ctco.report import (
     iqm_tables,
     load_results,
     means_agree,
+    plot_sensitivity_grid,
+    sensitivity_cells,
+    sensitivity_grid,
     sensitivity_tables,
     write_report,
 )
@@ -62,6 +65,24 @@ def test_mean_and_95_percent_interval_of_known_numbers(tmp_path):
     assert result.completed
     (table,) = sensitivity_tables([result])
     assert "| 0.005 | 3 | 1.00 +- 0.50 / 1.04 +- 0.08 (agree) |" in table
+
+
+def test_the_sensitivity_grid_puts_each_cell_beside_the_thesis(tmp_path):
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8])
+    results = load_results(tmp_path)
+    cells = sensitivity_cells(results)["point_mass"]
+    beta_hs, n_rbfs, ours, thesis = sensitivity_grid(cells, "point_mass", 50.0)
+    assert beta_hs == [0.0, 0.005, 0.01] and n_rbfs == [1, 2, 3]
+    np.testing.assert_allclose(ours[1, 2], [1.0, 4.302653 * 0.2 / 3**0.5], rtol=1e-6)
+    assert np.isnan(ours[0, 0]).all() and np.count_nonzero(np.isfinite(ours[..., 0])) == 1
+    np.testing.assert_allclose(thesis[1, 2], [1.04, 0.08])  # Table 5.1, beta_h 0.005, N_RBF 3
+    np.testing.assert_allclose(thesis[0, 0], [1.08, 0.07])  # beta_h 0, N_RBF 1
+    paths = plot_sensitivity_grid(results, tmp_path)
+    assert [p.name for p in paths] == [
+        "sensitivity_grid_point_mass.png",
+        "sensitivity_grid_point_mass.pdf",
+    ]
+    assert all(p.stat().st_size > 10_000 for p in paths)
 
 
 def test_a_cell_outside_the_thesis_interval_is_not_marked(tmp_path):

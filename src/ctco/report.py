@@ -165,20 +165,25 @@ def _cell(r: RunResult) -> str:
     return f"{r.mean:.2f}{ci}{mark}"
 
 
+Cell = tuple[float, int, float]
+"""A cell of Tables 5.1-5.3: (beta_h, N_RBF, F in Hz)."""
+
+
+def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunResult]]:
+    """The CTCO runs of the thesis' table tasks, per task, by their cell."""
+    cells: dict[str, dict[Cell, RunResult]] = {}
+    for r in results:
+        if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS:
+            settings = dict(r.spec.settings)
+            cell = (settings.get("beta_h", 0.005), settings.get("n_rbf", 3), r.spec.hz)
+            cells.setdefault(r.spec.task, {})[cell] = r
+    return dict(sorted(cells.items()))
+
+
 def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
     """Tables 5.1-5.3: rows beta_h x N_RBF, columns F; each cell ours / the thesis'."""
     tables = []
-    ctco = [r for r in results if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS]
-    for task in sorted({r.spec.task for r in ctco}):
-        mine = {
-            (
-                dict(r.spec.settings).get("beta_h", 0.005),
-                dict(r.spec.settings).get("n_rbf", 3),
-                r.spec.hz,
-            ): r
-            for r in ctco
-            if r.spec.task == task
-        }
+    for task, mine in sensitivity_cells(results).items():
         hz = sorted({k[2] for k in mine})
         rows = sorted({k[:2] for k in mine})
         seeds = sorted({len(r.per_seed) for r in mine.values()})
@@ -337,6 +342,77 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7)
     return _save(fig, out / "final_vs_frequency")
+
+
+def sensitivity_grid(
+    cells: dict[Cell, RunResult], task: str, hz: float
+) -> tuple[list[float], list[int], np.ndarray, np.ndarray]:
+    """The grid of one task and frequency: beta_h (rows), N_RBF (columns), and per cell our
+    ``[mean, 95% half-width]`` (``ours[i, j]``) and the thesis' (``thesis[i, j]``); NaN where
+    a cell has not run or the thesis has no number."""
+    table = SENSITIVITY_TABLES.get(task, {})
+    beta_hs = sorted({k[0] for k in (*cells, *table)})
+    n_rbfs = sorted({k[1] for k in (*cells, *table)})
+    ours = np.full((len(beta_hs), len(n_rbfs), 2), np.nan)
+    thesis = np.full_like(ours, np.nan)
+    for i, beta_h in enumerate(beta_hs):
+        for j, n_rbf in enumerate(n_rbfs):
+            r = cells.get((beta_h, n_rbf, hz))
+            if r is not None:
+                ours[i, j] = (r.mean, r.ci)
+            if (beta_h, n_rbf, hz) in table:
+                thesis[i, j] = table[(beta_h, n_rbf, hz)]
+    return beta_hs, n_rbfs, ours, thesis
+
+
+def plot_sensitivity_grid(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
+    """Tables 5.1-5.3 as pictures: per task, a beta_h x N_RBF grid per frequency, ours above
+    the thesis', in one colour scale; each cell says its mean and 95% half-width."""
+    paths: list[pathlib.Path] = []
+    plt = _pyplot()
+    for task, cells in sensitivity_cells(results).items():
+        hz = sorted({k[2] for k in cells})
+        grids = [sensitivity_grid(cells, task, f) for f in hz]
+        values = np.concatenate([np.ravel(grid[..., 0]) for g in grids for grid in g[2:]])
+        low, high = np.nanmin(values), np.nanmax(values)
+        fig, axes = plt.subplots(
+            2,
+            len(hz),
+            figsize=(1.5 + 3.0 * len(hz), 6.0),
+            squeeze=False,
+            sharex=True,
+            sharey=True,
+            layout="constrained",
+        )
+        for column, (f, (beta_hs, n_rbfs, ours, thesis)) in enumerate(zip(hz, grids, strict=True)):
+            for row, (grid, whose) in enumerate(((ours, "ours"), (thesis, "thesis"))):
+                ax = axes[row][column]
+                image = ax.imshow(grid[..., 0], vmin=low, vmax=high, cmap="viridis")
+                for (i, j), mean in np.ndenumerate(grid[..., 0]):
+                    if np.isfinite(mean):
+                        ci = "" if np.isnan(grid[i, j, 1]) else f"\n+- {grid[i, j, 1]:.2f}"
+                        ax.text(
+                            j,
+                            i,
+                            f"{mean:.2f}{ci}",
+                            ha="center",
+                            va="center",
+                            fontsize=8,
+                            color="white" if mean < (low + high) / 2 else "black",
+                        )
+                    else:
+                        ax.text(j, i, "not run", ha="center", va="center", fontsize=7)
+                ax.set_xticks(range(len(n_rbfs)), [str(n) for n in n_rbfs])
+                ax.set_yticks(range(len(beta_hs)), [f"{b:g}" for b in beta_hs])
+                ax.set_title(f"{f:g} Hz, {whose}", fontsize=9)
+                if row == 1:
+                    ax.set_xlabel("N_RBF")
+                if column == 0:
+                    ax.set_ylabel("beta_h")
+        fig.colorbar(image, ax=axes, shrink=0.8, label="final performance (eq. 5.1)")
+        fig.suptitle(f"Table {TABLE_NUMBERS[task]}, {task}: mean +- 95% interval", fontsize=10)
+        paths += _save(fig, out / f"sensitivity_grid_{task}", tight=False)
+    return paths
 
 
 def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
@@ -511,6 +587,7 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     if not results:
         raise ValueError(f"{root}: no run has finished an episode yet")
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
+    figures += plot_sensitivity_grid(results, root)
     figures += plot_trajectories(results, root, root)
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
@@ -541,8 +618,9 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(fig: Any, stem: pathlib.Path) -> list[pathlib.Path]:
-    fig.tight_layout()
+def _save(fig: Any, stem: pathlib.Path, tight: bool = True) -> list[pathlib.Path]:
+    if tight:  # a figure with a colour bar over several panels lays itself out
+        fig.tight_layout()
     paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
     for p in paths:
         fig.savefig(p, dpi=110)

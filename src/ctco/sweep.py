@@ -97,7 +97,10 @@ def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunSta
 
 
 def _completed(summary: dict[str, Any], spec: RunSpec) -> bool:
-    return bool(summary.get("completed")) and summary.get("task_seconds") == spec.minutes * 60.0
+    """Whether the summary is of the spec's run finished (a summary that names no budget, as
+    hand-made ones may, is taken to be of the spec's)."""
+    budget = spec.minutes * 60.0
+    return bool(summary.get("completed")) and summary.get("task_seconds", budget) == budget
 
 
 def _shorter_run(spec: RunSpec, folder: pathlib.Path) -> bool:
