@@ -180,17 +180,23 @@ def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunR
     return dict(sorted(cells.items()))
 
 
+def _budgets(cells: dict[Cell, RunResult]) -> str:
+    seeds = sorted({len(r.per_seed) for r in cells.values()})
+    minutes = sorted({r.spec.minutes for r in cells.values()})
+    return (
+        f"ours: {'/'.join(map(str, seeds))} seeds, {'/'.join(f'{m:g}' for m in minutes)} "
+        "task-minutes; thesis: 30 seeds, 400"
+    )
+
+
 def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
     """Tables 5.1-5.3: rows beta_h x N_RBF, columns F; each cell ours / the thesis'."""
     tables = []
     for task, mine in sensitivity_cells(results).items():
         hz = sorted({k[2] for k in mine})
         rows = sorted({k[:2] for k in mine})
-        seeds = sorted({len(r.per_seed) for r in mine.values()})
-        minutes = sorted({r.spec.minutes for r in mine.values()})
         lines = [
-            f"### Table {TABLE_NUMBERS[task]}: CTCO on {task} (ours: {'/'.join(map(str, seeds))} "
-            f"seeds, {'/'.join(f'{m:g}' for m in minutes)} task-minutes; thesis: 30 seeds, 400)",
+            f"### Table {TABLE_NUMBERS[task]}: CTCO on {task} ({_budgets(mine)})",
             "",
             "| beta_h | N_RBF | " + " | ".join(f"F = {f:g} Hz: ours / thesis" for f in hz) + " |",
             "|---:|---:|" + "---|" * len(hz),
@@ -410,7 +416,10 @@ def plot_sensitivity_grid(results: Sequence[RunResult], out: pathlib.Path) -> li
                 if column == 0:
                     ax.set_ylabel("beta_h")
         fig.colorbar(image, ax=axes, shrink=0.8, label="final performance (eq. 5.1)")
-        fig.suptitle(f"Table {TABLE_NUMBERS[task]}, {task}: mean +- 95% interval", fontsize=10)
+        fig.suptitle(
+            f"Table {TABLE_NUMBERS[task]}, {task}: mean +- 95% interval\n({_budgets(cells)})",
+            fontsize=10,
+        )
         paths += _save(fig, out / f"sensitivity_grid_{task}", tight=False)
     return paths
 
