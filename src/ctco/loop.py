@@ -89,9 +89,9 @@ def train(
         resume: continue the run in ``run_dir`` from its checkpoint.
         extend: continue it to a budget longer than the one it was started with (implies
             ``resume``; a finished run trains on from its last checkpoint). Its course is the
-            one a run started with the longer budget takes; only an evaluation at the old
-            budget's end, which that run would not make unless it falls on its schedule,
-            stays in ``eval.csv``.
+            one a run started with the longer budget takes; the one trace of the old budget is
+            its closing evaluation, capped there, which stays in ``eval.csv`` as an extra row
+            unless the seed ended exactly at the old budget.
         progress: show a progress bar in task time.
         callback: called with a dict (``kind``, ``row``, ``agent``) after every decision
             (``kind`` "decision", like SB3's ``on_step``), training episode ("episode") and
@@ -338,7 +338,7 @@ class _Loop:
             t = float(seconds[s])
             self._evaluate(int(s), t)
             assert self.eval_every is not None
-            following = (np.floor(t / self.eval_every + 1e-9) + 1) * self.eval_every
+            following = _on_schedule_after(t, self.eval_every)
             self.next_eval[s] = np.inf if t >= self.budget else min(following, self.budget)
             if reached[s] <= t + 1e-9:  # not a closing evaluation capped at the budget
                 self.next_on_schedule[s] = following
@@ -507,7 +507,7 @@ class _Loop:
             self._checkpoint()
         write_json(self.dir / "config.json", self._meta())
         summary = self.dir / "summary.json"
-        if summary.exists() and json.loads(summary.read_text()).get("task_seconds") != self.budget:
+        if _read_json(summary).get("task_seconds", self.budget) != self.budget:
             summary.unlink()
 
     def _extend_eval_schedule(self, old_budget: float) -> None:
@@ -525,10 +525,6 @@ class _Loop:
         if self.eval_every is None:
             return out
         every = self.eval_every
-
-        def following(t: float) -> float:
-            return float((np.floor(t / every + 1e-9) + 1) * every)
-
         done = self.base_steps * self.dt
         for s, seed in enumerate(self.agent.seeds):
             if np.isinf(self.next_eval[s]):  # evaluated at the end, capped there
@@ -537,8 +533,9 @@ class _Loop:
                     for r in self.eval_rows
                     if r["seed"] == seed and r["task_seconds"] < budget - 1e-9
                 ]
-                due = following(max(earlier)) if earlier else 0.0
-                out[s] = following(budget) if done[s] <= budget + 1e-9 else due
+                due = _on_schedule_after(max(earlier), every) if earlier else 0.0
+                ended_there = done[s] <= budget + 1e-9
+                out[s] = _on_schedule_after(budget, every) if ended_there else due
             elif self.next_eval[s] >= budget - 1e-9:  # due at the end, not reached
                 out[s] = np.ceil(budget / every - 1e-9) * every
         return out
@@ -632,6 +629,11 @@ class _ProgressBar:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _on_schedule_after(t: float, every: float) -> float:
+    """The first time on the evaluation schedule 0, E, 2E, ... after ``t``."""
+    return float((np.floor(t / every + 1e-9) + 1) * every)
 
 
 def _read_json(path: pathlib.Path) -> dict[str, Any]:

@@ -595,13 +595,13 @@ def _can_extend(folder: pathlib.Path, spec: RunSpec) -> bool:
         return False
 
 
-def _extends(stored: dict[str, Any], spec: dict[str, Any], extend: bool) -> bool:
-    """Whether ``spec`` is the run ``stored`` with a longer budget, and extending is asked for."""
+def _longer(stored: dict[str, Any], spec: dict[str, Any]) -> bool:
+    """Whether ``spec`` is the run ``stored`` with a longer budget."""
     try:
         old, new = RunSpec.from_dict(stored), RunSpec.from_dict(spec)
     except (KeyError, TypeError, ValueError):
         return False
-    return extend and old.minutes < new.minutes and replace(old, minutes=new.minutes) == new
+    return old.minutes < new.minutes and replace(old, minutes=new.minutes) == new
 
 
 def seeds_first(runs: Sequence[RunSpec]) -> list[RunSpec]:
@@ -641,12 +641,12 @@ def _check_same_sweep(
         for name, spec in list(mine.items()):
             if name not in stored or stored[name] == spec:
                 continue
-            if _extends(stored[name], spec, extend):
+            longer = _longer(stored[name], spec)
+            if extend and longer:
                 if not _can_extend(root / name, RunSpec.from_dict(spec)):
                     mine[name] = stored[name]  # it stays the shorter run (skipped as foreign)
                 continue
-            longer = suggest_extend and _extends(stored[name], spec, True)
-            hint = " or extend it to this budget (--extend)" if longer else ""
+            hint = " or extend it to this budget (--extend)" if suggest_extend and longer else ""
             raise ValueError(
                 f"{root} already holds run {name} with other settings ({stored[name]}); "
                 f"use another folder for a sweep with another budget or seeds{hint}"
