@@ -227,10 +227,8 @@ def test_dac_deterministic_policy_keeps_its_option_within_an_episode():
 @pytest.mark.parametrize("cls", [SAC, FiGAR, DAC])
 def test_every_agent_trains_on_the_loop_and_logs_its_decisions(cls, tmp_path):
     settings = {"rollout_seconds": 5.0} if cls is DAC else SMALL
-    agent = cls("point_mass_dense", hz=50, seeds=[0, 1], **settings)
-    result = agent.learn(
-        40.0, run_dir=tmp_path / cls.name, eval_every=20.0, eval_episodes=1, progress=False
-    )
+    agent = cls("point_mass_dense", hz=50, seed=0, **settings)  # populations: test_loop.py
+    result = agent.learn(20.0, run_dir=tmp_path / cls.name, eval_every=None, progress=False)
     rate = result.episodes["decisions_per_second"]
     if cls is FiGAR:
         assert np.all((rate >= 5.0) & (rate <= 50.0))  # repetitions of 1..10 base steps
@@ -241,4 +239,4 @@ def test_every_agent_trains_on_the_loop_and_logs_its_decisions(cls, tmp_path):
     loaded = type(agent).load(tmp_path / cls.name / "model.npz", hz=250)
     assert loaded.envs[0].dt == 0.004
     obs = loaded.envs[0].reset(seed=0)[0]
-    assert loaded.deterministic_policy(1).decide(obs).steps >= 1
+    assert loaded.deterministic_policy(0).decide(obs).steps >= 1

@@ -46,7 +46,14 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+SLOW = {"sac-50Hz", "figar-50Hz", "dac-50Hz"}
+"""Minutes each on two cores: deselected by default, run with ``pytest -m slow`` (their
+results: docs/benchmarks.md)."""
+
+
+@pytest.mark.parametrize(
+    "case", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW else c for c in CASES]
+)
 def test_every_agent_learns_the_sanity_task(case):
     cls, hz, minutes, settings = CASES[case]
     agent = cls("point_mass_dense", hz=hz, seed=0, **settings)
@@ -58,6 +65,9 @@ def test_every_agent_learns_the_sanity_task(case):
     policy = RandomOptions(env.action_space, env.dt, seed=1)
     random = np.mean([run_episode(env, policy, seed=s).discounted_return for s in STARTS])
     controller = np.mean([pd_controller_return(env, s) for s in STARTS])
+    final = result.summary["final_performance"]["mean"]
+    print(f"{case}: learned {learned:.2f}, random {random:.2f}, PD {controller:.2f}")
+    print(f"{case}: final performance {final:.2f}")
     assert learned > 2.5 * random, (learned, random)
     assert learned > 0.65 * controller, (learned, controller)
-    assert result.summary["final_performance"]["mean"] > 2 * random
+    assert final > 2 * random

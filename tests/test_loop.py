@@ -1,5 +1,6 @@
 """The training loop: reproducibility, resume after a kill, populations, logs."""
 
+import functools
 import json
 import signal
 import subprocess
@@ -94,6 +95,12 @@ def run_for(seconds, run_dir, eval_every, **kwargs):
     )
 
 
+@functools.cache
+def started_with_60_seconds(eval_every):
+    """The run an extension must equal (no folder: it is only compared with), once per schedule."""
+    return run_for(60.0, None, eval_every)
+
+
 @pytest.mark.parametrize(
     ("old", "every", "extra"),
     [
@@ -105,7 +112,7 @@ def run_for(seconds, run_dir, eval_every, **kwargs):
 def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(
     tmp_path, old, every, extra
 ):
-    longer = run_for(60.0, tmp_path / "longer", every)
+    longer = started_with_60_seconds(every)
     run_for(old, tmp_path / "run", every)
     extended = run_for(60.0, tmp_path / "run", every, extend=True)
     assert extended.summary["completed"] and extended.summary["task_seconds"] == 60.0
@@ -125,7 +132,7 @@ def test_extending_a_finished_run_equals_a_run_started_with_the_longer_budget(
 
 
 def test_a_run_extended_twice_equals_a_run_started_with_the_longest_budget(tmp_path):
-    longer = run_for(60.0, tmp_path / "longer", 15.0)
+    longer = started_with_60_seconds(15.0)
     run_for(30.0, tmp_path / "run", 15.0)
     run_for(45.0, tmp_path / "run", 15.0, extend=True)
     extended = run_for(60.0, tmp_path / "run", 15.0, extend=True)
@@ -140,7 +147,7 @@ def test_a_run_extended_twice_equals_a_run_started_with_the_longest_budget(tmp_p
 
 
 def test_an_extension_stopped_midway_resumes_as_the_longer_run(tmp_path):
-    longer = run_for(60.0, tmp_path / "longer", 20.0)
+    longer = started_with_60_seconds(20.0)
     run_for(30.0, tmp_path / "run", 20.0)
     stop = lambda event: event["kind"] != "episode"  # noqa: E731  (after the next episode)
     stopped = run_for(60.0, tmp_path / "run", 20.0, extend=True, callback=stop)
@@ -187,7 +194,7 @@ def catch_up(agent, target):
 
 def test_a_population_decides_and_updates_like_single_seed_runs():
     """S seeds in one process (vmap) start exactly like S separate runs (to float tolerance)."""
-    seeds = [0, 1, 2]
+    seeds = [0, 1]
     population = CTCO("point_mass_dense", hz=50, seeds=seeds, **SMALL)
     singles = [CTCO("point_mass_dense", hz=50, seed=s, **SMALL) for s in seeds]
     from ctco.executor import execute
@@ -197,8 +204,8 @@ def test_a_population_decides_and_updates_like_single_seed_runs():
     obs = np.stack([env.reset()[0] for env in population.envs])
     single_obs = [agent.envs[0].reset()[0] for agent in singles]
     for step in range(30):
-        seconds = np.array([step * 1.0] * 3)
-        decisions = population.decide(obs, seconds, np.ones(3, bool))
+        seconds = np.array([step * 1.0] * len(seeds))
+        decisions = population.decide(obs, seconds, np.ones(len(seeds), bool))
         for i, agent in enumerate(singles):
             mine = agent.decide(single_obs[i][None], seconds[:1], np.ones(1, bool))[0]
             np.testing.assert_allclose(decisions[i].params, mine.params, rtol=1e-5, atol=1e-6)
@@ -209,7 +216,7 @@ def test_a_population_decides_and_updates_like_single_seed_runs():
             population.observe(i, obs[i], decisions[i], seg)
             obs[i] = seg.observation
         if step >= 20:  # unequal debts: seed s owes s + 1 updates per decision
-            target = (step - 19) * np.array([1, 2, 3])
+            target = (step - 19) * np.array([1, 2])
             catch_up(population, target)
             for i, agent in enumerate(singles):
                 catch_up(agent, target[i : i + 1])

@@ -59,6 +59,20 @@ def population_envs(env: EnvLike, seeds: Sequence[int], hz: float | None) -> lis
     )
 
 
+def population_keys(seeds: Sequence[int]) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Per seed, from ``PRNGKey(seed)``: the key of its initial parameters, the key of its
+    decisions and the key of `predict`'s samples (one compiled call, not a dozen small ones)."""
+    return _split_population_keys(jnp.asarray(seeds, dtype=jnp.uint32))
+
+
+@jax.jit
+def _split_population_keys(seeds: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    keys = jax.vmap(jax.random.PRNGKey)(seeds)
+    init, act = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
+    predict = jax.vmap(lambda k: jax.random.split(k)[1])(act)
+    return init, act, predict
+
+
 def check_seeds(seeds: Sequence[int]) -> list[int]:
     out = [int(s) for s in seeds]
     if not out or any(s < 0 for s in out) or len(set(out)) != len(out):
@@ -244,9 +258,9 @@ class OffPolicyAgent(Agent):
         super().__init__(env, seed, **kwargs)
         cfg = self.config
         self.build_networks()
-        keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
-        init_keys, self._act_keys = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
-        self.state = jax.vmap(self.init_state)(init_keys)
+        init_keys, self._act_keys, self._predict_keys = population_keys(self.seeds)
+        # one compiled program: op by op, the initialisation costs seconds in a new process
+        self.state = jax.jit(jax.vmap(self.init_state))(init_keys)
         frames = ("image", "next_image") if self.image_shape else ()
         capacity = cfg.image_replay_size if self.image_shape else cfg.replay_size
         self.replay = Replay(self.fields(), capacity, self.population, frames=frames)
@@ -254,7 +268,6 @@ class OffPolicyAgent(Agent):
         self.decisions = np.zeros(self.population, dtype=np.int64)
         self.updates = np.zeros(self.population, dtype=np.int64)
         self.learning_since = np.full(self.population, np.nan)
-        self._predict_keys = jax.vmap(lambda k: jax.random.split(k)[1])(self._act_keys)
         self._predictions = np.zeros(self.population, dtype=np.int64)
         self._act = jax.jit(jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, None)), static_argnums=4)
 

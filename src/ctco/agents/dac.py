@@ -38,7 +38,7 @@ import numpy as np
 import optax
 
 from ctco.agents import networks
-from ctco.agents.base import Agent, EnvLike
+from ctco.agents.base import Agent, EnvLike, population_keys
 from ctco.agents.networks import normal_log_prob
 from ctco.config import field, fraction, layer_sizes, non_negative, positive, positive_int, validate
 from ctco.decision import Decision
@@ -164,10 +164,8 @@ class DAC(Agent):
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.lr, eps=1e-5)
         )
-        keys = jnp.stack([jax.random.PRNGKey(s) for s in self.seeds])
-        init_keys, self._act_keys = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
-        params = jax.vmap(lambda k: self.net.init(k, jnp.zeros((1, self.obs_dim))))(init_keys)
-        self.state = {"params": params, "opt": jax.vmap(self.optimizer.init)(params)}
+        init_keys, self._act_keys, self._predict_keys = population_keys(self.seeds)
+        self.state = jax.jit(jax.vmap(self._init_state))(init_keys)
         self.norm_count = np.full(S, 1e-4)
         self.norm_mean = np.zeros((S, self.obs_dim))
         self.norm_var = np.ones((S, self.obs_dim))
@@ -179,7 +177,6 @@ class DAC(Agent):
         self.decisions = np.zeros(S, dtype=np.int64)
         self.updates = np.zeros(S, dtype=np.int64)
         self.rollouts = np.zeros(S, dtype=np.int64)
-        self._predict_keys = jax.vmap(lambda k: jax.random.split(k)[1])(self._act_keys)
         self._predictions = np.zeros(S, dtype=np.int64)
         n = self.rollout_steps
         self.buffer = {
@@ -199,6 +196,10 @@ class DAC(Agent):
         self._update = jax.jit(jax.vmap(self._update_one), donate_argnums=0)
 
     # ------------------------------------------------------------------------------ networks
+    def _init_state(self, key: jax.Array) -> dict[str, Any]:
+        params = self.net.init(key, jnp.zeros((1, self.obs_dim)))
+        return {"params": params, "opt": self.optimizer.init(params)}
+
     @staticmethod
     def _normalize(obs: jax.Array, mean: jax.Array, var: jax.Array) -> jax.Array:
         return jnp.clip((obs - mean) / jnp.sqrt(var + 1e-8), -10.0, 10.0)
