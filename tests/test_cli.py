@@ -64,7 +64,7 @@ def test_train_then_eval_at_another_frequency(tmp_path, capsys):
         "--out",
         str(out),
         "--set",
-        "hidden=16,16",
+        "hidden=32,32",  # test_loop.py's, so that they share compiled programs
         "--set",
         "batch_size=16",
         "--no-progress",
