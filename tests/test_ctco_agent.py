@@ -239,5 +239,7 @@ def test_every_setting_is_validated_with_a_clear_error(setting, message):
 def test_a_population_needs_a_task_per_seed():
     with pytest.raises(ValueError, match="needs one task per seed"):
         CTCO(ctco.make("point_mass"), seeds=[0, 1])
-    with pytest.raises(ValueError, match="seeds must be distinct integers >= 0"):
+    with pytest.raises(ValueError, match=r"seeds must be distinct integers in \[0, 4294967295\]"):
         CTCO("point_mass", seeds=[1, 1])
+    with pytest.raises(ValueError, match=r"4294967295\], got \[4294967296\]"):
+        CTCO("point_mass", seeds=[2**32])  # PRNGKey would give it seed 0's stream

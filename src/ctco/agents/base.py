@@ -73,10 +73,14 @@ def _split_population_keys(seeds: jax.Array) -> tuple[jax.Array, jax.Array, jax.
     return init, act, predict
 
 
+MAX_SEED = 2**32 - 1
+"""``PRNGKey`` reads 32 bits of a seed: a larger one would repeat a smaller one's stream."""
+
+
 def check_seeds(seeds: Sequence[int]) -> list[int]:
     out = [int(s) for s in seeds]
-    if not out or any(s < 0 for s in out) or len(set(out)) != len(out):
-        raise ValueError(f"seeds must be distinct integers >= 0, got {list(seeds)!r}")
+    if not out or any(not 0 <= s <= MAX_SEED for s in out) or len(set(out)) != len(out):
+        raise ValueError(f"seeds must be distinct integers in [0, {MAX_SEED}], got {list(seeds)!r}")
     return out
 
 
