@@ -1,31 +1,16 @@
 """Sweeps: named experiments, the local and Ray backends, and nothing lost or redone."""
 
 import json
-import os
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from ctco import sweep
-from ctco.experiments import EXPERIMENTS, RunSpec, experiment
-from ctco.run_log import EPISODE_COLUMNS, read_csv
+from ctco.experiments import EXPERIMENTS, experiment
+from ctco.run_log import read_csv
 from ctco.sweep import plan_runs, run_sweep, status_of
-
-SECONDS = 0.5  # task-minutes per run: a 30-second run of point_mass_dense, learning included
-COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
-
-
-def tiny(beta_h, n_rbf=1, seeds=(0, 1)):
-    """Configurations of the same network shapes, so that they share compiled programs."""
-    options = (("beta_h", beta_h), ("n_rbf", n_rbf), ("batch_size", 16), ("hidden", (32, 32)))
-    return RunSpec("ctco", "point_mass_dense", 50.0, seeds, SECONDS, options, f"beta_h {beta_h}")
-
-
-def episodes(folder):
-    m = read_csv(folder / "metrics.csv")
-    order = np.lexsort((m["episode"], m["seed"]))
-    return {c: m[c][order] for c in COMPARED}
+from tiny_sweeps import COMPARED, SECONDS, episodes, tiny
 
 
 def test_experiments_list_the_thesis_grids():
@@ -234,144 +219,6 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
         assert message in capsys.readouterr().err
 
 
-def sweep_then_ctrl_c(root, runs, workers, ready):
-    """Starts a sweep as `ctco sweep` would, waits until ``ready()``, sends Ctrl-C to its
-    process group, and returns what it printed."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import textwrap
-    import time
-
-    script = textwrap.dedent(
-        f"""
-        from ctco.experiments import RunSpec
-        from ctco.sweep import run_sweep
-        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
-        run_sweep(runs, {str(root)!r}, workers={workers})
-        """
-    )
-    sweep = subprocess.Popen(
-        [sys.executable, "-c", script],
-        start_new_session=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    deadline = time.monotonic() + 300
-    while not ready() and time.monotonic() < deadline:
-        time.sleep(0.5)
-    time.sleep(5.0)  # it is learning
-    os.killpg(sweep.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-    output, _ = sweep.communicate(timeout=300)
-    return output
-
-
-def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
-    import dataclasses
-
-    runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
-    long = [dataclasses.replace(r, minutes=5.0) for r in runs]
-    first = tmp_path / long[0].folder
-    output = sweep_then_ctrl_c(tmp_path, long, 1, (first / "metrics.csv").exists)
-    assert (first / "checkpoint.npz").exists(), output
-    assert json.loads((first / "summary.json").read_text())["completed"] is False
-    for waiting in long[1:]:
-        assert not (tmp_path / waiting.folder / "config.json").exists(), output
-    assert status_of(long[0], tmp_path).state == "partial"
-
-
-def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
-    import dataclasses
-
-    long = dataclasses.replace(tiny(0.0, seeds=(0,)), minutes=5.0)
-    short = dataclasses.replace(tiny(0.01, seeds=(0,)), minutes=0.1)
-    ended = tmp_path / short.folder / "summary.json"
-    output = sweep_then_ctrl_c(tmp_path, [long, short], 2, ended.exists)
-    assert status_of(short, tmp_path).state == "done", output
-    assert (tmp_path / long.folder / "checkpoint.npz").exists(), output
-    assert status_of(long, tmp_path).state == "partial", output
-
-
-def write_metrics(folder, task_seconds):
-    folder.mkdir(parents=True, exist_ok=True)
-    from ctco.run_log import CsvTable
-
-    table = CsvTable(folder / "metrics.csv", EPISODE_COLUMNS)
-    for t in task_seconds:
-        table.append({c: 0 for c in EPISODE_COLUMNS} | {"task_seconds": float(t)})
-
-
-def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path):
-    from ctco.run_log import last_task_seconds
-
-    assert last_task_seconds(tmp_path / "missing.csv") == 0.0
-    write_metrics(tmp_path / "short", [])
-    assert last_task_seconds(tmp_path / "short" / "metrics.csv") == 0.0
-    # seeds of a population end episodes in turn; thousands of rows, more than the tail read
-    write_metrics(tmp_path / "long", [20.0 * (i // 5 + 1) + (i % 5) * 0.01 for i in range(4000)])
-    assert last_task_seconds(tmp_path / "long" / "metrics.csv") == pytest.approx(16000.04)
-    with (tmp_path / "long" / "metrics.csv").open("a") as f:
-        f.write("3,801,160")  # a row being written
-    assert last_task_seconds(tmp_path / "long" / "metrics.csv") == pytest.approx(16000.04)
-    episodes = read_csv(tmp_path / "long" / "metrics.csv")  # the report reads it meanwhile
-    assert len(episodes["task_seconds"]) == 4000 and episodes["task_seconds"].max() == 16000.04
-
-
-def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
-    from ctco.run_log import CsvTable
-
-    write_metrics(tmp_path, [20.0, 40.0, 60.0])
-    table = CsvTable(tmp_path / "metrics.csv", EPISODE_COLUMNS)
-    table.truncate(2)
-    assert list(read_csv(tmp_path / "metrics.csv")["task_seconds"]) == [20.0, 40.0]
-    assert [p.name for p in tmp_path.iterdir()] == ["metrics.csv"]  # no partial file left
-
-
-def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):
-    from ctco.sweep import Progress, RunStatus
-
-    a, b, c = (tiny(x) for x in (0.0, 0.01, 0.02))  # 30 task-seconds each
-    statuses = [
-        RunStatus(a, tmp_path / a.folder, "done"),
-        RunStatus(b, tmp_path / b.folder, "partial"),
-        RunStatus(c, tmp_path / c.folder, "new"),
-    ]
-    write_metrics(tmp_path / b.folder, [6.0])
-    now = [100.0]
-    lines = []
-    progress = Progress(statuses, lines.append, workers=2, clock=lambda: now[0])
-    progress.running = 2
-    progress.report()
-    # two seeds each: a task second of a run is two seed-task-seconds
-    assert lines[-1] == "sweep: 1/3 done, 2 running, 0 failed, 0 waiting; 72 of 180 seed-task-s"
-    write_metrics(tmp_path / b.folder, [18.0])  # b: 6 -> 18 task-s
-    write_metrics(tmp_path / c.folder, [6.0])
-    now[0] = 118.0  # 18 task-s in 2 x 18 busy s: b's 12 and c's 24 left end in 48 s
-    progress.report()
-    assert lines[-1].endswith("108 of 180 seed-task-s, about 1 min left")
-    progress.finished(tmp_path / c.folder, {"error": "ValueError: boom"})
-    progress.report()  # the failed run owes nothing: b's 12 task-s are left
-    assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 108 of 132")
-
-
-def test_time_left_counts_the_workers_the_remaining_runs_can_use():
-    from ctco.sweep import Progress
-
-    now = [0.0]
-    progress = Progress([], lambda line: None, workers=2, clock=lambda: now[0])
-    progress.running = 2
-    now[0] = 10.0  # 10 task-s trained in 2 x 10 busy s: 0.5 task-s per s and worker
-    assert progress.wall_seconds_left([30.0, 30.0, 30.0, 30.0], 10.0) == pytest.approx(120.0)
-    assert progress.wall_seconds_left([0.0, 30.0], 10.0) == pytest.approx(60.0)  # one run left
-    assert progress.wall_seconds_left([40.0, 10.0, 10.0], 10.0) == pytest.approx(80.0)
-    progress.running = 1  # from here one worker is busy: 5 more task-s in 10 s
-    now[0] = 20.0
-    assert progress.wall_seconds_left([30.0], 15.0) == pytest.approx(30.0 / (15.0 / 30.0))
-    assert Progress([], print, clock=lambda: 0.0).wall_seconds_left([30.0], 0.0) is None
-
-
 def test_no_two_runs_of_a_sweep_share_a_folder(tmp_path, capsys):
     from ctco.cli import main
     from ctco.experiments import experiment
@@ -392,113 +239,6 @@ def test_no_two_runs_of_a_sweep_share_a_folder(tmp_path, capsys):
     assert one.label == "ctco beta_h=0 N_RBF=1 d_max=2" and dict(one.settings)["d_max"] == 2.0
     with pytest.raises(ValueError, match="would train into"):
         run_sweep([runs[0], runs[0]], tmp_path / "twice")
-
-
-CRASHING_SWEEP = """
-import json, os, pathlib, sys
-from ctco import sweep
-from ctco.experiments import RunSpec
-
-def dies_or_trains(spec_dict, folder, sender, extend):
-    if "beta_h0.01" in folder:
-        os._exit(9)  # as a process killed for memory would, without a word
-    sweep.run_in_child(spec_dict, folder, sender, extend)
-
-if __name__ == "__main__":
-    root = pathlib.Path(sys.argv[1])
-    runs = [RunSpec.from_dict(d) for d in json.loads(sys.argv[2])]
-    statuses = [sweep.status_of(r, root) for r in runs]
-    progress = sweep.Progress(statuses, print, workers=2)
-    outcomes = sweep._run_local(statuses, 2, None, progress, child=dies_or_trains)
-    print(json.dumps({s.spec.folder: o for s, o in outcomes}))
-"""
-
-
-def test_a_run_whose_process_dies_is_named_and_the_others_go_on(tmp_path):
-    import subprocess
-    import sys
-
-    runs = [tiny(0.0, seeds=(0,)), tiny(0.01, seeds=(0,)), tiny(0.02, seeds=(0,))]
-    script = tmp_path / "crashing_sweep.py"
-    script.write_text(CRASHING_SWEEP)
-    done = subprocess.run(
-        [sys.executable, str(script), str(tmp_path), json.dumps([r.as_dict() for r in runs])],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert done.returncode == 0, done.stderr
-    outcomes = json.loads(done.stdout.strip().splitlines()[-1])
-    died = outcomes[runs[1].folder]["error"]
-    assert died == "the run's process died (exit code 9) before it returned"
-    assert outcomes[runs[0].folder] == outcomes[runs[2].folder] == {"completed": True}
-    assert status_of(runs[1], tmp_path).state == "failed"
-    assert died in (tmp_path / runs[1].folder / "error.txt").read_text()
-    assert [status_of(r, tmp_path).state for r in (runs[0], runs[2])] == ["done", "done"]
-
-
-def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are_named(
-    tmp_path, capsys
-):
-    from ctco.cli import main
-    from ctco.sweep import _only_sweep_in
-
-    busy = rf"another sweep is running in .* \(process {os.getpid()}\)"
-    with _only_sweep_in(tmp_path), pytest.raises(ValueError, match=busy):  # a sweep there
-        run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
-    assert not (tmp_path / tiny(0.0).folder).exists()  # nothing started
-    run_sweep([], tmp_path, say=lambda _: None)  # free again once it ends
-    (tmp_path / "a_file").write_text("")
-    with pytest.raises(ValueError, match="is a file; name a folder"):
-        run_sweep([tiny(0.0)], tmp_path / "a_file", say=lambda _: None)
-    with pytest.raises(SystemExit):
-        main(["sweep", "table5_1", "--seeds", "5-2", "--dry-run"])
-    assert "the seed range 5-2 runs backwards; write 2-5" in capsys.readouterr().err
-
-
-def test_a_runs_process_is_interrupted_when_the_sweeps_process_dies():
-    import ctypes
-    import signal
-    import sys
-
-    from ctco.sweep import interrupt_when_parent_dies
-
-    if not sys.platform.startswith("linux"):
-        pytest.skip("PR_SET_PDEATHSIG is Linux's")
-    previous = ctypes.c_int(0)
-    libc = ctypes.CDLL(None)
-    libc.prctl(2, ctypes.byref(previous), 0, 0, 0)  # PR_GET_PDEATHSIG
-    try:
-        assert interrupt_when_parent_dies()
-        asked = ctypes.c_int(0)
-        libc.prctl(2, ctypes.byref(asked), 0, 0, 0)
-        assert asked.value == signal.SIGINT
-    finally:
-        libc.prctl(1, previous.value, 0, 0, 0)
-
-
-def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
-    import signal
-
-    from ctco.sweep import RunStatus, _outcome
-
-    class Died:
-        def __init__(self, code):
-            self.exitcode = code
-
-        def join(self):
-            pass
-
-    class Closed:
-        def recv(self):
-            raise EOFError
-
-    status = RunStatus(tiny(0.0), tmp_path / "run", "new")
-    assert _outcome(Died(-signal.SIGINT), Closed(), status) == {"completed": False}
-    assert not (tmp_path / "run" / "error.txt").exists()
-    killed = _outcome(Died(-signal.SIGKILL), Closed(), status)["error"]
-    assert killed == "the run's process died (killed by SIGKILL; out of memory?) before it returned"
-    assert "memory" not in _outcome(Died(3), Closed(), status)["error"]  # exit code 3
 
 
 def test_fig5_5_uses_fig5_4s_folder_by_default(tmp_path, monkeypatch, capsys):
