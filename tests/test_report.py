@@ -14,6 +14,7 @@ from ctco.report import (
     load_results,
     means_agree,
     plot_sensitivity_grid,
+    seed_rows,
     sensitivity_cells,
     sensitivity_grid,
     sensitivity_tables,
@@ -346,6 +347,9 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     assert (joined.mean, joined.ci, joined.completed) == (cell.mean, cell.ci, True)
     assert joined.wall_seconds == pytest.approx(2 * cell.wall_seconds)  # two parts, one core
     assert sensitivity_tables([joined]) == sensitivity_tables([cell])
+    rows = seed_rows([joined], parted)
+    assert [r["folder"] for r in rows] == [parts[0].folder] * 2 + [parts[1].folder]
+    assert [r["final_performance"] for r in rows] == cell.per_seed
 
     (parted / parts[1].folder / "metrics.csv").unlink()  # a part not started yet
     (short,) = load_results(parted)
@@ -375,3 +379,22 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     (parted / spec.folder / "metrics.csv").write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError, match="train some seeds twice"):
         load_results(parted)
+
+
+def test_the_seed_table_gives_each_seeds_numbers_behind_the_cell(tmp_path):
+    spec = fake_sweep(tmp_path, [1.0, 1.2, 0.8], minutes=1.0)
+    with open(tmp_path / spec.folder / "eval.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["seed", "task_seconds", "discounted_return_mean"])
+        for seed in (0, 1):  # seed 2 never evaluated; an evaluation after the budget is not read
+            writer.writerows([[seed, 30.0, 0.1 + seed], [seed, 60.0, 0.5 + seed], [seed, 90.0, 7]])
+    write_report(tmp_path)
+    with open(tmp_path / "seeds.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["final_performance"]) for r in rows] == [1.0, 1.2, 0.8]
+    assert [r["evaluation"] for r in rows] == ["0.5", "1.5", "nan"]
+    assert [r["evaluation_task_minutes"] for r in rows] == ["1.0", "1.0", "nan"]
+    assert {r["best_training_episode"] for r in rows} == {"9.0"}  # the early episodes' 9.0
+    assert {(r["decisions_per_second"], r["duration_mean"]) for r in rows} == {("2.0", "0.5")}
+    assert {r["folder"] for r in rows} == {spec.folder}
+    assert "seeds.csv" in (tmp_path / "report.md").read_text()

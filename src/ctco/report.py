@@ -17,6 +17,7 @@ the thesis' value, marked where the two agree within the interval of their diffe
 
 from __future__ import annotations
 
+import csv
 import json
 import pathlib
 import shutil
@@ -50,6 +51,8 @@ class RunResult:
     """Wall time of the configuration's runs, added up (one run: its population's)."""
     folders: tuple[str, ...] = ()
     """The run folders it joins (one, or a configuration's parts)."""
+    folder_seeds: tuple[tuple[int, ...], ...] = ()
+    """The seeds each of ``folders`` trains."""
 
 
 def load_results(root: str | pathlib.Path) -> list[RunResult]:
@@ -106,6 +109,7 @@ def _joined(group: Sequence[tuple[RunSpec, dict[str, np.ndarray], bool]]) -> Run
         result,
         wall_seconds=sum(float(e["wall_seconds"].max()) for _, e in with_episodes),
         folders=tuple(spec.folder for spec, _, _ in group),
+        folder_seeds=tuple(spec.seeds for spec, _, _ in group),
     )
 
 
@@ -279,6 +283,112 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
             )
         tables.append("\n".join(lines))
     return tables
+
+
+SEED_COLUMNS = (
+    "configuration",
+    "task",
+    "hz",
+    "seed",
+    "task_minutes",
+    "final_performance",
+    "best_training_episode",
+    "evaluation",
+    "evaluation_task_minutes",
+    "decisions_per_second",
+    "duration_mean",
+    "folder",
+)
+"""The columns of a sweep's ``seeds.csv``: one row per seed of every configuration."""
+
+
+def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str, Any]]:
+    """One row per seed: its final performance (eq. 5.1, the final 10% of the budget), its
+    best training episode by the budget, its deterministic evaluation latest by the budget
+    (``eval.csv``; nan where the run evaluated none), and its decisions per task second and mean
+    chosen duration over the final 10%, for the numbers behind a cell's mean."""
+    rows = []
+    for r in results:
+        budget = 60.0 * r.minutes
+        evaluations = _evaluations(root, r.folders)
+        final = final_performance(r.episodes, list(r.spec.seeds), budget)["per_seed"]
+        for seed in r.spec.seeds:
+            mine = (r.episodes["seed"] == seed) & (r.episodes["task_seconds"] <= budget + 1e-9)
+            if not mine.any():
+                continue
+            late = mine & final_window(r.episodes["task_seconds"], budget)
+            late = (
+                late
+                if late.any()
+                else mine & (r.episodes["task_seconds"] == r.episodes["task_seconds"][mine].max())
+            )
+            evaluation, at = _latest_evaluation(evaluations, seed, budget)
+            rows.append(
+                {
+                    "configuration": r.spec.label or r.spec.agent,
+                    "task": r.spec.task,
+                    "hz": r.spec.hz,
+                    "seed": seed,
+                    "task_minutes": float(r.episodes["task_seconds"][mine].max()) / 60.0,
+                    "final_performance": final[str(seed)],
+                    "best_training_episode": float(r.episodes["discounted_return"][mine].max()),
+                    "evaluation": evaluation,
+                    "evaluation_task_minutes": at / 60.0,
+                    "decisions_per_second": float(r.episodes["decisions_per_second"][late].mean()),
+                    "duration_mean": float(r.episodes["duration_mean"][late].mean()),
+                    "folder": _folder_of(r, seed),
+                }
+            )
+    return rows
+
+
+def _evaluations(root: pathlib.Path, folders: Sequence[str]) -> dict[str, np.ndarray]:
+    tables = [read_csv(root / f / "eval.csv") for f in folders if (root / f / "eval.csv").exists()]
+    tables = [t for t in tables if t]
+    if not tables:
+        return {}
+    return {
+        k: np.concatenate([t[k] for t in tables])
+        for k in ("seed", "task_seconds", "discounted_return_mean")
+    }
+
+
+def _latest_evaluation(
+    evaluations: dict[str, np.ndarray], seed: int, budget: float
+) -> tuple[float, float]:
+    """The seed's latest evaluation by the budget: (discounted return, task seconds)."""
+    if not evaluations:
+        return float("nan"), float("nan")
+    mine = (evaluations["seed"] == seed) & (evaluations["task_seconds"] <= budget + 1e-9)
+    if not mine.any():
+        return float("nan"), float("nan")
+    last = np.flatnonzero(mine)[np.argmax(evaluations["task_seconds"][mine])]
+    return float(evaluations["discounted_return_mean"][last]), float(
+        evaluations["task_seconds"][last]
+    )
+
+
+def _folder_of(result: RunResult, seed: int) -> str:
+    """The run folder that trained ``seed`` (one of a configuration's parts, or its run)."""
+    for folder, seeds in zip(result.folders, result.folder_seeds, strict=True):
+        if seed in seeds:
+            return folder
+    return ""
+
+
+def _rounded(value: Any) -> Any:
+    return round(value, 4) + 0.0 if isinstance(value, float) else value  # + 0.0: no "-0.0"
+
+
+def write_seed_table(results: Sequence[RunResult], root: pathlib.Path) -> pathlib.Path:
+    """Writes `seed_rows` to ``root/seeds.csv`` (numbers rounded to 4 decimals)."""
+    path = root / "seeds.csv"
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, SEED_COLUMNS)
+        writer.writeheader()
+        for row in seed_rows(results, root):
+            writer.writerow({k: _rounded(v) for k, v in row.items()})
+    return path
 
 
 IQM_MIN_SEEDS = 5
@@ -598,6 +708,7 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
     figures += plot_sensitivity_grid(results, root)
     figures += plot_trajectories(results, root, root)
+    write_seed_table(results, root)
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     tables += cost_tables(results)
@@ -611,7 +722,9 @@ def _method_note(results: Sequence[RunResult]) -> str:
         "episodes in the last 10% of the budget; mean over seeds +- its 95% interval "
         "(Student's t). '(agree)' marks a cell whose mean differs from the thesis' by less "
         "than the 95% interval of the difference (sqrt(h^2 + h_thesis^2)); at a budget "
-        "below the thesis' 400 minutes that compares an earlier point of learning with its end."
+        "below the thesis' 400 minutes that compares an earlier point of learning with its end. "
+        "Per seed (final performance, best training episode, latest deterministic evaluation, "
+        "decisions per task second, mean duration): seeds.csv, beside report.md."
     )
     if unfinished:
         note += f" Not finished (reported where they are): {', '.join(unfinished)}."
