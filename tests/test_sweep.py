@@ -55,8 +55,8 @@ def test_bad_overrides_are_named():
 
 
 def test_a_sweep_keeps_what_is_done_resumes_what_is_not_and_survives_a_failure(tmp_path):
-    first, second = tiny(0.0), tiny(0.01)
-    broken = tiny(0.0, n_rbf=0)  # refused by the config
+    first, second = tiny(0), tiny(1)
+    broken = tiny(0, n_rbf=0)  # refused by the config
     result = run_sweep([first], tmp_path, workers=1, say=lambda _: None)
     assert result.done == [first.folder]
     finished = (tmp_path / first.folder / "summary.json").stat().st_mtime_ns
@@ -68,10 +68,7 @@ def test_a_sweep_keeps_what_is_done_resumes_what_is_not_and_survives_a_failure(t
         "point_mass_dense",
         hz=50,
         seeds=[0, 1],
-        beta_h=0.01,
-        n_rbf=1,
-        batch_size=16,
-        hidden=(32, 32),
+        **dict(second.settings),
     )
     stop_after_an_episode = lambda event: event["kind"] != "episode"  # noqa: E731
     half.learn(
@@ -109,15 +106,15 @@ def test_a_sweep_keeps_what_is_done_resumes_what_is_not_and_survives_a_failure(t
 
 def test_a_folder_refuses_the_same_run_with_another_budget(tmp_path):
     run_sweep([], tmp_path, say=lambda _: None)
-    (tmp_path / "sweep.json").write_text(json.dumps({tiny(0.0).folder: {"minutes": 99}}))
+    (tmp_path / "sweep.json").write_text(json.dumps({tiny(0).folder: {"minutes": 99}}))
     with pytest.raises(ValueError, match=r"already holds run .* with other settings"):
-        run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
+        run_sweep([tiny(0)], tmp_path, say=lambda _: None)
 
 
 def test_extend_trains_a_shorter_run_on_to_the_longer_budget_keeping_what_it_did(tmp_path):
     # that an extended run equals one started with the longer budget: tests/test_loop.py
     quiet = lambda _: None  # noqa: E731
-    short = tiny(0.0, seeds=(0,))  # one 20-second episode
+    short = tiny(0, seeds=(0,))  # one 20-second episode
     long = replace(short, minutes=0.75)  # two
     assert run_sweep([short], tmp_path, say=quiet).done
     before = read_csv(tmp_path / short.folder / "metrics.csv")
@@ -165,9 +162,9 @@ def test_sweep_extend_needs_minutes(capsys):
 
 
 def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
-    parts = plan_runs([tiny(0.0)], tmp_path, seeds_per_run=1)
+    parts = plan_runs([tiny(0)], tmp_path, seeds_per_run=1)
     sweep._check_same_sweep(tmp_path, parts)  # as a sweep that trained them records them
-    long = replace(tiny(0.0), minutes=2 * SECONDS)
+    long = replace(tiny(0), minutes=2 * SECONDS)
     assert plan_runs([long], tmp_path) == [long]  # another budget: another run
     longer = plan_runs([long], tmp_path, extend=True)
     assert [r.folder for r in longer] == [r.folder for r in parts]
@@ -180,7 +177,7 @@ def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
 def test_the_ray_backend_gives_the_same_run_folders(tmp_path, monkeypatch):
     ray = pytest.importorskip("ray")
     monkeypatch.setenv("RAY_worker_niceness", "0")  # Ray's default, 15, starves on a busy machine
-    runs = [tiny(0.0), tiny(0.01)]
+    runs = [tiny(0), tiny(1)]
     run_sweep(runs, tmp_path / "local", workers=2, say=lambda _: None)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

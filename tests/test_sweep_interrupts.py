@@ -48,7 +48,7 @@ def sweep_then_ctrl_c(root, runs, workers, ready):
 def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     import dataclasses
 
-    runs = [tiny(b, seeds=(0,)) for b in (0.0, 0.01, 0.02)]
+    runs = [tiny(b, seeds=(0,)) for b in (0, 1, 2)]
     long = [dataclasses.replace(r, minutes=5.0) for r in runs]
     first = tmp_path / long[0].folder
     output = sweep_then_ctrl_c(tmp_path, long, 1, (first / "metrics.csv").exists)
@@ -62,8 +62,8 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
 def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
     import dataclasses
 
-    long = dataclasses.replace(tiny(0.0, seeds=(0,)), minutes=5.0)
-    short = dataclasses.replace(tiny(0.01, seeds=(0,)), minutes=0.1)
+    long = dataclasses.replace(tiny(0, seeds=(0,)), minutes=5.0)
+    short = dataclasses.replace(tiny(1, seeds=(0,)), minutes=0.1)
     ended = tmp_path / short.folder / "summary.json"
     output = sweep_then_ctrl_c(tmp_path, [long, short], 2, ended.exists)
     assert status_of(short, tmp_path).state == "done", output
@@ -109,7 +109,7 @@ def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
 def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):
     from ctco.sweep import Progress, RunStatus
 
-    a, b, c = (tiny(x) for x in (0.0, 0.01, 0.02))  # 30 task-seconds each
+    a, b, c = (tiny(x) for x in (0, 1, 2))  # 30 task-seconds each
     statuses = [
         RunStatus(a, tmp_path / a.folder, "done"),
         RunStatus(b, tmp_path / b.folder, "partial"),
@@ -155,7 +155,7 @@ from ctco import sweep
 from ctco.experiments import RunSpec
 
 def dies_or_trains(spec_dict, folder, sender, extend):
-    if "beta_h0.01" in folder:
+    if "warmup_seconds1" in folder:
         os._exit(9)  # as a process killed for memory would, without a word
     sweep.run_in_child(spec_dict, folder, sender, extend)
 
@@ -173,7 +173,7 @@ def test_a_run_whose_process_dies_is_named_and_the_others_go_on(tmp_path):
     import subprocess
     import sys
 
-    runs = [tiny(0.0, seeds=(0,)), tiny(0.01, seeds=(0,)), tiny(0.02, seeds=(0,))]
+    runs = [tiny(0, seeds=(0,)), tiny(1, seeds=(0,)), tiny(2, seeds=(0,))]
     script = tmp_path / "crashing_sweep.py"
     script.write_text(CRASHING_SWEEP)
     done = subprocess.run(
@@ -200,12 +200,12 @@ def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are
 
     busy = rf"another sweep is running in .* \(process {os.getpid()}\)"
     with _only_sweep_in(tmp_path), pytest.raises(ValueError, match=busy):  # a sweep there
-        run_sweep([tiny(0.0)], tmp_path, say=lambda _: None)
-    assert not (tmp_path / tiny(0.0).folder).exists()  # nothing started
+        run_sweep([tiny(0)], tmp_path, say=lambda _: None)
+    assert not (tmp_path / tiny(0).folder).exists()  # nothing started
     run_sweep([], tmp_path, say=lambda _: None)  # free again once it ends
     (tmp_path / "a_file").write_text("")
     with pytest.raises(ValueError, match="is a file; name a folder"):
-        run_sweep([tiny(0.0)], tmp_path / "a_file", say=lambda _: None)
+        run_sweep([tiny(0)], tmp_path / "a_file", say=lambda _: None)
     with pytest.raises(SystemExit):
         main(["sweep", "table5_1", "--seeds", "5-2", "--dry-run"])
     assert "the seed range 5-2 runs backwards; write 2-5" in capsys.readouterr().err
@@ -248,7 +248,7 @@ def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
         def recv(self):
             raise EOFError
 
-    status = RunStatus(tiny(0.0), tmp_path / "run", "new")
+    status = RunStatus(tiny(0), tmp_path / "run", "new")
     assert _outcome(Died(-signal.SIGINT), Closed(), status) == {"completed": False}
     assert not (tmp_path / "run" / "error.txt").exists()
     killed = _outcome(Died(-signal.SIGKILL), Closed(), status)["error"]

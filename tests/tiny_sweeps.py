@@ -12,10 +12,18 @@ SECONDS = 0.5  # task-minutes per run: a 30-second run of point_mass_dense, lear
 COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
 
 
-def tiny(beta_h, n_rbf=1, seeds=(0, 1)):
-    """Configurations of the same network shapes, so that they share compiled programs."""
-    options = (("beta_h", beta_h), ("n_rbf", n_rbf), ("batch_size", 16), ("hidden", (32, 32)))
-    return RunSpec("ctco", "point_mass_dense", 50.0, seeds, SECONDS, options, f"beta_h {beta_h}")
+def tiny(warmup_seconds, n_rbf=1, seeds=(0, 1)):
+    """Configurations that differ only in a setting the loop reads (seconds of random
+    decisions first), not the compiled programs, so that they share one set of programs."""
+    options = (
+        ("beta_h", 0.0),
+        ("n_rbf", n_rbf),
+        ("batch_size", 16),
+        ("hidden", (32, 32)),
+        ("warmup_seconds", float(warmup_seconds)),
+    )
+    label = f"warmup {warmup_seconds}"
+    return RunSpec("ctco", "point_mass_dense", 50.0, seeds, SECONDS, options, label)
 
 
 def episodes(folder):
