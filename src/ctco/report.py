@@ -30,7 +30,7 @@ import numpy as np
 
 from ctco.experiments import RunSpec
 from ctco.markdown import replace_block
-from ctco.run_log import final_performance, final_window, read_csv
+from ctco.run_log import by_budget, final_episodes, final_performance, final_window, read_csv
 from ctco.statistics import half_width, mean_and_interval
 from ctco.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 
@@ -311,17 +311,11 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
     for r in results:
         budget = 60.0 * r.minutes
         evaluations = _evaluations(root, r.folders)
-        final = final_performance(r.episodes, list(r.spec.seeds), budget)["per_seed"]
         for seed in r.spec.seeds:
-            mine = (r.episodes["seed"] == seed) & (r.episodes["task_seconds"] <= budget + 1e-9)
+            mine = by_budget(r.episodes, seed, budget)
             if not mine.any():
                 continue
-            late = mine & final_window(r.episodes["task_seconds"], budget)
-            late = (
-                late
-                if late.any()
-                else mine & (r.episodes["task_seconds"] == r.episodes["task_seconds"][mine].max())
-            )
+            late = final_episodes(r.episodes, seed, budget)
             evaluation, at = _latest_evaluation(evaluations, seed, budget)
             rows.append(
                 {
@@ -330,7 +324,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
                     "hz": r.spec.hz,
                     "seed": seed,
                     "task_minutes": float(r.episodes["task_seconds"][mine].max()) / 60.0,
-                    "final_performance": final[str(seed)],
+                    "final_performance": float(r.episodes["discounted_return"][late].mean()),
                     "best_training_episode": float(r.episodes["discounted_return"][mine].max()),
                     "evaluation": evaluation,
                     "evaluation_task_minutes": at / 60.0,
@@ -359,7 +353,7 @@ def _latest_evaluation(
     """The seed's latest evaluation by the budget: (discounted return, task seconds)."""
     if not evaluations:
         return float("nan"), float("nan")
-    mine = (evaluations["seed"] == seed) & (evaluations["task_seconds"] <= budget + 1e-9)
+    mine = by_budget(evaluations, seed, budget)
     if not mine.any():
         return float("nan"), float("nan")
     last = np.flatnonzero(mine)[np.argmax(evaluations["task_seconds"][mine])]

@@ -226,6 +226,24 @@ def final_window(
     return (task_seconds > (1 - fraction) * budget + eps) & (task_seconds <= budget + eps)
 
 
+def by_budget(episodes: dict[str, np.ndarray], seed: int, budget: float) -> np.ndarray:
+    """Which episodes are the seed's and end by ``budget``."""
+    end = episodes["task_seconds"] <= budget + 1e-9 * max(budget, 1.0)
+    return (episodes["seed"] == seed) & end
+
+
+def final_episodes(
+    episodes: dict[str, np.ndarray], seed: int, budget: float, fraction: float = FINAL_FRACTION
+) -> np.ndarray:
+    """Which of the seed's episodes its final performance counts: those in `final_window`, or
+    its last one by the budget where none is (budgets of a few episodes)."""
+    mine = by_budget(episodes, seed, budget)
+    late = mine & final_window(episodes["task_seconds"], budget, fraction)
+    if mine.any() and not late.any():
+        late = mine & (episodes["task_seconds"] == episodes["task_seconds"][mine].max())
+    return late
+
+
 def final_performance(
     episodes: dict[str, np.ndarray],
     seeds: Sequence[int],
@@ -240,12 +258,7 @@ def final_performance(
         if not episodes:
             per_seed[str(s)] = None
             continue
-        mine = episodes["seed"] == s
-        late = mine & final_window(episodes["task_seconds"], budget, fraction)
-        mine &= episodes["task_seconds"] <= budget + 1e-9 * max(budget, 1.0)
-        if mine.any() and not late.any():
-            late = mine & (episodes["task_seconds"] == episodes["task_seconds"][mine].max())
-        values = episodes["discounted_return"][late]
+        values = episodes["discounted_return"][final_episodes(episodes, s, budget, fraction)]
         per_seed[str(s)] = float(values.mean()) if values.size else None
     finite = np.array([v for v in per_seed.values() if v is not None])
     mean = float(finite.mean()) if finite.size else None
