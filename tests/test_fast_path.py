@@ -100,6 +100,29 @@ def test_point_mass_obstacle_has_no_fast_path_and_says_why():
     assert [s.reward for s in fast] == [s.reward for s in reference]
 
 
+def test_a_task_that_can_terminate_gets_no_fast_path():
+    """The fast path cannot see a termination inside a sequence: such a task is refused."""
+    from dm_control.suite import point_mass
+
+    from ctco.envs.control_task import ControlTask
+
+    class EndsInTheCentre(point_mass.PointMass):
+        def get_termination(self, physics):
+            return 0.0 if np.linalg.norm(physics.position()) < 0.01 else None
+
+    physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
+    with pytest.raises(ValueError, match="terminating_pm: its task defines get_termination"):
+        ControlTask(
+            "terminating_pm",
+            physics,
+            EndsInTheCentre(randomize_gains=False, random=0),
+            hz=50,
+            episode_seconds=20,
+            physics_timestep=0.002,
+            reward_rates=lambda trajectory: np.zeros(1),
+        )
+
+
 def test_bad_action_sequences_get_clear_errors():
     env = ctco.make("point_mass", hz=50, seed=0)
     env.reset()

@@ -48,8 +48,9 @@ from ctco.replay import Fields
 class CTCOConfig(SoftActorCriticConfig):
     """CTCO's settings: the SAC family's, and the option's.
 
-    n_rbf 3 and beta_h 0.005 are the thesis' middle setting (Tables 5.1-5.3, Fig. 5.3);
-    d_max 1 s and rho 0.4 /s are the thesis' and the authors' code's values. See docs/ctco.md.
+    n_rbf 3 and beta_h 0.005 are the middle setting of Tables 5.1-5.3 (Fig. 5.3's caption
+    says 0.05); rho 0.4 /s is the thesis' value, d_max 1 s the authors' code's (the thesis
+    gives none). See docs/ctco.md.
     """
 
     n_rbf: int = field(3, positive_int, "an integer >= 1", "RBFs per action dimension (N_RBF)")

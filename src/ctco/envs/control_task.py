@@ -32,6 +32,11 @@ from ctco.timing import dt_from_hz, whole_steps
 Observation = NDArray[np.float64]
 
 
+def _may_terminate(task: control.Task) -> bool:
+    """Whether the task can end an episode (dm_control's own `get_termination` never does)."""
+    return type(task).get_termination is not control.Task.get_termination
+
+
 def flat_observation(task: control.Task, physics: dm_mujoco.Physics) -> Observation:
     """The task's observation dict flattened in its own key order (as dm_control flattens it)."""
     values = task.get_observation(physics).values()
@@ -96,6 +101,11 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self._seed_task(seed)  # so that the first reset() starts where reset(seed=seed) does
         self._steps = 0
         self._needs_reset = True
+        if reward_rates is not None and _may_terminate(task):
+            raise ValueError(
+                f"{name}: its task defines get_termination, which the open-loop fast path cannot "
+                "check within a sequence; register the task without reward rates"
+            )
         self._reward_rates = reward_rates
         self._open_loop = (
             OpenLoopPhysics(physics.model.ptr, physics.data.ptr, self.n_sub_steps)
@@ -148,7 +158,8 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         Python step per base step (see `ctco.envs.open_loop`). Returns the observation after
         the last executed step, the rewards (rates times ``dt``) of each executed step,
         ``terminated``, ``truncated`` and the last step's ``info``. Tasks whose control depends
-        on the state within a step (point_mass_obstacle's 4 cm rule) have no fast path.
+        on the state within a step (point_mass_obstacle's 4 cm rule) or that can end an episode
+        (a `get_termination` of their own: the fast path would not see where) have none.
         """
         if self._open_loop is None or self._reward_rates is None:
             raise NotImplementedError(
