@@ -72,6 +72,11 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         options: dict[str, Any] | None = None,
         reward_rates: RewardRates | None = None,
     ) -> None:
+        if reward_rates is not None and _may_terminate(task):
+            raise ValueError(
+                f"{name}: its task defines get_termination, which the open-loop fast path cannot "
+                "check within a sequence; register the task without reward rates"
+            )
         self.name = name
         self.options = dict(options or {})
         self.physics = physics
@@ -101,11 +106,6 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self._seed_task(seed)  # so that the first reset() starts where reset(seed=seed) does
         self._steps = 0
         self._needs_reset = True
-        if reward_rates is not None and _may_terminate(task):
-            raise ValueError(
-                f"{name}: its task defines get_termination, which the open-loop fast path cannot "
-                "check within a sequence; register the task without reward rates"
-            )
         self._reward_rates = reward_rates
         self._open_loop = (
             OpenLoopPhysics(physics.model.ptr, physics.data.ptr, self.n_sub_steps)
