@@ -164,7 +164,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         if self._open_loop is None or self._reward_rates is None:
             raise NotImplementedError(
                 f"{self.name} has no open-loop fast path (its control is decided from the state "
-                "at every step); use step()"
+                "at every step, or it can end an episode within a sequence); use step()"
             )
         if self._needs_reset:
             raise RuntimeError(f"{self.name}: call reset() before step() (the episode has ended)")
