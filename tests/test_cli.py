@@ -49,6 +49,41 @@ def test_console_script_is_installed():
     assert "tasks" in done.stdout and "random" in done.stdout
 
 
+HEAVY = ("jax", "flax", "dm_control", "mujoco", "scipy")
+
+
+def modules_loaded_by(code: str) -> list[str]:
+    """The heavy libraries a fresh interpreter has imported after running ``code``."""
+    probe = f"{code}\nimport sys\nprint(*[m for m in {HEAVY!r} if m in sys.modules])"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.split()
+
+
+def test_the_command_line_and_the_registry_load_without_jax_or_physics():
+    """`ctco --help`, `ctco report` and `ctco sweep --dry-run` need neither: JAX's import alone
+    takes seconds."""
+    assert modules_loaded_by("import ctco, ctco.cli; ctco.cli.build_parser()") == []
+    assert modules_loaded_by("import ctco; ctco.task_names()") == []
+    made = modules_loaded_by("import ctco; ctco.make('point_mass')")
+    assert "dm_control" in made and "jax" not in made and "flax" not in made
+    assert "jax" in modules_loaded_by("import ctco; ctco.CTCO")
+
+
+def test_lazy_names_are_the_real_ones():
+    import ctco
+    import ctco.agents
+    import ctco.envs.control_task
+    from ctco.experiments import AGENT_NAMES
+
+    assert ctco.CTCO is ctco.agents.CTCO and ctco.Option is ctco.agents.Option
+    assert ctco.ControlTask is ctco.envs.ControlTask is ctco.envs.control_task.ControlTask
+    assert sorted(AGENT_NAMES) == sorted(ctco.agents.AGENTS)
+    assert set(ctco.__all__) <= set(dir(ctco))
+    with pytest.raises(AttributeError, match="no attribute 'PPO'"):
+        ctco.PPO  # noqa: B018
+
+
 def test_train_then_eval_at_another_frequency(tmp_path, capsys):
     out = tmp_path / "run"
     args = [

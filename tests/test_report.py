@@ -354,7 +354,9 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     (parted / parts[1].folder / "metrics.csv").unlink()  # a part not started yet
     (short,) = load_results(parted)
     assert short.per_seed == [1.0, 1.2] and not short.completed
-    assert "| 1.10 +- 1.27 (2 of 3 seeds) /" in sensitivity_tables([short])[0]
+    table = sensitivity_tables([short])[0]
+    assert "| 1.10 +- 1.27 (2 of 3 seeds) /" in table
+    assert "(ours: 3 seeds (1 cell with seeds to come), 1 task-minutes;" in table.splitlines()[0]
 
     # the sweep keeps the folder's split: the parts it holds, the seeds they miss as parts
     more = replace(spec, seeds=(0, 1, 2, 3))

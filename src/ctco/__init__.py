@@ -1,9 +1,42 @@
-"""ctco: reinforcement learning with continuous-time continuous options (CTCO)."""
+"""ctco: reinforcement learning with continuous-time continuous options (CTCO).
 
-from ctco.envs import TASKS, ControlTask, make, task_names  # noqa: I001  (tasks first)
-from ctco.agents import CTCO, DAC, SAC, CTCOConfig, FiGAR, Option
+``import ctco`` loads the task registry only; the agents (and with them JAX) load when one is
+first asked for, so the command line and ``ctco.make`` start without JAX's import time.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from ctco.envs import TASKS, make, task_names
+
+if TYPE_CHECKING:
+    from ctco.agents import CTCO, DAC, SAC, CTCOConfig, FiGAR, Option
+    from ctco.envs import ControlTask
 
 __version__ = "0.1.0"
+
+_LAZY = {
+    "CTCO": "ctco.agents",
+    "DAC": "ctco.agents",
+    "SAC": "ctco.agents",
+    "CTCOConfig": "ctco.agents",
+    "FiGAR": "ctco.agents",
+    "Option": "ctco.agents",
+    "ControlTask": "ctco.envs",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'ctco' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "CTCO",

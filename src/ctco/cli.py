@@ -7,16 +7,19 @@ import pathlib
 import sys
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ctco.agents import AGENTS, RandomOptions
 from ctco.config import describe, make_config, parse_settings
-from ctco.envs import TASKS, ControlTask, make, task_names, task_spec
-from ctco.evaluate import run_episode
-from ctco.experiments import RunSpec
-from ctco.statistics import mean_and_interval
+from ctco.envs import TASKS, make, task_names, task_spec
+from ctco.experiments import AGENT_NAMES, RunSpec
+
+if TYPE_CHECKING:
+    from ctco.envs import ControlTask
+
+# The agents (JAX), the tasks' physics (dm_control) and SciPy load inside the commands that
+# use them: `ctco --help`, `ctco report` and `ctco sweep --dry-run` start without them.
 
 
 def _positive_float(text: str) -> float:
@@ -63,6 +66,10 @@ def cmd_tasks(args: argparse.Namespace) -> int:
 
 def cmd_random(args: argparse.Namespace) -> int:
     """Continuous-time returns of a random-option policy at several frequencies, side by side."""
+    from ctco.agents import RandomOptions
+    from ctco.evaluate import run_episode
+    from ctco.statistics import mean_and_interval
+
     tasks = args.task or task_names()
     columns = [f"{hz:g} Hz" for hz in args.hz]
     print(
@@ -114,6 +121,8 @@ DEFAULT_MINUTES = 20.0
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Trains an agent on a task for a budget of task minutes and writes the run folder."""
+    from ctco.agents import AGENTS
+
     cls = AGENTS[args.agent]
     settings = parse_settings(cls.config_class, args.set or [])
     _check_extend_arguments(args)
@@ -295,7 +304,6 @@ RUN_FILES = (
 
 def remove_run(folder: str) -> None:
     """Deletes what a previous run wrote to ``folder`` (only ctco's own files)."""
-    import pathlib
     import shutil
 
     root = pathlib.Path(folder)
@@ -306,9 +314,11 @@ def remove_run(folder: str) -> None:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     """Evaluates a trained run's deterministic policy at any frequency."""
-    import pathlib
-
+    from ctco.agents import AGENTS
     from ctco.agents.base import read_saved
+    from ctco.evaluate import run_episode
+    from ctco.loop import EVAL_SEED_OFFSET
+    from ctco.statistics import mean_and_interval
 
     run = pathlib.Path(args.run)
     path = run / "model.npz" if run.is_dir() else run
@@ -316,8 +326,6 @@ def cmd_eval(args: argparse.Namespace) -> int:
     cls = AGENTS[meta["agent"]]
     hz = args.hz if args.hz is not None else meta["env"]["hz"]
     agent = cls.load(path, hz=hz)
-    from ctco.loop import EVAL_SEED_OFFSET
-
     print(
         f"{meta['agent']} trained on {meta['env']['task']} at {meta['env']['hz']:g} Hz, evaluated "
         f"at {hz:g} Hz, {args.episodes} episodes per seed (deterministic policy)"
@@ -342,6 +350,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def cmd_settings(args: argparse.Namespace) -> int:
     """Lists an agent's settings with defaults and allowed values."""
+    from ctco.agents import AGENTS
+
     cls = AGENTS[args.agent]
     print(f"settings of {args.agent} (ctco train --set key=value):")
     for name, default, allowed, doc in describe(cls.config_class):
@@ -352,6 +362,10 @@ def cmd_settings(args: argparse.Namespace) -> int:
 def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
     """Every run with the ``key=value`` settings (replacing its own value of a key it sets),
     each checked against the run's agent first."""
+    if not pairs:
+        return runs
+    from ctco.agents import AGENTS
+
     out = []
     for run in runs:
         cls = AGENTS[run.agent].config_class
@@ -471,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_random)
 
     p = sub.add_parser("train", help="train an agent; budget in task minutes")
-    p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
+    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco")
     p.add_argument("--task", choices=task_names(), default="point_mass")
     p.add_argument("--hz", type=_positive_float, default=50.0, help="interaction frequency")
     p.add_argument("--minutes", type=_positive_float, help="task minutes per seed (default: 20)")
@@ -589,7 +603,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("settings", help="list an agent's settings")
-    p.add_argument("--agent", choices=sorted(AGENTS), default="ctco")
+    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco")
     p.set_defaults(func=cmd_settings)
     return parser
 
@@ -602,7 +616,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from ctco.jax_cache import SINGLE_THREADED_XLA
 
         os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
-    if args.command in ("train", "eval", "bench", "sweep"):
+    if args.command in ("train", "eval", "bench"):  # a sweep's runs turn it on in their processes
         from ctco.jax_cache import enable_compilation_cache
 
         enable_compilation_cache()

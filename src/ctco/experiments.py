@@ -25,6 +25,8 @@ from typing import Any
 THESIS_FREQUENCIES = (50.0, 100.0, 250.0, 500.0)
 THESIS_SEEDS = 30
 THESIS_MINUTES = 400.0
+AGENT_NAMES = ("ctco", "dac", "figar", "sac")
+"""The agents a run can name: the keys of ``ctco.agents.AGENTS``, here without importing JAX."""
 
 
 @dataclass(frozen=True)

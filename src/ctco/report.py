@@ -185,11 +185,15 @@ def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunR
 
 
 def _budgets(cells: dict[Cell, RunResult]) -> str:
-    seeds = sorted({len(r.per_seed) for r in cells.values()})
+    """The cells' planned seeds and budget; cells with seeds still to train are counted (each
+    cell says how many seeds it has)."""
+    seeds = sorted({len(r.spec.seeds) for r in cells.values()})
     minutes = sorted({r.spec.minutes for r in cells.values()})
+    short = sum(len(r.per_seed) < len(r.spec.seeds) for r in cells.values())
+    waiting = f" ({short} {'cell' if short == 1 else 'cells'} with seeds to come)" if short else ""
     return (
-        f"ours: {'/'.join(map(str, seeds))} seeds, {'/'.join(f'{m:g}' for m in minutes)} "
-        "task-minutes; thesis: 30 seeds, 400"
+        f"ours: {'/'.join(map(str, seeds))} seeds{waiting}, "
+        f"{'/'.join(f'{m:g}' for m in minutes)} task-minutes; thesis: 30 seeds, 400"
     )
 
 

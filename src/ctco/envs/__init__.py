@@ -3,11 +3,15 @@
 Every task runs at any ``hz`` whose base step ``1 / hz`` is a whole multiple of its physics
 timestep (0.002 s by default, an option), returns rewards multiplied by ``dt`` and truncates
 after the same number of seconds at every frequency.
+
+The registry itself is light: a task's builder (and with it dm_control and MuJoCo) is imported
+when the task is first made, so ``ctco --help`` and ``ctco tasks``' listing start at once.
 """
 
 from __future__ import annotations
 
 import ctypes.util
+import importlib
 import logging
 import os
 
@@ -25,18 +29,27 @@ _choose_gl_backend()
 # ruff: noqa: E402  (dm_control reads MUJOCO_GL when it is first imported)
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ctco.envs import point_mass_obstacle as _pmo
-from ctco.envs import suite as _suite
-from ctco.envs import visual_reacher as _reacher
-from ctco.envs.control_task import ControlTask
-from ctco.envs.open_loop import RewardRates
 from ctco.timing import check_positive
 
+if TYPE_CHECKING:
+    from ctco.envs.control_task import ControlTask
+    from ctco.envs.open_loop import RewardRates
+
 DEFAULT_PHYSICS_TIMESTEP = 0.002
+
+
+def _deferred(module: str, name: str) -> Callable[..., Any]:
+    """``ctco.envs.<module>.<name>``, imported on its first call."""
+
+    def call(*args: Any, **kwargs: Any) -> Any:
+        return getattr(importlib.import_module(f"ctco.envs.{module}"), name)(*args, **kwargs)
+
+    call.__name__ = call.__qualname__ = name
+    return call
 
 
 @dataclass(frozen=True)
@@ -64,32 +77,32 @@ TASKS: dict[str, TaskSpec] = {
         "dm_control point_mass/easy: push a planar mass to the target (reward near it only)",
         native_hz=50.0,
         episode_seconds=20.0,
-        build=_suite.point_mass,
-        rates=_suite.point_mass_rates,
+        build=_deferred("suite", "point_mass"),
+        rates=_deferred("suite", "point_mass_rates"),
     ),
     "point_mass_dense": TaskSpec(
         "point_mass_dense",
         "point_mass with a dense reward, 1 - distance / 0.3 m: a sanity task learned in minutes",
         native_hz=50.0,
         episode_seconds=20.0,
-        build=_suite.point_mass_dense,
-        rates=_suite.point_mass_dense_rates,
+        build=_deferred("suite", "point_mass_dense"),
+        rates=_deferred("suite", "point_mass_dense_rates"),
     ),
     "cheetah": TaskSpec(
         "cheetah",
         "dm_control cheetah/run: run forward; reward rises linearly to 1 at 10 m/s",
         native_hz=100.0,
         episode_seconds=10.0,
-        build=_suite.cheetah_run,
-        rates=_suite.cheetah_rates,
+        build=_deferred("suite", "cheetah_run"),
+        rates=_deferred("suite", "cheetah_rates"),
     ),
     "ball_in_cup": TaskSpec(
         "ball_in_cup",
         "dm_control ball_in_cup/catch: swing the ball into the cup; reward 1 while inside",
         native_hz=50.0,
         episode_seconds=20.0,
-        build=_suite.ball_in_cup,
-        rates=_suite.ball_in_cup_rates,
+        build=_deferred("suite", "ball_in_cup"),
+        rates=_deferred("suite", "ball_in_cup_rates"),
     ),
     "point_mass_obstacle": TaskSpec(
         "point_mass_obstacle",
@@ -97,7 +110,7 @@ TASKS: dict[str, TaskSpec] = {
         "a rate of -0.2 for desired positions > 4 cm from the mass",
         native_hz=50.0,
         episode_seconds=20.0,
-        build=_pmo.point_mass_obstacle,
+        build=_deferred("point_mass_obstacle", "point_mass_obstacle"),
         options={"gains": "PID gains (kp, ki, kd); default (10, 0, 1)"},
     ),
     "visual_reacher": TaskSpec(
@@ -105,8 +118,8 @@ TASKS: dict[str, TaskSpec] = {
         "Panda-like 7-DoF arm, joint velocities; reward 1 while the red bag is large and central "
         "in the 80x60 wrist image",
         native_hz=25.0,
-        episode_seconds=_reacher.EPISODE_SECONDS,
-        build=_reacher.visual_reacher,
+        episode_seconds=8.0,
+        build=_deferred("visual_reacher", "visual_reacher"),
         options={
             "images": "render the wrist image into the observation (default True; False: "
             "no rendering, the reward from the bag's projected outline)",
@@ -158,6 +171,8 @@ def make(
         isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32
     ):
         raise ValueError(f"seed must be an integer in [0, 2**32) or None, got {seed!r}")
+    from ctco.envs.control_task import ControlTask
+
     with _quiet_model_compiler():
         physics, task = spec.build(seed, **options)
     return ControlTask(
@@ -186,6 +201,15 @@ class _quiet_model_compiler:  # noqa: N801  (used as a context manager)
 
 
 __all__ = ["TASKS", "ControlTask", "TaskSpec", "make", "task_names", "task_spec"]
+
+
+def __getattr__(name: str) -> Any:
+    """``ctco.envs.ControlTask`` imports dm_control only when it is asked for."""
+    if name == "ControlTask":
+        from ctco.envs.control_task import ControlTask
+
+        return ControlTask
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _register_with_gymnasium() -> None:

@@ -79,7 +79,6 @@ BAG_X, BAG_Y = (0.4, 0.6), (-0.15, 0.15)
 SAFETY_BOX = ((0.35, 0.65), (-0.25, 0.25), (0.25, 0.55))
 """TCP bounds (m): 30 x 50 x 30 cm above the bag's area (thesis)."""
 RHO_THRESHOLD = 0.0125
-EPISODE_SECONDS = 8.0
 KV = (200.0, 200.0, 200.0, 200.0, 60.0, 60.0, 60.0)
 """Velocity actuator gains (N m s / rad). The wrist's are lower: with its 12 N m torque limit
 a gain of 200 saturates and makes the light last joint chatter (median tracking error 0.1 rad/s

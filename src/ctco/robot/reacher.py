@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from ctco.envs import task_spec
 from ctco.envs.visual_reacher import (
-    EPISODE_SECONDS,
     RHO_THRESHOLD,
     START_POSE,
     rho,
@@ -37,7 +37,9 @@ class RobotReacher:
         self.robot = robot
         self.hz = float(hz)
         self.dt = dt_from_hz(hz)
-        self.episode_steps = whole_steps(EPISODE_SECONDS, self.dt, what="the episode")
+        self.episode_steps = whole_steps(
+            task_spec("visual_reacher").episode_seconds, self.dt, what="the episode"
+        )
         self.rho_threshold = float(rho_threshold)
         self.safety = SafetyLayer(max_speed, self.dt)
         self._weights = rho_weights()
