@@ -5,7 +5,7 @@ timestep (0.002 s by default, an option), returns rewards multiplied by ``dt`` a
 after the same number of seconds at every frequency.
 
 The registry itself is light: a task's builder (and with it dm_control and MuJoCo) is imported
-when the task is first made, so ``ctco --help`` and ``ctco tasks``' listing start at once.
+when the task is first made, so ``ctco --help`` and ``task_names()`` need neither.
 """
 
 from __future__ import annotations
