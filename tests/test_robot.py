@@ -16,6 +16,11 @@ from ctco.robot.sim_arm import CONTROL_DT, SimArm, SimArmProcess
 from ctco.robot.transport import ZmqRobot
 
 MAX_SPEED = 0.3
+# Over a process boundary: an arm process starved of CPU (tests beside other work on 2 cores)
+# may answer late or see the agent's commands late; these margins keep such lateness from
+# reading as a dead robot or a watchdog stop. The timeouts themselves are tested on their own.
+REPLY_TIMEOUT = 10.0
+PROCESS_COMMAND_TIMEOUT = 0.5
 
 
 def tcp(arm: SimArm) -> np.ndarray:
@@ -102,12 +107,12 @@ def test_nan_and_out_of_range_commands_never_reach_the_actuators():
 
 @pytest.fixture(scope="module")
 def arm_process():
-    with SimArmProcess(max_speed=MAX_SPEED, command_timeout=0.1) as process:
+    with SimArmProcess(max_speed=MAX_SPEED, command_timeout=PROCESS_COMMAND_TIMEOUT) as process:
         yield process
 
 
 def test_the_transport_carries_state_commands_and_resets(arm_process):
-    with arm_process.connect() as robot:
+    with arm_process.connect(timeout=REPLY_TIMEOUT) as robot:
         state = robot.reset(START_POSE, seed=1)
         np.testing.assert_allclose(state.positions, START_POSE)
         command = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2])
@@ -133,21 +138,22 @@ def test_the_arm_stops_when_the_agent_process_dies(arm_process):
         os.kill(os.getpid(), signal.SIGKILL)
         """
     )
-    with arm_process.connect() as robot:
+    with arm_process.connect(timeout=REPLY_TIMEOUT) as robot:
         robot.reset(START_POSE)
         stops = robot.stats()["watchdog_stops"]
         done = subprocess.run([sys.executable, "-c", agent], capture_output=True, timeout=60)
         assert done.returncode == -9, done.stderr
-        time.sleep(0.3)  # > the 0.1 s command timeout
+        time.sleep(PROCESS_COMMAND_TIMEOUT + 0.5)  # the watchdog's timeout, and some
         assert np.max(np.abs(robot.read(image=False).velocities)) < 0.01
         assert robot.stats()["watchdog_stops"] >= stops + 1
 
 
 def test_a_dead_robot_is_a_clear_error_within_the_timeout():
     process = SimArmProcess()
-    robot = process.connect(timeout=0.3)
+    robot = process.connect(timeout=REPLY_TIMEOUT)
     robot.read(image=False)
     process.kill()
+    robot.timeout = 0.3
     start = time.perf_counter()
     with pytest.raises(RobotError, match=r"did not answer 'read' within 0\.3 s"):
         robot.read(image=False)
@@ -158,7 +164,7 @@ def test_a_dead_robot_is_a_clear_error_within_the_timeout():
 
 
 def test_the_robot_side_refuses_a_bad_request_with_its_reason(arm_process):
-    robot = ZmqRobot(arm_process.endpoint)
+    robot = ZmqRobot(arm_process.endpoint, timeout=REPLY_TIMEOUT)
     with pytest.raises(RobotError, match=r"refused 'reset'.*7 finite joint positions"):
         robot.reset([0.0, 1.0])
     robot.read(image=False)  # still serving
