@@ -101,7 +101,8 @@ def test_a_slow_learner_never_delays_the_actor():
     agent = make_agent(update_rate=50.0)
     result = RealTimeRunner(agent, paced(), learner_fault=slow).run(4.0)
     s = result.summary
-    assert len(calls) <= 9  # the learner really was slow: half a second a call
+    # the learner really was slow: half a second a call, over the run's wall time
+    assert 2 <= len(calls) <= s["wall_seconds"] / 0.5 + 1
     assert s["cycles"] == 4 * HZ
     # a learner that held the actor up would cost 12 cycles per 0.5-s call (about 100 in all);
     # a few are the VM's own stalls (a bare sleep wakes up to 40-100 ms late here)
