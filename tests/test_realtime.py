@@ -105,8 +105,9 @@ def test_a_slow_learner_never_delays_the_actor():
     assert 2 <= len(calls) <= s["wall_seconds"] / 0.5 + 1
     assert s["cycles"] == 4 * HZ
     # a learner that held the actor up would cost 12 cycles per 0.5-s call (about 100 in all);
-    # a few are the VM's own stalls (a bare sleep wakes up to 40-100 ms late here)
-    assert s["missed_deadlines"] <= 25
+    # the rest are the machine's own stalls: a bare sleep wakes up to 40-100 ms late here, and
+    # 28 were missed with four busy processes on 2 cores (the suite beside two training runs)
+    assert s["missed_deadlines"] <= 50
     assert s["wall_seconds"] < 4.0 * 1.5  # a blocking learner would add about 4 s
 
 
