@@ -143,7 +143,7 @@ def test_the_arm_stops_when_the_agent_process_dies(arm_process):
         stops = robot.stats()["watchdog_stops"]
         done = subprocess.run([sys.executable, "-c", agent], capture_output=True, timeout=60)
         assert done.returncode == -9, done.stderr
-        time.sleep(PROCESS_COMMAND_TIMEOUT + 0.5)  # the watchdog's timeout, and some
+        time.sleep(PROCESS_COMMAND_TIMEOUT + 0.5)  # longer than the watchdog's timeout
         assert np.max(np.abs(robot.read(image=False).velocities)) < 0.01
         assert robot.stats()["watchdog_stops"] >= stops + 1
 
