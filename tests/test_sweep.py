@@ -279,3 +279,15 @@ def test_order_seeds_trains_every_configurations_first_seed_before_any_second(tm
     assert main([*args, "--out", str(tmp_path)]) == 0
     by_configs = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
     assert by_configs[:2] == [folders[0], folders[8]]  # a configuration's seeds together
+
+
+def test_a_sweep_started_again_first_resumes_what_it_had_begun(tmp_path):
+    from ctco.sweep import RunStatus, in_start_order
+
+    specs = [tiny(w) for w in range(5)]
+    states = ["new", "partial", "new", "shorter", "partial"]
+    statuses = [
+        RunStatus(s, tmp_path / s.folder, state) for s, state in zip(specs, states, strict=True)
+    ]
+    started = [s.spec for s in in_start_order(statuses)]
+    assert started == [specs[1], specs[3], specs[4], specs[0], specs[2]]

@@ -376,13 +376,19 @@ def _run_sweep(
         else:
             skipped.append(s.spec.folder)
             say(f"sweep: {s.spec.folder} failed before ({s.error}); --retry-failed to retry")
-    todo = [
-        s for s in statuses if s.state in ("new", "partial", "shorter") or s.folder.name in retried
-    ]
+    todo = in_start_order(
+        [
+            s
+            for s in statuses
+            if s.state in ("new", "partial", "shorter") or s.folder.name in retried
+        ]
+    )
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
     skipped_folders = [s.folder for s in statuses if s.spec.folder in skipped]
-    progress = Progress(statuses, say, failed=skipped_folders, every=report_every, workers=workers)
+    progress = Progress(
+        in_start_order(statuses), say, failed=skipped_folders, every=report_every, workers=workers
+    )
     failed: dict[str, str] = {}
     run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
     if run_all is None:
@@ -602,6 +608,13 @@ def _longer(stored: dict[str, Any], spec: dict[str, Any]) -> bool:
     except (KeyError, TypeError, ValueError):
         return False
     return old.minutes < new.minutes and replace(old, minutes=new.minutes) == new
+
+
+def in_start_order(todo: Sequence[RunStatus]) -> list[RunStatus]:
+    """The runs to train with those that resume from a checkpoint (``partial``, ``shorter``)
+    first, the rest after them, each group in the plan's order: a sweep started again first
+    finishes what it had begun, so a stop costs the fewest unfinished runs."""
+    return sorted(todo, key=lambda status: status.state not in ("partial", "shorter"))
 
 
 def seeds_first(runs: Sequence[RunSpec]) -> list[RunSpec]:
