@@ -284,10 +284,26 @@ def test_order_seeds_trains_every_configurations_first_seed_before_any_second(tm
 def test_a_sweep_started_again_first_resumes_what_it_had_begun(tmp_path):
     from ctco.sweep import RunStatus, in_start_order
 
-    specs = [tiny(w) for w in range(5)]
-    states = ["new", "partial", "new", "shorter", "partial"]
+    specs = [tiny(w) for w in range(7)]
+    states = ["new", "partial", "new", "shorter", "failed", "partial", "failed"]
     statuses = [
         RunStatus(s, tmp_path / s.folder, state) for s, state in zip(specs, states, strict=True)
     ]
+    (tmp_path / specs[6].folder).mkdir()
+    (tmp_path / specs[6].folder / "checkpoint.npz").write_bytes(b"")  # retried, it resumes
     started = [s.spec for s in in_start_order(statuses)]
-    assert started == [specs[1], specs[3], specs[4], specs[0], specs[2]]
+    assert started == [specs[i] for i in (1, 3, 5, 6, 0, 2, 4)]
+
+
+def test_a_dry_run_lists_the_runs_in_the_order_a_sweep_starts_them(tmp_path, capsys):
+    from ctco.cli import main
+
+    args = ["sweep", "fig5_4", "--dry-run", "--seeds", "0", "--out", str(tmp_path)]
+    assert main(args) == 0
+    planned = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    (tmp_path / planned[5]).mkdir()
+    (tmp_path / planned[5] / "checkpoint.npz").write_bytes(b"")  # a run stopped midway
+    assert main(args) == 0
+    listed = capsys.readouterr().out.splitlines()[1:]
+    assert listed[0].split()[0] == planned[5] and listed[0].endswith("[partial]")
+    assert [line.split()[0] for line in listed[1:]] == planned[:5] + planned[6:]

@@ -378,7 +378,14 @@ def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
     from ctco.experiments import experiment
-    from ctco.sweep import check_own_folders, plan_runs, run_sweep, seeds_first, status_of
+    from ctco.sweep import (
+        check_own_folders,
+        in_start_order,
+        plan_runs,
+        run_sweep,
+        seeds_first,
+        status_of,
+    )
 
     spec = experiment(args.name)
     if args.extend and args.minutes is None:
@@ -398,12 +405,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.order == "seeds":
         runs = seeds_first(runs)
     if args.dry_run:
-        print(f"{spec.title}: {len(runs)} runs in {out}")
-        for run in runs:
-            state = status_of(run, out, args.extend).state
+        print(f"{spec.title}: {len(runs)} runs in {out}, in the order a sweep starts them")
+        for status in in_start_order([status_of(run, out, args.extend) for run in runs]):
+            run = status.spec
             print(
                 f"  {run.folder:<48} {run.label:<28} seeds {list(run.seeds)}, "
-                f"{run.minutes:g} task-min  [{state}]"
+                f"{run.minutes:g} task-min  [{status.state}]"
             )
         return 0
     if not runs:

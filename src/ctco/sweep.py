@@ -376,19 +376,14 @@ def _run_sweep(
         else:
             skipped.append(s.spec.folder)
             say(f"sweep: {s.spec.folder} failed before ({s.error}); --retry-failed to retry")
-    todo = in_start_order(
-        [
-            s
-            for s in statuses
-            if s.state in ("new", "partial", "shorter") or s.folder.name in retried
-        ]
-    )
+    ordered = in_start_order(statuses)
+    todo = [
+        s for s in ordered if s.state in ("new", "partial", "shorter") or s.folder.name in retried
+    ]
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
     skipped_folders = [s.folder for s in statuses if s.spec.folder in skipped]
-    progress = Progress(
-        in_start_order(statuses), say, failed=skipped_folders, every=report_every, workers=workers
-    )
+    progress = Progress(ordered, say, failed=skipped_folders, every=report_every, workers=workers)
     failed: dict[str, str] = {}
     run_all = _run_local if backend == "local" else _run_ray if backend == "ray" else None
     if run_all is None:
@@ -611,10 +606,18 @@ def _longer(stored: dict[str, Any], spec: dict[str, Any]) -> bool:
 
 
 def in_start_order(todo: Sequence[RunStatus]) -> list[RunStatus]:
-    """The runs to train with those that resume from a checkpoint (``partial``, ``shorter``)
-    first, the rest after them, each group in the plan's order: a sweep started again first
-    finishes what it had begun, so a stop costs the fewest unfinished runs."""
-    return sorted(todo, key=lambda status: status.state not in ("partial", "shorter"))
+    """The runs to train with those that resume from a checkpoint (``partial``, ``shorter``,
+    and a ``failed`` one that left a checkpoint, for ``--retry-failed``) first, the rest after
+    them, each group in the plan's order: a sweep started again first finishes what it had
+    begun, so a stop costs the fewest unfinished runs."""
+    return sorted(todo, key=lambda status: not resumes(status))
+
+
+def resumes(status: RunStatus) -> bool:
+    """Whether training the run goes on from a checkpoint rather than from its first step."""
+    if status.state in ("partial", "shorter"):
+        return True
+    return status.state == "failed" and (status.folder / "checkpoint.npz").exists()
 
 
 def seeds_first(runs: Sequence[RunSpec]) -> list[RunSpec]:
