@@ -400,3 +400,22 @@ def test_the_seed_table_gives_each_seeds_numbers_behind_the_cell(tmp_path):
     assert {(r["decisions_per_second"], r["duration_mean"]) for r in rows} == {("2.0", "0.5")}
     assert {r["folder"] for r in rows} == {spec.folder}
     assert "seeds.csv" in (tmp_path / "report.md").read_text()
+
+
+def test_the_frequency_axis_is_labelled_at_the_measured_rates_only():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ctco.report import _frequency_axis
+
+    fig, ax = plt.subplots()
+    ax.plot([50.0, 500.0], [0.0, 1.0])
+    _frequency_axis(ax, [50.0, 100.0, 250.0, 500.0])
+    fig.canvas.draw()
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["50", "100", "250", "500"]
+    assert list(ax.get_xticks()) == [50.0, 100.0, 250.0, 500.0]
+    assert ax.get_xticklabels(minor=True) == []
+    assert ax.get_xscale() == "log"
+    plt.close(fig)

@@ -434,28 +434,36 @@ def iqm_interval(
 
 
 def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
-    """Final performance against F (log axis) per configuration, one panel per task."""
+    """Final performance against F (log axis) per configuration, one panel per task; each
+    configuration's points sit a little aside of the others' so that the intervals show."""
     plt = _pyplot()
     tasks = sorted({r.spec.task for r in results})
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 2.0, 3.8), squeeze=False)
     for ax, task in zip(axes[0], tasks, strict=True):
         mine = [r for r in results if r.spec.task == task]
-        for label in dict.fromkeys(r.spec.label or r.spec.agent for r in mine):
+        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        for i, label in enumerate(labels):
             points = sorted(
                 (r.spec.hz, r.mean, r.ci) for r in mine if (r.spec.label or r.spec.agent) == label
             )
             f, m, c = (np.array(v) for v in zip(*points, strict=True))
-            ax.errorbar(f, m, yerr=np.nan_to_num(c), marker="o", capsize=3, label=label)
-        ax.set_xscale("log")
-        ax.set_xticks(
-            sorted({r.spec.hz for r in mine}), [f"{f:g}" for f in sorted({r.spec.hz for r in mine})]
-        )
-        ax.set_xlabel("interaction frequency (Hz)")
+            aside = 10 ** (0.012 * (i - (len(labels) - 1) / 2))  # in decades of the log axis
+            ax.errorbar(f * aside, m, yerr=np.nan_to_num(c), marker="o", capsize=3, label=label)
+        _frequency_axis(ax, sorted({r.spec.hz for r in mine}))
         ax.set_ylabel("final performance (eq. 5.1)")
         ax.set_title(task)
         ax.grid(alpha=0.3)
-    axes[0][-1].legend(fontsize=7)
+    axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return _save(fig, out / "final_vs_frequency")
+
+
+def _frequency_axis(ax: Any, frequencies: Sequence[float]) -> None:
+    """A log axis of interaction frequencies labelled at the measured ones only (a log
+    axis' own minor labels, 2x10^2 and the like, would land on top of them)."""
+    ax.set_xscale("log")
+    ax.set_xticks(list(frequencies), [f"{f:g}" for f in frequencies])
+    ax.set_xticks([], minor=True)
+    ax.set_xlabel("interaction frequency (Hz)")
 
 
 def sensitivity_grid(
