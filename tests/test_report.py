@@ -403,13 +403,9 @@ def test_the_seed_table_gives_each_seeds_numbers_behind_the_cell(tmp_path):
 
 
 def test_the_frequency_axis_is_labelled_at_the_measured_rates_only():
-    import matplotlib
+    from ctco.report import _frequency_axis, _pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ctco.report import _frequency_axis
-
+    plt = _pyplot()
     fig, ax = plt.subplots()
     ax.plot([50.0, 500.0], [0.0, 1.0])
     _frequency_axis(ax, [50.0, 100.0, 250.0, 500.0])
