@@ -22,7 +22,10 @@ D_MIN, D_MAX = 0.1, 1.0
 
 
 def density(omega, d):
-    """p(omega, d) from the inverse squashings: u = atanh(omega), v = logit((d - d_min)/span)."""
+    """p(omega, d) in task units (per radian of omega, per second of d) from the inverse
+    squashings u = atanh(omega), v = logit((d - d_min)/span): the agent's densities are in the
+    normalized box, so the task-unit density divides by the box's size (1 for omega here) and
+    by the duration's span."""
     u = jnp.arctanh(omega)
     x = (d - D_MIN) / (D_MAX - D_MIN)
     v = jnp.log(x) - jnp.log1p(-x)
@@ -30,7 +33,7 @@ def density(omega, d):
     s = squash_option(z, MEAN, LOG_STD, LOW, HIGH, D_MIN, D_MAX)
     np.testing.assert_allclose(s.omega[..., 0], omega, atol=1e-5)
     np.testing.assert_allclose(s.d, d, atol=1e-5)
-    return jnp.exp(s.log_p_omega + s.log_p_d)
+    return jnp.exp(s.log_p_omega + s.log_p_d) / (D_MAX - D_MIN)
 
 
 def test_log_density_of_omega_and_d_integrates_to_one():
@@ -69,7 +72,7 @@ def test_density_matches_a_monte_carlo_histogram():
     assert np.all(np.abs(empirical - exact) < 5 * sigma + 2e-4)
     # and the log-densities the sampler returns are those of the values it returns
     np.testing.assert_allclose(
-        np.exp(np.asarray(s.log_p_omega[:1000] + s.log_p_d[:1000])),
+        np.exp(np.asarray(s.log_p_omega[:1000] + s.log_p_d[:1000])) / (D_MAX - D_MIN),
         np.asarray(density(s.omega[:1000, 0], s.d[:1000])),
         rtol=2e-3,
     )

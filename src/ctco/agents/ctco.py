@@ -18,7 +18,9 @@ the target of eq. 4.11 (`soft_actor_critic.critic_target`),
 with ``(omega', d')`` drawn from the current policy and the discount of the steps the option
 really ran; a truncated episode bootstraps, a terminated one does not. The actor follows the
 reparameterized gradient of eq. 4.18; the two temperatures are learned towards entropies
-``-dim(omega)`` and ``-1`` (or one fixed temperature, the thesis' beta_E, weights both).
+``-dim(omega)`` and ``-1`` (or one fixed temperature, the thesis' beta_E, weights both),
+measured in the normalized box: omega scaled to [-1, 1], d to (0, 1) (`ctco.agents.networks`),
+so that the targets mean the same spread whatever the size of the task's action box.
 """
 
 from __future__ import annotations
@@ -95,7 +97,9 @@ def squash_option(
 
     ``omega = scale * tanh(u) + centre`` inside ``[low, high]`` and
     ``d = d_min + (d_max - d_min) * sigmoid(v)`` (eq. 4.8); each log-density is the Gaussian's
-    minus the log-Jacobian of its squashing. ``low``/``high`` have omega's length.
+    minus the log-Jacobian of its squashing into the normalized box (omega in [-1, 1], d in
+    (0, 1)): the task-unit densities are these minus ``sum log(scale)`` and
+    ``log(d_max - d_min)``. ``low``/``high`` have omega's length.
     """
     m = low.shape[-1]
     omega, log_det_omega = tanh_box(z[..., :m], low, high)

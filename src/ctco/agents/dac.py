@@ -21,7 +21,9 @@ On ctco's protocol: one decision per base step, rewards times dt, discount
 ``rollout_seconds`` of task time (2048 steps at 50 Hz), and every rollout gets the same number
 of minibatch steps (epochs x minibatches of ``minibatch_size``) at every frequency, so the
 learner's work per task second does not grow with the frequency. Observations are normalized
-with running statistics, frozen during a rollout and updated after it.
+with running statistics, frozen during a rollout and updated after it. The intra-option
+Gaussians draw in the normalized box [-1, 1] (clipped, then mapped onto the task's box), so
+their spread means the same on a box of +-0.29 m as on one of +-1.
 """
 
 from __future__ import annotations
@@ -287,8 +289,13 @@ class DAC(Agent):
         return np.asarray(out, dtype=np.float64)
 
     def to_decision(self, params: np.ndarray) -> Decision:
-        """One base step of the (clipped) action; the learner keeps the unclipped one."""
-        action = np.clip(params[: self.action_dim], self.action_low, self.action_high)
+        """One base step of the action: the intra-option Gaussian's draw ``x`` lives in the
+        normalized box, clipped to [-1, 1] and mapped onto the task's, ``centre + scale * x``
+        (so its initial standard deviation of 1 spans the box whatever its size); the learner
+        keeps the unclipped draw."""
+        x = np.clip(params[: self.action_dim], -1.0, 1.0)
+        centre = 0.5 * (self.action_high + self.action_low)
+        action = centre + 0.5 * (self.action_high - self.action_low) * x
         return Decision(action[None, :], self.dt, params)
 
     def decide(

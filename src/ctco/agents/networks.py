@@ -1,14 +1,21 @@
 """Networks and squashed Gaussians shared by the SAC-family agents (flax.linen, pure functions).
 
-Log-densities of the squashings (thesis 4.2, DESIGN.md):
+Log-densities of the squashings (thesis 4.2, DESIGN.md), measured in the *normalized* box:
 
-- tanh into a box ``[low, high]``: ``x = scale * tanh(u) + centre``, ``u ~ N(mu, sigma)``:
-  ``log p(x) = log N(u) - sum log(scale * (1 - tanh(u)^2))``.
+- tanh into a box ``[low, high]``: ``x = scale * tanh(u) + centre``, ``u ~ N(mu, sigma)``. The
+  density is that of the normalized action ``tanh(u)`` in ``[-1, 1]``:
+  ``log p = log N(u) - sum log(1 - tanh(u)^2)``.
 - sigmoid into ``(d_min, d_max)``: ``d = d_min + span * sigmoid(v)``, ``v ~ N(mu, sigma)``
-  (eq. 4.8):
-  ``log p(d) = log N(v) - log(span * sigmoid(v) * (1 - sigmoid(v)))``.
+  (eq. 4.8), the density of the normalized duration ``sigmoid(v)`` in ``(0, 1)``:
+  ``log p = log N(v) - log(sigmoid(v) * (1 - sigmoid(v)))``.
 
-Both are written with softplus so that they stay finite far into the tails.
+The density in the task's own units is ``log p - sum log(scale)`` (or ``- log(span)``): a
+constant per task, so it changes no gradient of the actor, but the temperatures aim at target
+entropies (``-dim``, SAC's convention), and measured in task units such a target would mean a
+different spread on a box of +-0.29 m than on one of +-1. In the normalized box (the convention
+of Stable-Baselines3 and SBX, which rescale actions to [-1, 1]) the target is independent of the
+box's size. Both log-Jacobians are written with softplus so that they stay finite far into the
+tails.
 """
 
 from __future__ import annotations
@@ -155,18 +162,18 @@ def log_sigmoid_derivative(v: jax.Array) -> jax.Array:
 
 
 def tanh_box(u: jax.Array, low: jax.Array, high: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``x = scale * tanh(u) + centre`` and ``log |dx/du|`` summed over the last axis."""
+    """``x = scale * tanh(u) + centre`` and ``log |d tanh(u) / du|`` summed over the last axis:
+    the log-Jacobian into the normalized box [-1, 1] (see the module's docstring)."""
     scale = 0.5 * (high - low)
     x = scale * jnp.tanh(u) + 0.5 * (high + low)
-    log_det = jnp.sum(jnp.log(scale) + log_one_minus_tanh_squared(u), axis=-1)
-    return x, log_det
+    return x, jnp.sum(log_one_minus_tanh_squared(u), axis=-1)
 
 
 def sigmoid_interval(v: jax.Array, lower: float, upper: float) -> tuple[jax.Array, jax.Array]:
-    """``d = lower + (upper - lower) * sigmoid(v)`` and ``log |dd/dv|`` (eq. 4.8)."""
-    span = upper - lower
-    d = lower + span * jax.nn.sigmoid(v)
-    return d, jnp.log(span) + log_sigmoid_derivative(v)
+    """``d = lower + (upper - lower) * sigmoid(v)`` (eq. 4.8) and ``log |d sigmoid(v) / dv|``:
+    the log-Jacobian into the normalized interval (0, 1)."""
+    d = lower + (upper - lower) * jax.nn.sigmoid(v)
+    return d, log_sigmoid_derivative(v)
 
 
 def polyak(target: jax.Array, online: jax.Array, tau: float) -> jax.Array:
@@ -178,7 +185,7 @@ def tanh_gaussian(
     mean: jax.Array, log_std: jax.Array, key: jax.Array, low: jax.Array, high: jax.Array
 ) -> tuple[jax.Array, jax.Array]:
     """A reparameterized draw of ``scale * tanh(u) + centre``, ``u ~ N(mean, std)``, and its
-    log-density (summed over the last axis)."""
+    log-density in the normalized box (summed over the last axis)."""
     u = mean + jnp.exp(log_std) * jax.random.normal(key, mean.shape)
     x, log_det = tanh_box(u, low, high)
     return x, normal_log_prob(u, mean, log_std).sum(-1) - log_det

@@ -1,0 +1,125 @@
+"""Does a change leave some runs bit for bit as they were? Same seed, same task, both codes.
+
+    python benchmarks/same_seed_before_after.py 1a63dab --tasks point_mass cheetah ball_in_cup
+    python benchmarks/same_seed_before_after.py 1a63dab 5e1f0aa --write    # docs/results.md
+
+Checks out ``OLD`` (and ``NEW``, by default the working tree) into temporary git worktrees and
+trains each agent (default settings, one seed) on each task for ``--task-seconds`` with both
+codes, each in a child
+process, then compares every training episode's discounted return and every leaf of the
+learner's state (networks, optimizers, temperatures). "identical" means equal bit for bit.
+Made for the entropy-target fix: on tasks whose action box is [-1, 1] the normalized box is the
+task's own, so nothing may change there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds: float) -> None:
+    """In a child process: train, then save the episode returns and the learner's state."""
+    import jax
+
+    from ctco.agents import AGENTS
+    from ctco.loop import train
+
+    agent = AGENTS[agent_name](task, hz=hz, seed=0)
+    result = train(agent, task_seconds, None, eval_every=None, progress=False)
+    leaves = [np.asarray(leaf) for leaf in jax.tree.leaves(agent.state)]
+    returns = np.asarray(result.episodes["discounted_return"], dtype=np.float64)
+    np.savez(out, returns=returns, **{f"leaf{i}": leaf for i, leaf in enumerate(leaves)})
+
+
+def run_child(
+    out: Path, src: Path | None, agent: str, task: str, hz: float, seconds: float
+) -> None:
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = str(src)
+    args = [sys.executable, __file__, "--child", str(out), "--agents", agent, "--tasks", task]
+    subprocess.run([*args, "--hz", str(hz), "--task-seconds", str(seconds)], env=env, check=True)
+
+
+def compare(old: dict, new: dict) -> tuple[str, str]:
+    """(leaves identical / compared and the largest difference, returns identical or not)."""
+    leaves = sorted(k for k in old if k.startswith("leaf"))
+    same = sum(
+        old[k].shape == new[k].shape and np.array_equal(old[k], new[k], equal_nan=True)
+        for k in leaves
+    )
+    gap = max(
+        (float(np.abs(old[k] - new[k]).max()) for k in leaves if old[k].shape == new[k].shape),
+        default=float("nan"),
+    )
+    returns = "identical" if np.array_equal(old["returns"], new["returns"], True) else "differ"
+    return f"{same} / {len(leaves)} (largest difference {gap:.1e})", returns
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("commit")
+    parser.add_argument("new", nargs="?", help="a commit (default: the working tree)")
+    parser.add_argument("--agents", nargs="+", default=["ctco", "sac", "figar", "dac"])
+    parser.add_argument("--tasks", nargs="+", default=["point_mass", "cheetah", "ball_in_cup"])
+    parser.add_argument("--hz", type=float, default=50.0)
+    parser.add_argument("--task-seconds", type=float, default=60.0)
+    parser.add_argument("--write", action="store_true")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        train_and_dump(args.child, args.agents[0], args.tasks[0], args.hz, args.task_seconds)
+        return
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "old"
+        git = ["git", "-C", str(ROOT)]
+        subprocess.run([*git, "worktree", "add", "--detach", str(tree), args.commit], check=True)
+        new_src = None
+        if args.new:
+            new_tree = Path(tmp) / "new"
+            subprocess.run(
+                [*git, "worktree", "add", "--detach", str(new_tree), args.new], check=True
+            )
+            new_src = new_tree / "src"
+        try:
+            for task in args.tasks:
+                for agent in args.agents:
+                    old, new = Path(tmp) / "old.npz", Path(tmp) / "new.npz"
+                    run_child(old, tree / "src", agent, task, args.hz, args.task_seconds)
+                    run_child(new, new_src, agent, task, args.hz, args.task_seconds)
+                    leaves, returns = compare(dict(np.load(old)), dict(np.load(new)))
+                    rows.append(f"| {task} | {agent} | {leaves} | {returns} |")
+                    print(rows[-1], flush=True)
+        finally:
+            subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=True)
+            if new_src is not None:
+                subprocess.run([*git, "worktree", "remove", "--force", str(new_src.parent)])
+    table = [
+        f"Measured {datetime.date.today().isoformat()} on {platform.node()}: default settings, "
+        f"seed 0, {args.hz:g} Hz, {args.task_seconds:g} task-seconds, commit {args.commit} "
+        f"against {args.new or 'the working tree'}. "
+        f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}`.",
+        "",
+        "| task | agent | learner-state leaves bit-identical | training episodes' returns |",
+        "|---|---|---|---|",
+        *rows,
+    ]
+    from _docs import publish  # not at the top: the child may run an old ctco without it
+
+    publish(table, "results.md", "same-seed-before-after", args.write)
+
+
+if __name__ == "__main__":
+    main()
