@@ -69,7 +69,7 @@ def compare(old: dict, new: dict) -> tuple[str, str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("commit")
+    parser.add_argument("commit", nargs="?", help="the commit before the change")
     parser.add_argument("new", nargs="?", help="a commit (default: the working tree)")
     parser.add_argument("--agents", nargs="+", default=["ctco", "sac", "figar", "dac"])
     parser.add_argument("--tasks", nargs="+", default=["point_mass", "cheetah", "ball_in_cup"])
@@ -81,6 +81,8 @@ def main() -> None:
     if args.child:
         train_and_dump(args.child, args.agents[0], args.tasks[0], args.hz, args.task_seconds)
         return
+    if args.commit is None:
+        parser.error("name the commit to compare with")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tree = Path(tmp) / "old"

@@ -276,6 +276,15 @@ def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(t
     times = np.array([row["task_seconds"] for row in decided])
     steps = np.array([row["steps"] for row in decided])
     np.testing.assert_allclose(np.diff(times), steps[1:] * 0.02, atol=1e-9)
+    # the logged duration is the executed one (steps x dt, as in evaluations), not the chosen
+    executed = np.array([row["duration"] for row in decided])
+    chosen = np.array([row["chosen_duration"] for row in decided])
+    np.testing.assert_allclose(executed, steps * 0.02, atol=1e-12)
+    cut = np.cumsum(steps) % 1000 == 0  # the options the episode's end cut short
+    np.testing.assert_array_equal(executed[~cut] >= chosen[~cut] - 1e-9, True)
+    assert np.any(executed[~cut] > chosen[~cut] + 1e-6)  # ceil(d / dt) dt rounds up
+    first = int(whole.episodes["decisions"][0])
+    assert whole.episodes["duration_mean"][0] == pytest.approx(executed[:first].mean())
 
     def stop_after_five_task_seconds(event):
         return not (event["kind"] == "decision" and event["row"]["task_seconds"] > 5.0)

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ctco.agents.base import Agent, config_to_json, flatten, unflatten
+from ctco.decision import Decision
 from ctco.envs import make
 from ctco.evaluate import run_episode
 from ctco.executor import execute
@@ -255,20 +256,22 @@ class _Loop:
             self.ep_discounted[s] += self.gamma ** self.ep_steps[s] * segment.reward
             self.ep_integral[s] += segment.reward_sum
             self.ep_steps[s] += segment.steps
-            self.ep_durations[s].append(decision.duration)
+            self.ep_durations[s].append(segment.steps * self.dt)  # executed, as in evaluation
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
             if self.callback is not None:
-                self._notify("decision", self._decision_row(int(s), decision.duration, segment))
+                self._notify("decision", self._decision_row(int(s), decision, segment))
             if segment.episode_over:
                 self._end_episode(int(s))
                 self.obs[s] = self.envs[s].reset()[0]
 
-    def _decision_row(self, s: int, duration: float, segment: Any) -> dict[str, Any]:
+    def _decision_row(self, s: int, decision: Decision, segment: Any) -> dict[str, Any]:
+        """``duration`` is the executed one (steps x dt), ``chosen_duration`` the decision's."""
         return {
             "seed": self.agent.seeds[s],
             "task_seconds": float(self.base_steps[s] * self.dt),
-            "duration": float(duration),
+            "duration": float(segment.steps * self.dt),
+            "chosen_duration": float(decision.duration),
             "steps": int(segment.steps),
             "reward": float(segment.reward),
             "updates": int(self._updates()[s]),

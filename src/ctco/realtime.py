@@ -344,7 +344,7 @@ class RealTimeRunner:
                 if over or step == decision.steps:
                     segment = _segment(obs, rewards, self.gamma, terminated, truncated, info)
                     self.learner.rows.put((start_obs, decision, segment))
-                    ep.add(segment, decision.duration, self.gamma)
+                    ep.add(segment, self.dt, self.gamma)
                     step, rewards = decision.steps, []
                 if over:
                     self._end_episode(ep)
@@ -479,11 +479,12 @@ class _Episode:
     steps: int = 0
     durations: list[float] = field(default_factory=list)
 
-    def add(self, segment: Segment, duration: float, gamma: float) -> None:
+    def add(self, segment: Segment, dt: float, gamma: float) -> None:
+        """Adds one decision; its duration is the one executed, ``segment.steps * dt``."""
         self.discounted += gamma**self.steps * segment.reward
         self.integral += segment.reward_sum
         self.steps += segment.steps
-        self.durations.append(duration)
+        self.durations.append(segment.steps * dt)
 
 
 def _segment(

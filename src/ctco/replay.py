@@ -1,9 +1,10 @@
 """Decision replay for a population of seeds: one row per decision, numpy ring buffers.
 
 Every seed has its own buffer (the arrays carry a leading seed axis). Sampling draws indices
-uniformly with replacement, O(batch) per batch whatever the size, from a random stream keyed by
-(the seed's entropy, the update's number): batch ``u`` of a seed is the same however the updates
-are grouped into calls, and a resumed run needs no sampler state.
+uniformly with replacement, O(batch) per batch whatever the size, from the random stream
+``(the seed's entropy, REPLAY_BATCH, the update's number)`` (`ctco.random_streams`): batch ``u``
+of a seed is the same however the updates are grouped into calls, and a resumed run needs no
+sampler state.
 Rows are stored as float32; ``nbytes_per_row`` reports the memory per stored decision.
 
 Images are stored once, as uint8, in a ring of frames beside the rows (``frames=`` names the
@@ -21,6 +22,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import DTypeLike
+
+from ctco.random_streams import Purpose, stream
 
 Fields = Mapping[str, tuple[tuple[int, ...], DTypeLike]]
 
@@ -101,13 +104,14 @@ class Replay:
 
         Seed ``s`` of ``members`` gets the batches of its updates ``first_update[s] ...
         first_update[s] + length - 1``; each update's rows are drawn from the seed's own stream
-        ``(entropy[s], update index)``, so they do not depend on which seeds share the call.
+        ``(entropy[s], REPLAY_BATCH, update index)``, so they do not depend on which seeds
+        share the call.
         """
         members = np.asarray(members, dtype=np.int64)
         index = np.zeros((length, len(members), batch_size), dtype=np.int64)
         for j, s in enumerate(members):
             for i in range(length):
-                rng = np.random.default_rng((entropy[s], int(first_update[s]) + i))
+                rng = stream(entropy[s], Purpose.REPLAY_BATCH, int(first_update[s]) + i)
                 index[i, j] = rng.integers(0, self.size[s], batch_size)
                 if self.frame_fields:
                     index[i, j] = self._redraw_unusable(s, index[i, j], rng)

@@ -268,7 +268,7 @@ def final_performance(
 
 def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | None:
     """Discounted return of training episodes (per seed and binned mean) and of evaluations,
-    and the mean chosen duration, against task minutes."""
+    and the mean executed decision duration, against task minutes."""
     episodes = read_csv(run_dir / "metrics.csv") if (run_dir / "metrics.csv").exists() else {}
     if not episodes:
         return None

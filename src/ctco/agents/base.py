@@ -36,6 +36,7 @@ from ctco.envs.control_task import ControlTask
 from ctco.evaluate import Policy
 from ctco.executor import Segment
 from ctco.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.random_streams import Purpose, stream
 from ctco.replay import Fields, Replay
 
 EnvLike = ControlTask | str | Callable[[int], ControlTask]
@@ -391,7 +392,7 @@ class OffPolicyAgent(Agent):
         out: list[Decision | None] = []
         for s in range(self.population):
             if warm[s]:
-                rng = np.random.default_rng((self.seeds[s], 1, int(self.decisions[s])))
+                rng = stream(self.seeds[s], Purpose.WARMUP_DECISION, int(self.decisions[s]))
                 out.append(self.random_decision(rng))
             elif learned[s] and params is not None:
                 out.append(self.to_decision(params[s]))

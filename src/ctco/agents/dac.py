@@ -46,6 +46,7 @@ from ctco.config import field, fraction, layer_sizes, non_negative, positive, po
 from ctco.decision import Decision
 from ctco.evaluate import Policy
 from ctco.executor import Segment
+from ctco.random_streams import Purpose, stream
 
 
 @dataclass(frozen=True)
@@ -411,7 +412,7 @@ class DAC(Agent):
         them at the rollout length the defaults assume; a random subset at higher rates)."""
         cfg = self.config
         n = self.rollout_steps
-        rng = np.random.default_rng((self.seeds[s], 2, int(self.rollouts[s])))
+        rng = stream(self.seeds[s], Purpose.PPO_MINIBATCHES, int(self.rollouts[s]))
         want = cfg.minibatches * cfg.minibatch_size
         out = np.empty((cfg.epochs, cfg.minibatches, cfg.minibatch_size), dtype=np.int32)
         for e in range(cfg.epochs):
