@@ -245,6 +245,11 @@ def test_run_folder_has_config_metrics_tensorboard_plot_and_summary(tmp_path):
     last = {s: metrics["discounted_return"][metrics["seed"] == s][-1] for s in (3.0, 4.0)}
     assert summary["final_performance"]["per_seed"]["3"] == pytest.approx(last[3.0])
     assert summary["final_performance"]["mean"] == pytest.approx(np.mean(list(last.values())))
+    # a 40-s run: its last bin, (-20, 40], holds both episodes of each seed; the one before none
+    both = {s: metrics["discounted_return"][metrics["seed"] == s].mean() for s in (3.0, 4.0)}
+    moving = summary["final_performance_moving_average"]
+    assert moving["per_seed"]["4"] == pytest.approx(both[4.0])
+    assert moving["window_seconds"] == 120.0
     assert result.summary["completed"] is True
     assert (folder / "model.npz").exists()
     evals = read_csv(folder / "eval.csv")

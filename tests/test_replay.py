@@ -1,6 +1,7 @@
 """The replay: uniform O(batch) sampling keyed by the update number; images stored once."""
 
 import numpy as np
+import pytest
 
 from ctco.replay import Replay
 
@@ -91,3 +92,17 @@ def test_a_seed_draws_the_same_rows_whichever_seeds_share_the_call():
     last_alone = replay.sample([2], entropy, first, 2, 8)["obs"]
     np.testing.assert_array_equal(last_alone[:, 0], all_three[:, 2])
     assert np.all(last_alone // 100 == 2)  # its own rows, not seed 0's
+
+
+def test_the_replay_spans_the_same_task_time_at_every_rate():
+    """``replay_seconds`` (default an hour) of one-step decisions at 50 and at 500 Hz: a 1M-row
+    buffer would hold 333 task-minutes of SAC's decisions at 50 Hz but 33 at 500 Hz."""
+    from ctco.agents import CTCO, SAC
+
+    small = {"hidden": (8, 8), "batch_size": 4}
+    assert SAC("point_mass", hz=50, seed=0, **small).replay.capacity == 180_000
+    assert SAC("point_mass", hz=500, seed=0, **small).replay.capacity == 1_800_000
+    assert CTCO("point_mass", hz=250, seed=0, replay_seconds=60, **small).replay.capacity == 15_000
+    assert SAC("point_mass", hz=500, seed=0, replay_size=123, **small).replay.capacity == 123
+    with pytest.raises(ValueError, match=r"replay_seconds must be a number > 0 .*, got 0"):
+        SAC("point_mass", hz=50, seed=0, replay_seconds=0, **small)

@@ -309,6 +309,71 @@ def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():
     assert final_performance(episodes, [0], 50.0)["per_seed"]["0"] == 40.0
 
 
+def test_the_authors_measure_averages_the_last_two_one_minute_bins():
+    from ctco.run_log import final_performance, moving_average_performance
+
+    ends = np.arange(20.0, 601.0, 20.0)  # 20-second episodes, a 10-minute run
+    returns = ends.copy()
+    returns[ends == 600.0] = 1000.0
+    episodes = {"seed": np.zeros_like(ends), "task_seconds": ends, "discounted_return": returns}
+    moving = moving_average_performance(episodes, [0], 600.0)
+    # bins (540, 600] and (480, 540]: (560 + 580 + 1000) / 3 and (500 + 520 + 540) / 3
+    assert moving["per_seed"]["0"] == pytest.approx(((2140 / 3) + 520) / 2)
+    assert moving["window_seconds"] == 120.0
+    # the last 10% is one bin here, (540, 600]: the two measures differ
+    assert final_performance(episodes, [0], 600.0)["per_seed"]["0"] == pytest.approx(2140 / 3)
+    # an empty bin is skipped: without the episodes of (480, 540] only the last bin counts
+    gap = (ends <= 480) | (ends > 540)
+    sparse = {k: v[gap] for k, v in episodes.items()}
+    assert moving_average_performance(sparse, [0], 600.0)["per_seed"]["0"] == pytest.approx(
+        2140 / 3
+    )
+    # two seeds: mean and Student's t interval across them
+    both = {k: np.concatenate([v, v]) for k, v in episodes.items()}
+    both["seed"] = np.repeat([0.0, 1.0], ends.size)
+    both["discounted_return"] = np.concatenate([returns, returns + 10.0])
+    two = moving_average_performance(both, [0, 1], 600.0)
+    assert two["mean"] == pytest.approx(moving["per_seed"]["0"] + 5.0)
+    assert two["ci95"] == pytest.approx(12.7062 * 10.0 / np.sqrt(2) / np.sqrt(2), rel=1e-4)
+
+
+def fake_comparison(root, returns_by_hz):
+    """SAC on cheetah at each rate of ``returns_by_hz``: per seed, 20-second episodes for two
+    minutes, all returning that seed's value."""
+    runs = {}
+    for hz, finals in returns_by_hz.items():
+        spec = RunSpec("sac", "cheetah", hz, tuple(range(len(finals))), 2.0, (), "sac")
+        runs[spec.folder] = spec.as_dict()
+        folder = root / spec.folder
+        folder.mkdir()
+        with open(folder / "metrics.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, EPISODE_COLUMNS)
+            writer.writeheader()
+            for seed, final in enumerate(finals):
+                for episode, t in enumerate(np.arange(20.0, 121.0, 20.0)):
+                    row = dict.fromkeys(EPISODE_COLUMNS, 1.0)
+                    late = final if t > 60.0 else final - 1.0  # the first minute returns less
+                    row.update(seed=seed, episode=episode, task_seconds=t, discounted_return=late)
+                    writer.writerow(row)
+    (root / "sweep.json").write_text(json.dumps(runs))
+
+
+def test_the_comparison_gives_both_measures_and_the_paired_difference(tmp_path):
+    from ctco.report import comparison_tables, paired_tables
+
+    fake_comparison(tmp_path, {50.0: [1.0, 2.0, 3.0], 500.0: [1.5, 2.1, 3.6]})
+    results = load_results(tmp_path)
+    ours, authors = comparison_tables(results)
+    assert "| sac | 2.00 +- 2.48 | 2.40 +- 2.69 | 3 |" in ours
+    # the last two one-minute bins: (60, 120] holds the late episodes, (0, 60] the early ones
+    assert "moving average of the last 2 one-minute bins" in authors
+    assert "| sac | 1.50 +- 2.48 | 1.90 +- 2.69 |" in authors
+    (paired,) = paired_tables(results)
+    # differences 0.5, 0.1, 0.6: mean 0.4, sd 0.265, t(0.975, 2) = 4.303
+    half = 4.302653 * np.std([0.5, 0.1, 0.6], ddof=1) / np.sqrt(3)
+    assert f"| sac | 500 - 50 Hz | +0.40 +- {half:.2f} | 0.12 | 3 |" in paired
+
+
 def test_metrics_of_none_of_the_runs_seeds_are_named(tmp_path):
     spec = fake_sweep(tmp_path, [0.5, 0.7])
     sweep = json.loads((tmp_path / "sweep.json").read_text())
@@ -394,6 +459,10 @@ def test_the_seed_table_gives_each_seeds_numbers_behind_the_cell(tmp_path):
     with open(tmp_path / "seeds.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [float(r["final_performance"]) for r in rows] == [1.0, 1.2, 0.8]
+    # bins (0, 60]: the episodes at 20 and 40 s (9.0) and the last one
+    expected = [(9.0 + 9.0 + v) / 3 for v in (1.0, 1.2, 0.8)]
+    moving = [float(r["final_performance_moving_average"]) for r in rows]
+    np.testing.assert_allclose(moving, expected, rtol=1e-4)  # seeds.csv keeps 5 digits
     assert [r["evaluation"] for r in rows] == ["0.5", "1.5", "nan"]
     assert [r["evaluation_task_minutes"] for r in rows] == ["1.0", "1.0", "nan"]
     assert {r["best_training_episode"] for r in rows} == {"9.0"}  # the early episodes' 9.0

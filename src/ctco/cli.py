@@ -158,21 +158,34 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"\n{args.agent} on {args.task} at {args.hz:g} Hz, {args.minutes:g} task-minutes, "
         f"seeds {args.seeds}"
     )
-    print("final performance (mean discounted return, training episodes in the last 10%):")
+    moving = summary["final_performance_moving_average"]
+    print(
+        "final performance (mean discounted return of the training episodes): in the last 10% "
+        "of the budget | moving average of the last 2 one-minute bins (the thesis' code)"
+    )
     for seed, value in final["per_seed"].items():
-        print(f"  seed {seed}: {'n/a' if value is None else f'{value:.4f}'}")
+        print(f"  seed {seed}: {_number(value)} | {_number(moving['per_seed'][seed])}")
     if final["mean"] is not None:
-        ci = "" if final["ci95"] is None else f" +- {final['ci95']:.4f} (95% over seeds)"
-        print(f"  mean: {final['mean']:.4f}{ci}")
+        print(f"  mean: {_mean_text(final)} | {_mean_text(moving)}")
     if "decisions_per_second" in summary:
         print(
-            f"decisions per task second {summary['decisions_per_second']:.2f}, mean chosen "
+            f"decisions per task second {summary['decisions_per_second']:.2f}, mean executed "
             f"duration {summary['duration_mean']:.3f} s"
         )
     state = "done" if summary["completed"] else "stopped early (resume with --resume)"
     print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
     print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")
     return 0
+
+
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.4f}"
+
+
+def _mean_text(final: dict[str, Any]) -> str:
+    """``mean +- half-width (95% over seeds)`` of a final-performance dict."""
+    ci = "" if final["ci95"] is None else f" +- {final['ci95']:.4f} (95% over seeds)"
+    return f"{_number(final['mean'])}{ci}"
 
 
 def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:

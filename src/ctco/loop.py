@@ -44,6 +44,7 @@ from ctco.run_log import (
     episode_row,
     final_performance,
     final_window,
+    moving_average_performance,
     plot_learning_curve,
     read_csv,
     write_json,
@@ -555,6 +556,9 @@ class _Loop:
             "completed": self.completed,
             "task_seconds_done": (self.base_steps * self.dt).tolist(),
             "final_performance": final_performance(episodes, self.agent.seeds, self.budget),
+            "final_performance_moving_average": moving_average_performance(
+                episodes, self.agent.seeds, self.budget
+            ),
             "episodes": len(self.rows),
             "updates": self._updates().tolist(),
             "wall_seconds": self._wall(),

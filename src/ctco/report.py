@@ -24,13 +24,22 @@ import shutil
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from dataclasses import field as dataclass_field
 from typing import Any, cast
 
 import numpy as np
+from scipy import stats
 
 from ctco.experiments import RunSpec
 from ctco.markdown import replace_block
-from ctco.run_log import by_budget, final_episodes, final_performance, final_window, read_csv
+from ctco.run_log import (
+    by_budget,
+    final_episodes,
+    final_performance,
+    final_window,
+    moving_average_performance,
+    read_csv,
+)
 from ctco.statistics import half_width, mean_and_interval
 from ctco.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 
@@ -53,6 +62,15 @@ class RunResult:
     """The run folders it joins (one, or a configuration's parts)."""
     folder_seeds: tuple[tuple[int, ...], ...] = ()
     """The seeds each of ``folders`` trains."""
+    moving_average: dict[int, float] = dataclass_field(default_factory=dict)
+    """Per seed, the authors' measure (`run_log.moving_average_performance`)."""
+    seeds_with_values: tuple[int, ...] = ()
+    """The seeds of ``per_seed``, in its order."""
+
+    @property
+    def seed_values(self) -> dict[int, float]:
+        """Per seed with episodes, the final performance (last 10% of the budget)."""
+        return dict(zip(self.seeds_with_values, self.per_seed, strict=True))
 
 
 def load_results(root: str | pathlib.Path) -> list[RunResult]:
@@ -137,9 +155,21 @@ def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = Fal
     completed = every_seed and (finished or reached >= budget - 1e-9)
     reached = budget if completed else reached
     final = final_performance(episodes, list(spec.seeds), min(budget, reached))
-    values = [v for v in final["per_seed"].values() if v is not None]
+    moving = moving_average_performance(episodes, list(spec.seeds), min(budget, reached))
+    known = {int(s): v for s, v in final["per_seed"].items() if v is not None}
+    values = list(known.values())
     mean, ci = mean_and_interval(values) if values else (float("nan"), float("nan"))
-    return RunResult(spec, values, mean, ci, min(budget, reached) / 60.0, completed, episodes)
+    return RunResult(
+        spec,
+        values,
+        mean,
+        ci,
+        min(budget, reached) / 60.0,
+        completed,
+        episodes,
+        moving_average={int(s): v for s, v in moving["per_seed"].items() if v is not None},
+        seeds_with_values=tuple(known),
+    )
 
 
 def means_agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
@@ -257,8 +287,71 @@ def _frequency_tables(
 
 
 def comparison_tables(results: Sequence[RunResult]) -> list[str]:
-    """Per task: a row per configuration (label), a column per frequency."""
-    return _frequency_tables(results, "final performance (mean +- 95% over seeds)", _cell, True)
+    """Per task: a row per configuration (label), a column per frequency; the final
+    performance (last 10% of the budget), then the same with the authors' measure."""
+    heading = "final performance (mean +- 95% over seeds)"
+    moving = (
+        "the thesis' code's measure: moving average of the last 2 one-minute bins "
+        "(mean +- 95% over seeds)"
+    )
+    return _frequency_tables(results, heading, _cell, True) + _frequency_tables(
+        results, moving, _moving_average_cell, False
+    )
+
+
+def _moving_average_cell(r: RunResult) -> str:
+    values = list(r.moving_average.values())
+    if not values:
+        return ""
+    mean, ci = mean_and_interval(values)
+    return f"{mean:.2f}" + ("" if np.isnan(ci) else f" +- {ci:.2f}")
+
+
+def paired_difference(low: RunResult, high: RunResult) -> tuple[float, float, float, int]:
+    """``high - low`` over the seeds both ran (the same seeds at two rates): mean, 95% t
+    half-width, the paired t test's p value, and the number of seeds."""
+    a, b = low.seed_values, high.seed_values
+    common = sorted(set(a) & set(b))
+    d = np.array([b[s] - a[s] for s in common], dtype=np.float64)
+    if d.size < 2:
+        return (float(d.mean()) if d.size else float("nan")), float("nan"), float("nan"), d.size
+    mean, half = mean_and_interval(d)
+    sd = float(d.std(ddof=1))
+    p = float(2 * stats.t.sf(abs(mean) / (sd / np.sqrt(d.size)), d.size - 1)) if sd > 0 else 0.0
+    return mean, half, p, int(d.size)
+
+
+def paired_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task with runs at two or more rates: for each configuration, the paired difference
+    of its final performance between the highest and the lowest rate (same seeds)."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        mine = [r for r in results if r.spec.task == task]
+        rows = []
+        for label in dict.fromkeys(_label(r) for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+            if len(by_hz) < 2:
+                continue
+            low, high = min(by_hz), max(by_hz)
+            mean, half, p, n = paired_difference(by_hz[low], by_hz[high])
+            ci = "" if np.isnan(half) else f" +- {half:.2f}"
+            rows.append(
+                f"| {label} | {high:g} - {low:g} Hz | {mean:+.2f}{ci} | "
+                f"{'' if np.isnan(p) else f'{p:.2f}'} | {n} |"
+            )
+        if rows:
+            tables.append(
+                "\n".join(
+                    [
+                        f"### {task}: the highest rate minus the lowest, seed by seed",
+                        "",
+                        "| configuration | difference | mean +- 95% | paired t test p | seeds |",
+                        "|---|---|---:|---:|---:|",
+                        *rows,
+                    ]
+                )
+            )
+    return tables
 
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
@@ -296,6 +389,7 @@ SEED_COLUMNS = (
     "seed",
     "task_minutes",
     "final_performance",
+    "final_performance_moving_average",
     "best_training_episode",
     "evaluation",
     "evaluation_task_minutes",
@@ -329,6 +423,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
                     "seed": seed,
                     "task_minutes": float(r.episodes["task_seconds"][mine].max()) / 60.0,
                     "final_performance": float(r.episodes["discounted_return"][late].mean()),
+                    "final_performance_moving_average": r.moving_average.get(seed, float("nan")),
                     "best_training_episode": float(r.episodes["discounted_return"][mine].max()),
                     "evaluation": evaluation,
                     "evaluation_task_minutes": at / 60.0,
@@ -717,6 +812,7 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     write_seed_table(results, root)
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
+    tables += paired_tables(results)
     tables += cost_tables(results)
     return tables, figures
 
@@ -726,7 +822,9 @@ def _method_note(results: Sequence[RunResult]) -> str:
     note = (
         "Final performance: per seed, the mean discounted return (eq. 5.1) of the training "
         "episodes in the last 10% of the budget; mean over seeds +- its 95% interval "
-        "(Student's t). '(agree)' marks a cell whose mean differs from the thesis' by less "
+        "(Student's t). The thesis' code read it differently: the mean per one-minute bin of "
+        "task time, averaged over the last 2 bins; the comparison tables give that too. "
+        "'(agree)' marks a cell whose mean differs from the thesis' by less "
         "than the 95% interval of the difference (sqrt(h^2 + h_thesis^2)); at a budget "
         "below the thesis' 400 minutes that compares an earlier point of learning with its end. "
         "Per seed (final performance, best training episode, latest deterministic evaluation, "

@@ -266,6 +266,41 @@ def final_performance(
     return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": fraction * budget}
 
 
+MOVING_AVERAGE_MINUTES = 2
+"""The authors' measure: the moving average of the last 2 one-minute bins (their ``--w=2``)."""
+
+
+def moving_average_performance(
+    episodes: dict[str, np.ndarray],
+    seeds: Sequence[int],
+    budget: float,
+    minutes: int = MOVING_AVERAGE_MINUTES,
+) -> dict[str, Any]:
+    """The final performance as the thesis' original code reads it: per seed, the training
+    episodes' discounted returns binned by the task time at their end into one-minute bins
+    ending at the budget (``(budget - 60 (j + 1), budget - 60 j]``), the mean of each bin, and
+    the average of the last ``minutes`` bin means (empty bins skipped; at least the seed's last
+    episode by the budget); then mean and 95% t interval across seeds."""
+    per_seed: dict[str, float | None] = {}
+    for s in seeds:
+        mine = by_budget(episodes, s, budget) if episodes else np.zeros(0, bool)
+        if not mine.any():
+            per_seed[str(s)] = None
+            continue
+        t, returns = episodes["task_seconds"][mine], episodes["discounted_return"][mine]
+        eps = 1e-9 * max(budget, 1.0)
+        means = []
+        for j in range(minutes):
+            in_bin = (t > budget - 60.0 * (j + 1) + eps) & (t <= budget - 60.0 * j + eps)
+            if in_bin.any():
+                means.append(float(returns[in_bin].mean()))
+        per_seed[str(s)] = float(np.mean(means)) if means else float(returns[np.argmax(t)])
+    finite = np.array([v for v in per_seed.values() if v is not None])
+    mean = float(finite.mean()) if finite.size else None
+    half = mean_and_interval(finite)[1] if finite.size > 1 else None
+    return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": 60.0 * minutes}
+
+
 def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | None:
     """Discounted return of training episodes (per seed and binned mean) and of evaluations,
     and the mean executed decision duration, against task minutes."""

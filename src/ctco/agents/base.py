@@ -267,7 +267,7 @@ class OffPolicyAgent(Agent):
         # one compiled program: op by op, the initialisation costs seconds in a new process
         self.state = jax.jit(jax.vmap(self.init_state))(init_keys)
         frames = ("image", "next_image") if self.image_shape else ()
-        capacity = cfg.image_replay_size if self.image_shape else cfg.replay_size
+        capacity = cfg.image_replay_size if self.image_shape else cfg.replay_rows(self.dt)
         self.replay = Replay(self.fields(), capacity, self.population, frames=frames)
         self.learner = PopulationLearner(self._update_from_replay)
         self.decisions = np.zeros(self.population, dtype=np.int64)

@@ -24,6 +24,7 @@ step against the updated critics, Polyak step of the target critics.
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -67,7 +68,18 @@ class SoftActorCriticConfig:
         "one fixed temperature (beta_E) instead of learned ones",
     )
     batch_size: int = field(256, positive_int, "an integer >= 1", "rows per gradient update")
-    replay_size: int = field(1_000_000, positive_int, "an integer >= 1", "decisions kept")
+    replay_seconds: float = field(
+        3600.0,
+        positive,
+        "a number > 0 (task seconds)",
+        "task time of one-step decisions kept: ceil(replay_seconds / dt) rows at every rate",
+    )
+    replay_size: int | None = field(
+        None,
+        lambda x: x is None or positive_int(x),
+        "None or an integer >= 1",
+        "decisions kept, in place of replay_seconds",
+    )
     image_replay_size: int = field(
         100_000,
         positive_int,
@@ -86,6 +98,14 @@ class SoftActorCriticConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def replay_rows(self, dt: float) -> int:
+        """Rows per seed of a replay without images: ``replay_size`` if set, else the decisions
+        of one base step that ``replay_seconds`` of task time hold (so the replay spans the
+        same task time at every rate; decisions of several steps span longer)."""
+        if self.replay_size is not None:
+            return self.replay_size
+        return math.ceil(self.replay_seconds / dt - 1e-9)
 
 
 class SoftValue(NamedTuple):
