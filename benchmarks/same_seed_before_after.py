@@ -39,7 +39,13 @@ def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds
     result = train(agent, task_seconds, None, eval_every=None, progress=False)
     leaves = [np.asarray(leaf) for leaf in jax.tree.leaves(agent.state)]
     returns = np.asarray(result.episodes["discounted_return"], dtype=np.float64)
-    np.savez(out, returns=returns, **{f"leaf{i}": leaf for i, leaf in enumerate(leaves)})
+    updates = np.asarray(agent.updates).sum()
+    np.savez(
+        out,
+        returns=returns,
+        updates=updates,
+        **{f"leaf{i}": leaf for i, leaf in enumerate(leaves)},
+    )
 
 
 def run_child(
@@ -53,7 +59,8 @@ def run_child(
 
 
 def compare(old: dict, new: dict) -> tuple[str, str]:
-    """(leaves identical / compared and the largest difference, returns identical or not)."""
+    """(leaves identical / compared and the largest difference, returns identical or not and
+    the gradient updates done)."""
     leaves = sorted(k for k in old if k.startswith("leaf"))
     same = sum(
         old[k].shape == new[k].shape and np.array_equal(old[k], new[k], equal_nan=True)
@@ -64,7 +71,9 @@ def compare(old: dict, new: dict) -> tuple[str, str]:
         default=float("nan"),
     )
     returns = "identical" if np.array_equal(old["returns"], new["returns"], True) else "differ"
-    return f"{same} / {len(leaves)} (largest difference {gap:.1e})", returns
+    return f"{same} / {len(leaves)} (largest difference {gap:.1e})", (
+        f"{returns} | {int(old['updates'])} / {int(new['updates'])}"
+    )
 
 
 def main() -> None:
@@ -114,8 +123,9 @@ def main() -> None:
         f"against {args.new or 'the working tree'}. "
         f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}`.",
         "",
-        "| task | agent | learner-state leaves bit-identical | training episodes' returns |",
-        "|---|---|---|---|",
+        "| task | agent | learner-state leaves bit-identical | training episodes' returns "
+        "| gradient updates (before / after) |",
+        "|---|---|---|---|---:|",
         *rows,
     ]
     from _docs import publish  # not at the top: the child may run an old ctco without it

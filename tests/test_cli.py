@@ -17,6 +17,9 @@ def test_tasks_lists_every_task_with_spaces_rates_and_lengths(capsys):
     assert rows["cheetah"][1:6] == ["[-1,", "1]^6", "17", "100", "10"]
     assert rows["ball_in_cup"][3:6] == ["8", "50", "20"]
     assert rows["point_mass_obstacle"][1:6] == ["[-0.29,", "0.29]^2", "6", "50", "20"]
+    # gymnasium's MuJoCo tasks: native rate and episode seconds of their own registrations
+    assert rows["HalfCheetah-v5"][1:6] == ["[-1,", "1]^6", "17", "20", "50"]
+    assert rows["Hopper-v5"][3:6] == ["11", "125", "8"]
 
 
 def test_random_prints_both_rates_side_by_side(capsys):

@@ -14,6 +14,7 @@ from ctco.envs import TASKS, make, task_names
 if TYPE_CHECKING:
     from ctco.agents import CTCO, DAC, SAC, CTCOConfig, FiGAR, Option
     from ctco.envs import ControlTask
+    from ctco.envs.timed_env import TimedEnv
 
 __version__ = "0.1.0"
 
@@ -25,6 +26,7 @@ _LAZY = {
     "FiGAR": "ctco.agents",
     "Option": "ctco.agents",
     "ControlTask": "ctco.envs",
+    "TimedEnv": "ctco.envs.timed_env",
 }
 
 
@@ -47,6 +49,7 @@ __all__ = [
     "ControlTask",
     "FiGAR",
     "Option",
+    "TimedEnv",
     "__version__",
     "make",
     "task_names",

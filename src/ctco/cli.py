@@ -13,6 +13,7 @@ import numpy as np
 
 from ctco.config import describe, make_config, parse_settings
 from ctco.envs import TASKS, make, task_names, task_spec
+from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
 from ctco.experiments import AGENT_NAMES, RunSpec
 
 if TYPE_CHECKING:
@@ -57,9 +58,20 @@ def cmd_tasks(args: argparse.Namespace) -> int:
         )
         for option, text in spec.options.items():
             print(f"{'':<20} option {option}: {text}")
+    print(f"\ngymnasium's MuJoCo tasks ({'native Hz'}: their own control step):")
+    for name, task in GYMNASIUM_TASKS.items():
+        env = make(name, seed=0)
+        low, high = env.action_space.low, env.action_space.high
+        bounds = f"[{low.min():g}, {high.max():g}]^{env.action_dim}"
+        print(
+            f"{name:<20} {bounds:<22} {env.observation_space.shape[0]:>4} "
+            f"{task.native_hz:>9g} {task.episode_seconds:>9g}  {task.summary} (own timestep "
+            f"{task.timestep:g} s)"
+        )
     print(
         "\nEvery task runs at any hz whose step 1/hz is a whole multiple of its physics timestep "
-        "(0.002 s by default: 500, 250, 100, 50, 25 ... Hz); rewards are rates times dt."
+        "(0.002 s by default: 500, 250, 100, 50, 25 ... Hz); rewards are rates times dt. Any "
+        "other gymnasium env: ctco.CTCO(env) or ctco.TimedEnv(env, dt=...), see docs/your_task.md."
     )
     return 0
 
@@ -70,7 +82,7 @@ def cmd_random(args: argparse.Namespace) -> int:
     from ctco.evaluate import run_episode
     from ctco.statistics import mean_and_interval
 
-    tasks = args.task or task_names()
+    tasks = args.task or list(TASKS)
     columns = [f"{hz:g} Hz" for hz in args.hz]
     print(
         f"Random options (N_RBF={args.n_rbf}, d ~ U(0, {args.d_max:g}] s), {args.episodes} "

@@ -33,7 +33,7 @@ import numpy as np
 
 from ctco.agents.base import Agent, config_to_json, flatten, unflatten
 from ctco.decision import Decision
-from ctco.envs import make
+from ctco.envs.control_task import ControlTask
 from ctco.evaluate import run_episode
 from ctco.executor import execute
 from ctco.run_log import (
@@ -158,14 +158,7 @@ class _Loop:
 
     # ----------------------------------------------------------------------------- set up
     def _eval_env(self, seed: int) -> Any:
-        spec = self.agent.env_spec()
-        return make(
-            spec["task"],
-            hz=spec["hz"],
-            seed=seed,
-            physics_timestep=spec["physics_timestep"],
-            **spec["options"],
-        )
+        return self.agent.new_env(seed)
 
     def _meta(self) -> dict[str, Any]:
         return {
@@ -427,7 +420,7 @@ class _Loop:
         }
         arrays.update(flatten({"loop": loop}))
         for i, env in enumerate(self.envs):
-            arrays.update(flatten({"env": {str(i): _env_state_arrays(env.get_state())}}))
+            arrays.update(flatten({"env": {str(i): _env_state_arrays(env)}}))
         path = self.dir / "checkpoint.npz"
         tmp = self.dir / "checkpoint.tmp.npz"
         arrays["__meta__"] = np.array(json.dumps(self._meta()))
@@ -468,7 +461,7 @@ class _Loop:
         self.next_checkpoint = float(loop["next_checkpoint"])
         self.wall_before = float(loop["wall_seconds"])
         for i, env in enumerate(self.envs):
-            env.set_state(_env_state_from_arrays(tree["env"][str(i)]))
+            env.set_state(_env_state_from_arrays(env, tree["env"][str(i)]))
         purge_ms = np.round(self.base_steps * self.dt * 1000).astype(np.int64)
         self._open_logs(purge_ms=purge_ms)
         assert self.metrics is not None and self.evals is not None
@@ -668,7 +661,11 @@ def _rows(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     return [{k: v[i] for k, v in table.items()} for i in range(n)]
 
 
-def _env_state_arrays(state: dict[str, Any]) -> dict[str, np.ndarray]:
+def _env_state_arrays(env: Any) -> dict[str, np.ndarray]:
+    """The env's state as arrays for the checkpoint (a `TimedEnv` gives arrays itself)."""
+    state = env.get_state()
+    if not isinstance(env, ControlTask):
+        return state
     name, key, pos, has_gauss, cached = state["random"]
     assert name == "MT19937"
     return {
@@ -682,7 +679,9 @@ def _env_state_arrays(state: dict[str, Any]) -> dict[str, np.ndarray]:
     }
 
 
-def _env_state_from_arrays(a: dict[str, np.ndarray]) -> dict[str, Any]:
+def _env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
+    if not isinstance(env, ControlTask):
+        return a
     random = (
         "MT19937",
         a["random_key"],

@@ -15,6 +15,7 @@ per second of task time.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import pathlib
@@ -23,6 +24,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 import flax.linen as nn
+import gymnasium
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -31,32 +33,42 @@ from flax import serialization
 from ctco.agents.networks import ImageObservation
 from ctco.config import make_config
 from ctco.decision import Decision
-from ctco.envs import make
+from ctco.envs import TASKS, make
 from ctco.envs.control_task import ControlTask
+from ctco.envs.timed_env import as_timed, env_name
 from ctco.evaluate import Policy
 from ctco.executor import Segment
 from ctco.learner import CHUNKS, PopulationLearner, chunk_size
 from ctco.random_streams import Purpose, stream
 from ctco.replay import Fields, Replay
 
-EnvLike = ControlTask | str | Callable[[int], ControlTask]
+EnvLike = ControlTask | gymnasium.Env | str | Callable[[int], Any]
+"""A task name (``ctco tasks``), one env (a `ControlTask` or any gymnasium env with a known
+time step, see `TimedEnv`), or a function ``seed -> env`` (one env per seed of a population)."""
 
 
-def population_envs(env: EnvLike, seeds: Sequence[int], hz: float | None) -> list[ControlTask]:
-    """One task per seed: from a task name (+ hz), a factory ``seed -> env``, or one env."""
-    if isinstance(env, ControlTask):
+def population_envs(env: EnvLike, seeds: Sequence[int], hz: float | None) -> list[Any]:
+    """One task per seed: from a task name (+ hz), a factory ``seed -> env``, or one env; a
+    gymnasium env that is not a ctco task is wrapped in a `TimedEnv` seeded with its seed."""
+    if isinstance(env, gymnasium.Env):
         if len(seeds) != 1:
             raise ValueError(
-                f"a population of {len(seeds)} seeds needs one task per seed: pass the task "
+                f"a population of {len(seeds)} seeds needs one env per seed: pass the task "
                 "name (e.g. 'point_mass') or a function seed -> env instead of an env"
             )
-        return [env]
+        if hz is not None and not isinstance(env, ControlTask):
+            raise ValueError(
+                f"hz={hz:g} cannot change an env that is already made ({env_name(env)}); "
+                "its rate comes from its dt (wrap it as ctco.TimedEnv(env, dt=...))"
+            )
+        return [as_timed(env, seeds[0])]
     if isinstance(env, str):
         return [make(env, hz=hz, seed=s) for s in seeds]
     if callable(env):
-        return [env(s) for s in seeds]
+        return [as_timed(env(s), s) for s in seeds]
     raise TypeError(
-        f"env must be a ControlTask, a task name or a function of the seed, got {env!r}"
+        "env must be a task name (see `ctco tasks`), a gymnasium.Env, or a function "
+        f"seed -> env, got {env!r}"
     )
 
 
@@ -104,6 +116,9 @@ class Agent(ABC):
         self.config = make_config(self.config_class, config)  # validates every field
         self.seeds = check_seeds([seed] if seeds is None else seeds)
         self.envs = population_envs(env, self.seeds, hz)
+        self._env_factory: Callable[[int], Any] | None = (
+            env if callable(env) and not isinstance(env, gymnasium.Env | str) else None
+        )
         first = self.envs[0]
         for other in self.envs[1:]:
             if (other.name, other.dt, other.observation_space.shape) != (
@@ -114,7 +129,8 @@ class Agent(ABC):
                 raise ValueError("every seed of a population must run the same task at one rate")
         self.dt = first.dt
         self.obs_dim = int(first.observation_space.shape[0])
-        self.image_shape: tuple[int, ...] | None = getattr(first.task, "image_shape", None)
+        task = getattr(first, "task", None)
+        self.image_shape: tuple[int, ...] | None = getattr(task, "image_shape", None)
         """(H, W, 3) when the observation starts with an image (its pixels, row by row)."""
         self.action_low = np.asarray(first.action_space.low, dtype=np.float64)
         self.action_high = np.asarray(first.action_space.high, dtype=np.float64)
@@ -190,6 +206,36 @@ class Agent(ABC):
             "physics_timestep": env.physics_timestep,
             "options": env.options,
         }
+
+    def new_env(self, seed: int) -> Any:
+        """A fresh env of the agent's task for ``seed`` (evaluations run on their own): from
+        the registry for ctco's tasks, from the function the agent was made with for others,
+        else a deep copy of its one env."""
+        if self._env_factory is not None:
+            return as_timed(self._env_factory(seed), seed)
+        first = self.envs[0]
+        if (isinstance(first, ControlTask) and first.name in TASKS) or getattr(
+            first, "from_registry", False
+        ):
+            spec = self.env_spec()
+            return make(
+                spec["task"],
+                hz=spec["hz"],
+                seed=seed,
+                physics_timestep=spec["physics_timestep"],
+                **spec["options"],
+            )
+        try:
+            env = copy.deepcopy(first)
+        except Exception as error:
+            raise ValueError(
+                f"evaluations need an env of their own and {first.name} cannot be copied "
+                f"({error}); make the agent with a function seed -> env, or pass "
+                "eval_every=None"
+            ) from None
+        env.seed = seed
+        env._seeded = False
+        return env
 
     def save(self, path: str | pathlib.Path, include_replay: bool = False) -> pathlib.Path:
         """Writes config, task, seeds and learned state to one ``.npz`` file."""

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
 from ctco.timing import check_positive
 
 if TYPE_CHECKING:
@@ -132,12 +133,17 @@ TASKS: dict[str, TaskSpec] = {
 
 
 def task_names() -> list[str]:
-    """Names of the registered tasks."""
-    return list(TASKS)
+    """Names of the registered tasks: ctco's own, then gymnasium's MuJoCo tasks."""
+    return list(TASKS) + list(GYMNASIUM_TASKS)
 
 
 def task_spec(name: str) -> TaskSpec:
     """The registry entry of ``name``, or a ValueError listing the known tasks."""
+    if name in GYMNASIUM_TASKS:
+        task = GYMNASIUM_TASKS[name]
+        return TaskSpec(
+            name, task.summary, task.native_hz, task.episode_seconds, _deferred("", name)
+        )
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(task_names())}")
     return TASKS[name]
@@ -150,11 +156,12 @@ def make(
     *,
     physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
     **options: Any,
-) -> ControlTask:
+) -> Any:
     """Creates task ``name`` at interaction frequency ``hz`` (default: the task's native rate).
 
     Args:
-        name: one of ``task_names()``.
+        name: one of ``task_names()``: ctco's tasks (a `ControlTask`) or gymnasium's MuJoCo
+            tasks such as ``"HalfCheetah-v5"`` (a `TimedEnv`, see `ctco.envs.gymnasium_tasks`).
         hz: interaction frequency; ``1 / hz`` must be a whole multiple of ``physics_timestep``.
         seed: seed of the task's random stream (start states); ``reset(seed=...)`` reseeds it.
         physics_timestep: MuJoCo timestep in seconds, the same at every frequency.
@@ -163,14 +170,20 @@ def make(
     spec = task_spec(name)
     hz = spec.native_hz if hz is None else check_positive("hz", hz)
     check_positive("physics_timestep", physics_timestep)
+    if name in GYMNASIUM_TASKS:
+        if options:
+            raise ValueError(
+                f"task {name!r} has no option {sorted(options)[0]!r}; its options: none"
+            )
+        _check_seed(seed)
+        from ctco.envs.gymnasium_tasks import make_gymnasium_task
+
+        return make_gymnasium_task(name, hz, seed, physics_timestep)
     unknown = sorted(set(options) - set(spec.options))
     if unknown:
         allowed = ", ".join(spec.options) or "none"
         raise ValueError(f"task {name!r} has no option {unknown[0]!r}; its options: {allowed}")
-    if seed is not None and (
-        isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32
-    ):
-        raise ValueError(f"seed must be an integer in [0, 2**32) or None, got {seed!r}")
+    _check_seed(seed)
     from ctco.envs.control_task import ControlTask
 
     with _quiet_model_compiler():
@@ -186,6 +199,13 @@ def make(
         options=options,
         reward_rates=spec.rates(physics) if spec.rates else None,
     )
+
+
+def _check_seed(seed: Any) -> None:
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32
+    ):
+        raise ValueError(f"seed must be an integer in [0, 2**32) or None, got {seed!r}")
 
 
 class _quiet_model_compiler:  # noqa: N801  (used as a context manager)
