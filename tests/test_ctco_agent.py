@@ -202,16 +202,16 @@ def test_executed_actions_are_equation_4_5(hz):
     np.testing.assert_allclose(applied, decision.actions, rtol=1e-12)
 
 
-def test_predict_returns_the_option_and_its_actions():
+def test_predict_option_returns_the_option_and_its_actions():
     agent = make_agent(hz=100)
     obs = agent.envs[0].reset(seed=0)[0]
-    option = agent.predict(obs)
+    option = agent.predict_option(obs)
     assert option.omega.shape == (2, 3)
     assert 0.0 < option.duration < 1.0
     assert option.actions.shape == (option_steps(option.duration, 0.01), 2)
-    again = agent.predict(obs)
+    again = agent.predict_option(obs)
     np.testing.assert_array_equal(option.omega, again.omega)  # deterministic is deterministic
-    sampled = [agent.predict(obs, deterministic=False).duration for _ in range(3)]
+    sampled = [agent.predict_option(obs, deterministic=False).duration for _ in range(3)]
     assert len(set(sampled)) == 3
     # sampling predictions leaves the training stream alone
     untouched = make_agent(hz=100)
@@ -246,3 +246,40 @@ def test_a_population_needs_a_task_per_seed():
         CTCO("point_mass", seeds=[1, 1])
     with pytest.raises(ValueError, match=r"4294967295\], got \[4294967296\]"):
         CTCO("point_mass", seeds=[2**32])  # PRNGKey would give it seed 0's stream
+
+
+def test_step_wise_predict_replays_the_deterministic_options_step_by_step():
+    """SB3's ``predict(obs, state, episode_start) -> (action, state)`` at the base rate gives
+    the actions the loop's executor would run: each option's actions, then a new decision."""
+    from ctco.evaluate import run_episode
+
+    agent = make_agent(hz=100)
+    env = ctco.make("point_mass", hz=100, seed=0)
+    reference = []
+
+    class Recording:
+        def decide(self, observation):
+            decision = agent.deterministic_policy(0).decide(observation)
+            reference.extend(decision.actions)
+            return decision
+
+    run_episode(env, Recording(), seed=5)
+    obs, _ = env.reset(seed=5)
+    state, actions, start = None, [], True
+    while True:
+        action, state = agent.predict(obs, state, episode_start=start, deterministic=True)
+        actions.append(action)
+        obs, _, terminated, truncated, _ = env.step(action)
+        start = False
+        if terminated or truncated:
+            break
+    assert len(actions) == 2000  # 20 s at 100 Hz; the last option was cut by the time limit
+    np.testing.assert_array_equal(np.array(actions), np.array(reference[:2000]))
+    # a batch of observations (a vectorized env): one running option per row
+    rows = np.stack([env.reset(seed=1)[0], env.reset(seed=2)[0]])
+    batch, states = agent.predict(rows, deterministic=True)
+    assert batch.shape == (2, 2) and len(states) == 2
+    for i in range(2):
+        np.testing.assert_array_equal(batch[i], agent.predict_option(rows[i]).actions[0])
+    with pytest.raises(ValueError, match=r"observation must have shape \(4,\)"):
+        agent.predict(np.zeros(5))

@@ -13,7 +13,9 @@ def test_at_the_native_rate_and_timestep_it_is_gymnasiums_env_with_rewards_times
     task = GYMNASIUM_TASKS[name]
     ours = ctco.make(name, physics_timestep=task.timestep, seed=3)
     theirs = gymnasium.make(name)
-    assert ours.dt == pytest.approx(theirs.unwrapped.dt) and ours.hz == pytest.approx(task.native_hz)
+    assert ours.dt == pytest.approx(theirs.unwrapped.dt) and ours.hz == pytest.approx(
+        task.native_hz
+    )
     np.testing.assert_array_equal(ours.reset()[0], theirs.reset(seed=3)[0])
     rng = np.random.default_rng(0)
     low, high = ours.action_space.low, ours.action_space.high

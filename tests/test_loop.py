@@ -262,11 +262,15 @@ def test_a_saved_model_loads_and_acts_the_same(tmp_path):
     path = agent.save(tmp_path / "model")
     loaded = CTCO.load(path)
     obs = agent.envs[0].reset(seed=4)[0]
-    np.testing.assert_array_equal(agent.predict(obs).omega, loaded.predict(obs).omega)
+    np.testing.assert_array_equal(agent.predict_option(obs).omega, loaded.predict_option(obs).omega)
     at_500 = CTCO.load(path, hz=500)
     assert at_500.envs[0].dt == 0.002
-    np.testing.assert_allclose(at_500.predict(obs).omega, agent.predict(obs).omega, rtol=1e-6)
-    assert at_500.predict(obs).actions.shape[0] > 5 * agent.predict(obs).actions.shape[0]
+    np.testing.assert_allclose(
+        at_500.predict_option(obs).omega, agent.predict_option(obs).omega, rtol=1e-6
+    )
+    assert (
+        at_500.predict_option(obs).actions.shape[0] > 5 * agent.predict_option(obs).actions.shape[0]
+    )
 
 
 def test_decision_events_add_up_to_the_episodes_and_can_stop_a_run_mid_episode(tmp_path):
@@ -325,3 +329,44 @@ def test_resume_accepts_a_setting_added_since_at_its_default_and_names_a_changed
     _rewrite_checkpoint_config(tmp_path / "other", lambda c: c.update(batch_size=7))
     with pytest.raises(ValueError, match=r"was started with config\.batch_size=7, not \d+"):
         short_run(tmp_path / "other", seconds=20.0, resume=True)
+
+
+def test_learning_starts_in_task_seconds_and_the_wait_is_said():
+    from ctco.agents import DAC, SAC
+
+    agent = SAC("point_mass", hz=50, seed=0, learning_starts=3.0, **SMALL)
+    assert agent.waiting_to_learn() == "learning waits for 16 decisions and 3 task-s (0 so far)"
+    result = agent.learn(5.0, eval_every=None, progress=False)
+    # 16 decisions fill the batch by 0.32 s, but nothing is learned before 3 s: 2 s x 50 / s
+    assert int(result.summary["updates"][0]) == 100
+    assert agent.waiting_to_learn() == ""
+    assert DAC("point_mass", hz=50, seed=0, hidden=(8, 8)).waiting_to_learn() == (
+        "learning waits for the first rollout (40.96 task-s)"
+    )
+
+
+def test_sb3_style_callback_objects_see_every_event_and_can_stop_the_run():
+    import ctco
+
+    class Counting(ctco.Callback):
+        def __init__(self):
+            self.decisions = self.episodes = self.evaluations = 0
+
+        def on_decision(self, row, agent):
+            self.decisions += 1
+
+        def on_episode_end(self, row, agent):
+            self.episodes += 1
+
+        def on_evaluation(self, row, agent):
+            self.evaluations += 1
+
+    counting = Counting()
+    stop = ctco.StopOnEvaluationReturn(-1e9)  # any evaluation reaches it
+    result = short_run(seconds=60.0, callback=ctco.CallbackList([counting, stop]))
+    assert not result.summary["completed"]  # stopped at the evaluation of task second 0
+    assert (counting.evaluations, counting.episodes, counting.decisions) == (1, 0, 0)
+    whole = Counting()
+    done = short_run(seconds=40.0, callback=whole)
+    assert whole.episodes == 2 and whole.decisions == int(done.episodes["decisions"].sum())
+    assert whole.evaluations == 3  # at 0, 20 and 40 task seconds

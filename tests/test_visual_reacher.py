@@ -242,7 +242,7 @@ def test_ctco_learns_from_images_end_to_end_alone_and_in_a_population():
         pair.replay.data["omega"][0, :rows], alone.replay.data["omega"][0, :rows], atol=1e-4
     )
     obs, _ = alone.envs[0].reset(seed=3)
-    decision = alone.predict(obs)
+    decision = alone.predict_option(obs)
     assert decision.actions.shape[1] == 7 and np.all(np.abs(decision.actions) <= 0.3 + 1e-9)
 
 

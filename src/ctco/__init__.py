@@ -13,6 +13,7 @@ from ctco.envs import TASKS, make, task_names
 
 if TYPE_CHECKING:
     from ctco.agents import CTCO, DAC, SAC, CTCOConfig, FiGAR, Option
+    from ctco.callbacks import Callback, CallbackList, StopOnEvaluationReturn
     from ctco.envs import ControlTask
     from ctco.envs.timed_env import TimedEnv
 
@@ -27,6 +28,9 @@ _LAZY = {
     "Option": "ctco.agents",
     "ControlTask": "ctco.envs",
     "TimedEnv": "ctco.envs.timed_env",
+    "Callback": "ctco.callbacks",
+    "CallbackList": "ctco.callbacks",
+    "StopOnEvaluationReturn": "ctco.callbacks",
 }
 
 
@@ -46,9 +50,12 @@ __all__ = [
     "SAC",
     "TASKS",
     "CTCOConfig",
+    "Callback",
+    "CallbackList",
     "ControlTask",
     "FiGAR",
     "Option",
+    "StopOnEvaluationReturn",
     "TimedEnv",
     "__version__",
     "make",

@@ -319,17 +319,17 @@ def extrapolate_peak(probe: dict[str, float], minutes: float) -> dict[str, float
 
 # ----------------------------------------------------------------------------------- latency
 def predict_latency(agent: str, calls: int) -> tuple[float, float]:
-    """p50 and p99 seconds of ``predict(obs)`` on one observation (deterministic)."""
+    """p50 and p99 seconds of ``predict_option(obs)`` on one observation (deterministic)."""
     from ctco.agents import AGENTS
 
     model: Any = AGENTS[agent](WALL_TASK, hz=100, seed=0, batch_size=BATCH, hidden=HIDDEN)
     obs = model.envs[0].reset(seed=0)[0]
     for _ in range(20):
-        model.predict(obs)
+        model.predict_option(obs)
     times = np.empty(calls)
     for i in range(calls):
         start = time.perf_counter()
-        model.predict(obs)
+        model.predict_option(obs)
         times[i] = time.perf_counter() - start
     return float(np.percentile(times, 50)), float(np.percentile(times, 99))
 

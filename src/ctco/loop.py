@@ -390,12 +390,14 @@ class _Loop:
         return self.wall_before + (time.perf_counter() - self.clock)
 
     def _postfix(self) -> str:
+        waiting = self.agent.waiting_to_learn()
         if not self.rows:
-            return ""
+            return waiting
         last = self.rows[-1]
         return (
             f"J={last['discounted_return']:.3f} {last['decisions_per_second']:.1f} dec/s "
             f"d={last['duration_mean']:.2f}s upd={int(self._updates().sum())}"
+            + (f" ({waiting})" if waiting else "")
         )
 
     # ------------------------------------------------------------------------ checkpoints

@@ -1,4 +1,15 @@
-"""Agents: they decide; the shared loop executes, stores and learns."""
+"""Agents: they decide; the shared loop executes, stores and learns.
+
+Importing them turns on JAX's persistent compilation cache (`ctco.jax_cache`), as the command
+line does: a second process that builds the same agent skips most of its compilation
+(``CTCO_JAX_CACHE=0`` keeps it off).
+"""
+
+from ctco.jax_cache import enable_compilation_cache
+
+enable_compilation_cache()
+
+# ruff: noqa: E402  (the cache is configured before JAX compiles anything)
 
 from ctco.agents.base import Agent, OffPolicyAgent
 from ctco.agents.ctco import CTCO, CTCOConfig, Option

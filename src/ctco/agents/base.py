@@ -21,6 +21,7 @@ import json
 import pathlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import flax.linen as nn
@@ -176,6 +177,11 @@ class Agent(ABC):
     @abstractmethod
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
+    def waiting_to_learn(self) -> str:
+        """What the seeds that have not started learning wait for, for the progress display
+        ("" when every seed learns)."""
+        return ""
+
     # ------------------------------------------------------------------------ the user surface
     def learn(
         self, task_seconds: float, run_dir: str | pathlib.Path | None = None, **kwargs: Any
@@ -185,14 +191,76 @@ class Agent(ABC):
 
         return train(self, task_seconds, run_dir=run_dir, **kwargs)
 
-    def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Any:
-        """The decision of seed ``seed_index`` for one observation (see the agent's docs)."""
-        obs = np.broadcast_to(
-            np.asarray(observation, dtype=np.float64), (self.population, self.obs_dim)
-        )
+    def predict_option(
+        self, observation: Any, deterministic: bool = True, seed_index: int = 0
+    ) -> Any:
+        """The decision of seed ``seed_index`` for one observation: for CTCO an `Option`
+        (omega, duration, actions), for the baselines what their decision is (see each)."""
+        return self._decide_one(observation, deterministic, seed_index)
+
+    def _decide_one(self, observation: Any, deterministic: bool, seed_index: int) -> Decision:
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.shape != (self.obs_dim,):
+            raise ValueError(
+                f"observation must have shape ({self.obs_dim},) for {self.envs[0].name}, "
+                f"got {obs.shape}"
+            )
+        batch = np.broadcast_to(obs, (self.population, self.obs_dim))
         if deterministic:
-            return self.decide_deterministic(obs)[seed_index]
-        return self.sample_decisions(obs)[seed_index]
+            return self.decide_deterministic(batch)[seed_index]
+        return self.sample_decisions(batch)[seed_index]
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = False,
+        seed_index: int = 0,
+    ) -> tuple[np.ndarray, Any]:
+        """Stable-Baselines3's call, one base step at a time: ``(action, state)``.
+
+        For a control loop of one's own at the task's rate. ``state`` carries the running
+        decision (a CTCO option's remaining actions): the agent decides anew when it has run
+        out, at an ``episode_start`` (or with ``state=None``), and otherwise returns the
+        decision's next action. Observations of shape ``(n, obs_dim)`` (a vectorized env) give
+        ``n`` actions, each with its own running decision. `predict_option` gives the whole
+        decision at once.
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        batched = obs.ndim == 2
+        rows = obs if batched else obs[None]
+        states = list(state) if batched and state is not None else [state] * len(rows)
+        if episode_start is None:
+            starts = np.array([s is None for s in states])
+        else:
+            starts = np.broadcast_to(np.asarray(episode_start, dtype=bool), (len(rows),))
+        actions, out = [], []
+        for row, running, start in zip(rows, states, starts, strict=True):
+            running = self._next_running(row, running, bool(start), deterministic, seed_index)
+            actions.append(running.decision.actions[running.step])
+            out.append(replace(running, step=running.step + 1))
+        if batched:
+            return np.stack(actions), out
+        return actions[0], out[0]
+
+    def _next_running(
+        self,
+        observation: np.ndarray,
+        running: RunningDecision | None,
+        start: bool,
+        deterministic: bool,
+        seed_index: int,
+    ) -> RunningDecision:
+        if running is not None and not start and running.step < running.decision.steps:
+            return running
+        policy = running.policy if running is not None and not start else None
+        if deterministic:
+            policy = policy or self.deterministic_policy(seed_index)
+            decision = policy.decide(observation)
+        else:
+            decision = self._decide_one(observation, False, seed_index)
+        return RunningDecision(decision, 0, policy)
 
     def deterministic_policy(self, seed_index: int) -> Policy:
         """Seed ``seed_index``'s deterministic policy, with ``decide(observation)``."""
@@ -280,6 +348,16 @@ class Agent(ABC):
         agent = cls(env, seeds=meta["seeds"], **config_from_json(cls.config_class, meta["config"]))
         agent.load_state_dict(unflatten(arrays))
         return agent
+
+
+@dataclasses.dataclass(frozen=True)
+class RunningDecision:
+    """`Agent.predict`'s state: the decision that runs and which of its steps comes next."""
+
+    decision: Decision
+    step: int
+    policy: Policy | None = None
+    """The deterministic policy that made it (it may remember, as DAC's options do)."""
 
 
 class DeterministicPolicy:
@@ -459,19 +537,30 @@ class OffPolicyAgent(Agent):
         """``floor(update_rate * (min(t, until) - t_start)) - updates_done`` once learning has
         started.
 
-        Learning starts for a seed at the first call where the warm-up is over and its replay
-        holds a batch; ``t_start`` is that task time (not capped at ``until``: so a run
-        extended past its budget counts as one started with the longer budget).
+        Learning starts for a seed at the first call where the warm-up and ``learning_starts``
+        (task seconds) are over and its replay holds a batch; ``t_start`` is that task time
+        (not capped at ``until``: so a run extended past its budget counts as one started with
+        the longer budget).
         """
-        ready = (task_seconds >= self.config.warmup_seconds) & (
-            self.replay.size >= self.config.batch_size
-        )
+        first = max(self.config.warmup_seconds, self.config.learning_starts)
+        ready = (task_seconds >= first) & (self.replay.size >= self.config.batch_size)
         start = np.isnan(self.learning_since) & ready
         self.learning_since[start] = task_seconds[start]
         since = np.where(np.isnan(self.learning_since), task_seconds, self.learning_since)
         elapsed = np.minimum(task_seconds, until) - since
         target = np.floor(self.config.update_rate * elapsed + 1e-9).astype(np.int64)
         return np.maximum(target - self.updates, 0)
+
+    def waiting_to_learn(self) -> str:
+        """What the seeds that have not started learning wait for ("" when all learn)."""
+        waiting = np.isnan(self.learning_since)
+        if not waiting.any():
+            return ""
+        cfg = self.config
+        rows = int(self.replay.size[waiting].min())
+        first = max(cfg.warmup_seconds, cfg.learning_starts)
+        after = f" and {first:g} task-s" if first > 0 else ""
+        return f"learning waits for {cfg.batch_size} decisions{after} ({rows} so far)"
 
     def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
         """Runs ``chunk_size(min owed)`` updates for every seed that owes any, and only those.

@@ -231,7 +231,10 @@ class CTCO(SoftActorCritic):
     def decision_row(self, decision: Decision) -> dict[str, Any]:
         return {"omega": decision.params[:-1], "d": decision.duration}
 
-    def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Option:
-        decision = super().predict(observation, deterministic, seed_index)
+    def predict_option(
+        self, observation: Any, deterministic: bool = True, seed_index: int = 0
+    ) -> Option:
+        """The option for one observation: omega, the duration (s) and its base-step actions."""
+        decision = self._decide_one(observation, deterministic, seed_index)
         omega = decision.params[:-1].reshape(self.action_dim, self.config.n_rbf)
         return Option(omega, decision.duration, decision.actions)

@@ -314,6 +314,11 @@ class DAC(Agent):
         self.decisions += deciding
         return out
 
+    def waiting_to_learn(self) -> str:
+        if (self.rollouts > 0).all():
+            return ""
+        return f"learning waits for the first rollout ({self.config.rollout_seconds:g} task-s)"
+
     def decide_deterministic(self, observations: np.ndarray) -> list[Decision]:
         """The deterministic first step of an episode; `deterministic_policy` keeps options."""
         S = self.population

@@ -157,7 +157,9 @@ class FiGAR(SoftActorCritic):
         k = int(rng.integers(1, self.config.max_repeats + 1))
         return self.to_decision(np.append(action, k))
 
-    def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Any:
+    def predict_option(
+        self, observation: Any, deterministic: bool = True, seed_index: int = 0
+    ) -> Any:
         """``(action, repeats)`` for one observation."""
-        params = super().predict(observation, deterministic, seed_index).params
+        params = self._decide_one(observation, deterministic, seed_index).params
         return params[:-1], round(params[-1])

@@ -98,6 +98,8 @@ class SAC(SoftActorCritic):
     def random_decision(self, rng: np.random.Generator) -> Decision:
         return self.to_decision(rng.uniform(self.action_low, self.action_high))
 
-    def predict(self, observation: Any, deterministic: bool = True, seed_index: int = 0) -> Any:
+    def predict_option(
+        self, observation: Any, deterministic: bool = True, seed_index: int = 0
+    ) -> Any:
         """The action for one observation (held for one base step)."""
-        return super().predict(observation, deterministic, seed_index).params
+        return self._decide_one(observation, deterministic, seed_index).params

@@ -89,6 +89,12 @@ class SoftActorCriticConfig:
     tau: float = field(0.005, fraction, "a number in (0, 1]", "Polyak rate of the targets")
     update_rate: float = field(50.0, positive, "a number > 0", "updates per task second")
     warmup_seconds: float = field(0.0, non_negative, "a number >= 0", "random decisions first")
+    learning_starts: float = field(
+        0.0,
+        non_negative,
+        "a number >= 0 (task seconds)",
+        "no gradient update before this task time (nor before batch_size decisions)",
+    )
     encoder_channels: int = field(
         32, positive_int, "an integer >= 1", "image encoder: channels per convolution"
     )
