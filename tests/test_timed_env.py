@@ -61,7 +61,7 @@ def test_rewards_are_rates_times_dt_or_pass_through_when_already_scaled():
         assert r_timed == pytest.approx(r * 0.05, rel=1e-12)
         assert info["task_reward"] == pytest.approx(r)
         assert r_scaled == r
-    with pytest.raises(ValueError, match="reward must be 'rate'.* got 'per_step'"):
+    with pytest.raises(ValueError, match=r"reward must be 'rate'.* got 'per_step'"):
         pendulum(reward="per_step")
 
 
@@ -111,7 +111,7 @@ def test_spaces_ctco_cannot_use_are_refused_with_what_to_do():
     class Image(Countdown):
         observation_space = gymnasium.spaces.Box(0, 255, (4, 4, 3), np.uint8)
 
-    with pytest.raises(ValueError, match="bounds must be finite .*RescaleAction"):
+    with pytest.raises(ValueError, match=r"bounds must be finite .*RescaleAction"):
         ctco.TimedEnv(Unbounded(), dt=0.1)
     with pytest.raises(ValueError, match="1-D Box action space"):
         ctco.TimedEnv(Discrete(), dt=0.1)
@@ -138,7 +138,7 @@ def test_a_state_is_restored_exactly_or_refused_with_a_reason(make_env):
     state = env.get_state()
     other = make_env()
     if not json.loads(str(state["meta"]))["restorable"]:
-        with pytest.raises(ValueError, match="cannot be restored .*cannot resume"):
+        with pytest.raises(ValueError, match=r"cannot be restored .*cannot resume"):
             other.set_state(state)
         return
     other.set_state(state)
