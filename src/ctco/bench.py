@@ -12,7 +12,7 @@ something even on a shared, noisy machine:
   (ctco SAC, ctco CTCO, SB3 SAC; 50 gradient updates per task second for all three);
 - peak memory of a 400-task-minute run at 500 Hz (a shortened run, extrapolated by the formula
   shown with it);
-- decision latency: one ``predict`` on a single observation, p50 and p99, against the cycle
+- decision latency: one ``predict_option`` on a single observation, p50 and p99, against the cycle
   times of 500 Hz (2 ms) and 100 Hz (10 ms).
 
 SB3 and SBX come with the ``bench`` extra (``pip install "ctco[bench]"``); without them their
@@ -544,7 +544,7 @@ def _latency_table(scale: Scale, say: Callable[[str], None]) -> str:
         "|---|---:|---:|---:|---:|",
     ]
     measured = [
-        (f"{agent} `predict`, state", predict_latency(agent, scale.latency_calls))
+        (f"{agent} `predict_option`, state", predict_latency(agent, scale.latency_calls))
         for agent in ("ctco", "sac")
     ]
     measured.append(
