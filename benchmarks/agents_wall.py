@@ -2,6 +2,7 @@
 
     python benchmarks/agents_wall.py             # point_mass, 30 task seconds of learning each
     python benchmarks/agents_wall.py --write     # docs/results.md
+    python benchmarks/agents_wall.py --task HalfCheetah-v5 --agents ctco sac --page your_task.md
 
 Measured from the first decision after learning has started (DAC: after its first rollout)
 until ``--seconds`` of task time later, one agent after the other in this process, with
@@ -31,25 +32,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="point_mass")
     parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--agents", nargs="+", default=list(AGENTS), choices=AGENTS)
+    parser.add_argument("--page", default="results.md", help="the docs page to --write")
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
     enable_compilation_cache()
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
         f"({platform.machine()}), one seed, default settings, single-threaded XLA, over "
-        f"{args.seconds:g} task seconds once learning runs. `python benchmarks/agents_wall.py`.",
+        f"{args.seconds:g} task seconds once learning runs, on {args.task}. "
+        f"`python benchmarks/agents_wall.py --task {args.task}`.",
         "",
         "| agent | wall s per task-minute, 50 Hz | 500 Hz | 500 Hz / 50 Hz |",
         "|---|---:|---:|---:|",
     ]
-    for agent in AGENTS:
+    for agent in args.agents:
         low, high = (
             ctco_wall_per_task_minute(agent, hz, args.seconds, args.task, settings={})
             for hz in (50.0, 500.0)
         )
         lines.append(f"| {agent} | {low:.1f} | {high:.1f} | {high / low:.2f}x |")
         print(lines[-1], flush=True)
-    publish(lines, "results.md", "agents-wall", args.write)
+    block = "agents-wall" if args.task == "point_mass" else f"agents-wall-{args.task}"
+    publish(lines, args.page, block, args.write)
 
 
 if __name__ == "__main__":

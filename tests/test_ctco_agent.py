@@ -240,7 +240,7 @@ def test_every_setting_is_validated_with_a_clear_error(setting, message):
 
 
 def test_a_population_needs_a_task_per_seed():
-    with pytest.raises(ValueError, match="needs one task per seed"):
+    with pytest.raises(ValueError, match="needs one env per seed"):
         CTCO(ctco.make("point_mass"), seeds=[0, 1])
     with pytest.raises(ValueError, match=r"seeds must be distinct integers in \[0, 4294967295\]"):
         CTCO("point_mass", seeds=[1, 1])

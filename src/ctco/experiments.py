@@ -14,6 +14,7 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 | fig5_5 | the runs of fig5_4 whose trajectories the figure shows (FiGAR, CTCO N_RBF 2, 3) |
 | fig4_2 | no runs: the RBF basis and sampled options, drawn by ``ctco report`` |
 | fig5_6 | visual_reacher at 25, 50, 100 Hz: CTCO (beta_h 0.02, N_RBF 2) and SAC, 5 seeds, 100 min |
+| halfcheetah | not in the thesis: CTCO and SAC on gymnasium's HalfCheetah-v5 at 50 and 500 Hz |
 """
 
 from __future__ import annotations
@@ -285,6 +286,19 @@ def reacher_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) ->
     return runs
 
 
+def halfcheetah_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.3's question on a task the thesis did not run: gymnasium's HalfCheetah-v5,
+    CTCO (the tables' beta_h 0.005, N_RBF 3) and SAC."""
+    runs = []
+    for f in hz:
+        settings = (("beta_h", 0.005), ("n_rbf", 3))
+        runs.append(
+            RunSpec("ctco", "HalfCheetah-v5", f, seeds, minutes, settings, ctco_label(0.005, 3))
+        )
+        runs.append(RunSpec("sac", "HalfCheetah-v5", f, seeds, minutes, (), "sac"))
+    return runs
+
+
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
     return []
 
@@ -325,6 +339,14 @@ EXPERIMENTS: dict[str, Experiment] = {
         "Figure 4.2: the RBF basis (N_RBF 3) and sampled options",
         no_runs,
         frequencies=(50.0,),
+    ),
+    "halfcheetah": Experiment(
+        "halfcheetah",
+        "Figure 5.3's question on gymnasium's HalfCheetah-v5 (not in the thesis): CTCO and SAC",
+        halfcheetah_grid,
+        frequencies=(50.0, 500.0),
+        seeds=3,
+        minutes=30.0,
     ),
     "fig5_6": Experiment(
         "fig5_6",

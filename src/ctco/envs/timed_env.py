@@ -52,7 +52,10 @@ def env_name(env: gymnasium.Env) -> str:
     return type(env.unwrapped).__name__
 
 
-class TimedEnv(gymnasium.Wrapper[Observation, NDArray[np.float64], Any, Any]):
+class TimedEnv(
+    gymnasium.Wrapper[Observation, NDArray[np.float64], Any, Any],
+    gymnasium.utils.RecordConstructorArgs,
+):
     """A gymnasium env with ctco's protocol (see the module's docstring).
 
     ``TimedEnv(gymnasium.make("Pendulum-v1"))`` takes Pendulum's own ``dt`` (0.05 s);
@@ -74,7 +77,10 @@ class TimedEnv(gymnasium.Wrapper[Observation, NDArray[np.float64], Any, Any]):
     ) -> None:
         if not isinstance(env, gymnasium.Env):
             raise TypeError(f"TimedEnv wraps a gymnasium.Env, got {env!r}")
-        super().__init__(env)
+        gymnasium.utils.RecordConstructorArgs.__init__(
+            self, dt=dt, episode_seconds=episode_seconds, reward=reward, seed=seed, name=name
+        )
+        gymnasium.Wrapper.__init__(self, env)
         self.name = name or env_name(env)
         self.dt = check_positive("dt", dt) if dt is not None else _required_dt(env, self.name)
         self.hz = 1.0 / self.dt
