@@ -49,31 +49,30 @@ def cmd_tasks(args: argparse.Namespace) -> int:
     print(header)
     print("-" * len(header))
     for name, spec in TASKS.items():
-        env = make(name, seed=0)
-        low, high = env.action_space.low, env.action_space.high
-        bounds = f"[{low.min():g}, {high.max():g}]^{env.action_dim}"
-        print(
-            f"{name:<20} {bounds:<22} {env.observation_space.shape[0]:>4} "
-            f"{spec.native_hz:>9g} {spec.episode_seconds:>9g}  {spec.summary}"
-        )
+        print(_task_row(name, spec.native_hz, spec.episode_seconds, spec.summary))
         for option, text in spec.options.items():
             print(f"{'':<20} option {option}: {text}")
-    print(f"\ngymnasium's MuJoCo tasks ({'native Hz'}: their own control step):")
+    print("\ngymnasium's MuJoCo tasks (native Hz: their own control step):")
     for name, task in GYMNASIUM_TASKS.items():
-        env = make(name, seed=0)
-        low, high = env.action_space.low, env.action_space.high
-        bounds = f"[{low.min():g}, {high.max():g}]^{env.action_dim}"
-        print(
-            f"{name:<20} {bounds:<22} {env.observation_space.shape[0]:>4} "
-            f"{task.native_hz:>9g} {task.episode_seconds:>9g}  {task.summary} (own timestep "
-            f"{task.timestep:g} s)"
-        )
+        summary = f"{task.summary} (own timestep {task.timestep:g} s)"
+        print(_task_row(name, task.native_hz, task.episode_seconds, summary))
     print(
         "\nEvery task runs at any hz whose step 1/hz is a whole multiple of its physics timestep "
         "(0.002 s by default: 500, 250, 100, 50, 25 ... Hz); rewards are rates times dt. Any "
         "other gymnasium env: ctco.CTCO(env) or ctco.TimedEnv(env, dt=...), see docs/your_task.md."
     )
     return 0
+
+
+def _task_row(name: str, native_hz: float, episode_seconds: float, summary: str) -> str:
+    """One line of `ctco tasks`: the task's action box, observation size, rate and episode."""
+    env = make(name, seed=0)
+    low, high = env.action_space.low, env.action_space.high
+    bounds = f"[{low.min():g}, {high.max():g}]^{env.action_dim}"
+    return (
+        f"{name:<20} {bounds:<22} {env.observation_space.shape[0]:>4} "
+        f"{native_hz:>9g} {episode_seconds:>9g}  {summary}"
+    )
 
 
 def cmd_random(args: argparse.Namespace) -> int:

@@ -274,29 +274,27 @@ def trajectory_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float)
     return [r for r in obstacle_grid(hz, seeds, minutes) if r.label in wanted]
 
 
-def reacher_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
-    """Figure 5.6: CTCO (beta_h 0.02, N_RBF 2) and SAC on the visual reacher, from images."""
-    runs = []
-    for f in hz:
-        settings = (("beta_h", 0.02), ("n_rbf", 2))
-        runs.append(
-            RunSpec("ctco", "visual_reacher", f, seeds, minutes, settings, ctco_label(0.02, 2))
-        )
-        runs.append(RunSpec("sac", "visual_reacher", f, seeds, minutes, (), "sac"))
-    return runs
+def ctco_and_sac(task: str, beta_h: float, n_rbf: int) -> Grid:
+    """CTCO (one beta_h, N_RBF) and SAC on ``task`` at each frequency."""
+
+    def grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+        runs = []
+        for f in hz:
+            settings = (("beta_h", beta_h), ("n_rbf", n_rbf))
+            label = ctco_label(beta_h, n_rbf)
+            runs.append(RunSpec("ctco", task, f, seeds, minutes, settings, label))
+            runs.append(RunSpec("sac", task, f, seeds, minutes, (), "sac"))
+        return runs
+
+    return grid
 
 
-def halfcheetah_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
-    """Figure 5.3's question on a task the thesis did not run: gymnasium's HalfCheetah-v5,
-    CTCO (the tables' beta_h 0.005, N_RBF 3) and SAC."""
-    runs = []
-    for f in hz:
-        settings = (("beta_h", 0.005), ("n_rbf", 3))
-        runs.append(
-            RunSpec("ctco", "HalfCheetah-v5", f, seeds, minutes, settings, ctco_label(0.005, 3))
-        )
-        runs.append(RunSpec("sac", "HalfCheetah-v5", f, seeds, minutes, (), "sac"))
-    return runs
+reacher_grid = ctco_and_sac("visual_reacher", 0.02, 2)
+"""Figure 5.6: CTCO (beta_h 0.02, N_RBF 2) and SAC on the visual reacher, from images."""
+
+halfcheetah_grid = ctco_and_sac("HalfCheetah-v5", 0.005, 3)
+"""Figure 5.3's question on a task the thesis did not run: gymnasium's HalfCheetah-v5, CTCO
+(the tables' beta_h 0.005, N_RBF 3) and SAC."""
 
 
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:

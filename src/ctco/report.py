@@ -358,7 +358,7 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     """Per task: what each run cost and how often it decided. Wall seconds per task-minute are
     the population's (all its seeds at once, as the sweep ran it; a configuration trained in
     parts adds up its parts' wall times, as one core would spend them); decisions per task second
-    and the mean chosen duration are over the episodes of the final 10% of the budget."""
+    and the mean executed duration are over the episodes of the final 10% of the budget."""
     tables = []
     for task in sorted({r.spec.task for r in results}):
         lines = [
@@ -404,7 +404,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
     """One row per seed: its final performance (eq. 5.1, the final 10% of the budget), its
     best training episode by the budget, its deterministic evaluation latest by the budget
     (``eval.csv``; nan where the run evaluated none), and its decisions per task second and mean
-    chosen duration over the final 10%, for the numbers behind a cell's mean."""
+    executed duration over the final 10%, for the numbers behind a cell's mean."""
     rows = []
     for r in results:
         budget = 60.0 * r.minutes

@@ -260,10 +260,15 @@ def final_performance(
             continue
         values = episodes["discounted_return"][final_episodes(episodes, s, budget, fraction)]
         per_seed[str(s)] = float(values.mean()) if values.size else None
+    return _over_seeds(per_seed, fraction * budget)
+
+
+def _over_seeds(per_seed: dict[str, float | None], window_seconds: float) -> dict[str, Any]:
+    """The per-seed values, their mean and its 95% t half-width (None where undefined)."""
     finite = np.array([v for v in per_seed.values() if v is not None])
     mean = float(finite.mean()) if finite.size else None
     half = mean_and_interval(finite)[1] if finite.size > 1 else None
-    return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": fraction * budget}
+    return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": window_seconds}
 
 
 MOVING_AVERAGE_MINUTES = 2
@@ -295,10 +300,7 @@ def moving_average_performance(
             if in_bin.any():
                 means.append(float(returns[in_bin].mean()))
         per_seed[str(s)] = float(np.mean(means)) if means else float(returns[np.argmax(t)])
-    finite = np.array([v for v in per_seed.values() if v is not None])
-    mean = float(finite.mean()) if finite.size else None
-    half = mean_and_interval(finite)[1] if finite.size > 1 else None
-    return {"per_seed": per_seed, "mean": mean, "ci95": half, "window_seconds": 60.0 * minutes}
+    return _over_seeds(per_seed, 60.0 * minutes)
 
 
 def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | None:
@@ -338,7 +340,7 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
     ax.set_title(title)
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
-    ax_d.set_ylabel("mean chosen d (s)")
+    ax_d.set_ylabel("mean executed duration (s)")
     ax_d.set_xlabel("task time (minutes)")
     ax_d.grid(alpha=0.3)
     fig.tight_layout()

@@ -27,6 +27,7 @@ from dm_control.rl import control
 from numpy.typing import NDArray
 
 from ctco.envs.open_loop import OpenLoopPhysics, RewardRates
+from ctco.envs.timed_env import checked_action
 from ctco.timing import dt_from_hz, whole_steps
 
 Observation = NDArray[np.float64]
@@ -191,14 +192,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
 
     def check_action(self, action: Any) -> NDArray[np.float64]:
         """The action as a float array clipped to the bounds; a clear error for a bad one."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(
-                f"{self.name}: action must have shape {self.action_space.shape}, got {a.shape}"
-            )
-        if not np.isfinite(a).all():
-            raise ValueError(f"{self.name}: action must be finite, got {a.tolist()}")
-        return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
+        return checked_action(self.name, action, self.action_space)
 
     def check_actions(self, actions: Any) -> NDArray[np.float64]:
         """Rows of actions as a ``(k, action_dim)`` float array clipped to the bounds."""

@@ -159,14 +159,7 @@ class TimedEnv(
 
     def check_action(self, action: Any) -> NDArray[np.float64]:
         """The action as a float array clipped to the bounds; a clear error for a bad one."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(
-                f"{self.name}: action must have shape {self.action_space.shape}, got {a.shape}"
-            )
-        if not np.isfinite(a).all():
-            raise ValueError(f"{self.name}: action must be finite, got {a.tolist()}")
-        return np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
+        return checked_action(self.name, action, self.action_space)
 
     def get_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint keeps, as arrays: the clock, the random generator of the env and
@@ -226,6 +219,17 @@ class TimedEnv(
         seconds = self.episode_seconds
         limit = "" if seconds is None else f", episode_seconds={seconds:g}"
         return f"TimedEnv({self.name!r}, dt={self.dt:g}{limit}, reward={self.reward_kind!r})"
+
+
+def checked_action(name: str, action: Any, space: gymnasium.spaces.Box) -> NDArray[np.float64]:
+    """``action`` as a float array clipped to the box; a clear error for a wrong shape or a
+    value that is not finite (what every ctco task's ``check_action`` does)."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != space.shape:
+        raise ValueError(f"{name}: action must have shape {space.shape}, got {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"{name}: action must be finite, got {a.tolist()}")
+    return np.minimum(np.maximum(a, space.low), space.high)
 
 
 def as_timed(env: Any, seed: int | None = None) -> Any:
