@@ -15,7 +15,6 @@ per second of task time.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import pathlib
@@ -294,16 +293,13 @@ class Agent(ABC):
                 **spec["options"],
             )
         try:
-            env = copy.deepcopy(first)
+            return first.copy_for(seed)
         except Exception as error:
             raise ValueError(
                 f"evaluations need an env of their own and {first.name} cannot be copied "
                 f"({error}); make the agent with a function seed -> env, or pass "
                 "eval_every=None"
             ) from None
-        env.seed = seed
-        env._seeded = False
-        return env
 
     def save(self, path: str | pathlib.Path, include_replay: bool = False) -> pathlib.Path:
         """Writes config, task, seeds and learned state to one ``.npz`` file."""

@@ -21,6 +21,7 @@ every frequency), a time limit in seconds, and a state that a checkpoint can res
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from typing import Any, Literal
@@ -151,6 +152,12 @@ class TimedEnv(
     @property
     def has_fast_path(self) -> bool:
         return False
+
+    def copy_for(self, seed: int) -> TimedEnv:
+        """A deep copy whose next reset starts the stream of ``seed`` (an evaluation env)."""
+        env = copy.deepcopy(self)
+        env.seed, env._seeded = seed, False
+        return env
 
     def seed_if_unset(self, seed: int) -> None:
         """Gives the env the population's seed unless it was made with one."""
