@@ -14,6 +14,8 @@ TASKS = ["point_mass", "cheetah", "ball_in_cup", "point_mass_obstacle", "HalfChe
 def made(name):
     if name == "visual_reacher":
         return ctco.make(name, images=False, seed=0)
+    if name == "visual_reacher (images)":  # a Dict observation: a uint8 image and a vector
+        return ctco.make("visual_reacher", seed=0)
     return ctco.make(name, hz=100 if name != "HalfCheetah-v5" else 50, seed=0)
 
 
@@ -27,7 +29,7 @@ def wrappers():
     )
 
 
-CASES = [(name, lambda name=name: made(name)) for name in [*TASKS, "visual_reacher"]] + [
+CASES = [(name, lambda name=name: made(name)) for name in [*TASKS, "visual_reacher", "visual_reacher (images)"]] + [
     (name, lambda env=env: env) for name, env in wrappers()
 ]
 
@@ -38,6 +40,7 @@ BENIGN = (
     "different from the unwrapped version",  # it checks the wrapper, which is the point
     "not rescaled",  # SB3: an action box other than [-1, 1] (point_mass_obstacle, reacher)
     "symmetric and normalized",
+    "action space has dtype float64",  # SB3's advice: ctco keeps dm_control's float64 actions
 )
 
 

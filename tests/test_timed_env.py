@@ -108,15 +108,21 @@ def test_spaces_ctco_cannot_use_are_refused_with_what_to_do():
     class Discrete(Countdown):
         action_space = gymnasium.spaces.Discrete(3)
 
-    class Image(Countdown):
-        observation_space = gymnasium.spaces.Box(0, 255, (4, 4, 3), np.uint8)
+    class TwoCameras(Countdown):
+        camera = gymnasium.spaces.Box(0, 255, (4, 4, 3), np.uint8)
+        observation_space = gymnasium.spaces.Dict({"left": camera, "right": camera})
+
+    class Counted(Countdown):
+        observation_space = gymnasium.spaces.Discrete(4)
 
     with pytest.raises(ValueError, match=r"bounds must be finite .*RescaleAction"):
         ctco.TimedEnv(Unbounded(), dt=0.1)
     with pytest.raises(ValueError, match="1-D Box action space"):
         ctco.TimedEnv(Discrete(), dt=0.1)
-    with pytest.raises(ValueError, match="FlattenObservation"):
-        ctco.TimedEnv(Image(), dt=0.1)
+    with pytest.raises(ValueError, match=r"at most one image .*\['left', 'right'\]"):
+        ctco.TimedEnv(TwoCameras(), dt=0.1)
+    with pytest.raises(ValueError, match="a Box or a Dict of Boxes, got Discrete"):
+        ctco.TimedEnv(Counted(), dt=0.1)
     with pytest.raises(ValueError, match=r"action must have shape \(1,\), got \(2,\)"):
         env = pendulum()
         env.reset(seed=0)

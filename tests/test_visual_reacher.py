@@ -169,9 +169,11 @@ def test_without_images_nothing_is_rendered_and_the_projected_rho_matches_the_re
     without = ctco.make("visual_reacher", hz=50, seed=0, images=False)
     a, _ = with_images.reset(seed=5)
     b, _ = without.reset(seed=5)
-    assert a.shape == (60 * 80 * 3 + 14,) and b.shape == (14,)
+    assert a["image"].shape == (60, 80, 3) and a["image"].dtype == np.uint8
+    assert a["proprio"].shape == (14,) and a["proprio"].dtype == np.float32
+    assert b.shape == (14,)
     assert with_images.task.image_shape == (60, 80, 3) and without.task.image_shape is None
-    np.testing.assert_array_equal(a[-14:], b)
+    np.testing.assert_allclose(a["proprio"], b, rtol=1e-6)
     servo = vr.VisualServo(with_images)
     gaps, same_reward = [], 0
     for _ in range(200):  # the servo approaches the bag: rho sweeps through the threshold
@@ -186,8 +188,8 @@ def test_without_images_nothing_is_rendered_and_the_projected_rho_matches_the_re
         )
         same_reward += r_a == r_b
     assert without.task._renderer is None  # no OpenGL needed
-    np.testing.assert_array_equal(a[-14:], b)
-    assert a[:-14].max() <= 255 and a[:-14].min() >= 0
+    np.testing.assert_allclose(a["proprio"], b, rtol=1e-6)
+    assert with_images.observation_space.contains(a)
     assert max(gaps) < 1e-3 and same_reward >= 198
     assert with_images.task.rho(with_images.physics) > vr.RHO_THRESHOLD  # it got there
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import pathlib
 import sys
 import time
@@ -15,6 +16,7 @@ from ctco.config import describe, make_config, parse_settings
 from ctco.envs import TASKS, make, task_names, task_spec
 from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
 from ctco.experiments import AGENT_NAMES, RunSpec
+from ctco.observations import ObservationLayout
 
 if TYPE_CHECKING:
     from ctco.envs import ControlTask
@@ -45,7 +47,7 @@ def _positive_int(text: str) -> int:
 
 def cmd_tasks(args: argparse.Namespace) -> int:
     """Lists the tasks with their spaces, native rates and episode lengths."""
-    header = f"{'task':<20} {'action':<22} {'obs':>4} {'native Hz':>9} {'episode s':>9}  summary"
+    header = f"{'task':<20} {'action':<22} {'obs':>10} {'native Hz':>9} {'episode s':>9}  summary"
     print(header)
     print("-" * len(header))
     for name, spec in TASKS.items():
@@ -69,10 +71,13 @@ def _task_row(name: str, native_hz: float, episode_seconds: float, summary: str)
     env = make(name, seed=0)
     low, high = env.action_space.low, env.action_space.high
     bounds = f"[{low.min():g}, {high.max():g}]^{env.action_dim}"
-    return (
-        f"{name:<20} {bounds:<22} {env.observation_space.shape[0]:>4} "
-        f"{native_hz:>9g} {episode_seconds:>9g}  {summary}"
+    observed = ObservationLayout.of(env.observation_space, name)
+    size = (
+        f"{observed.size}"
+        if observed.image_shape is None
+        else "image+" + str(observed.size - math.prod(observed.image_shape))
     )
+    return f"{name:<20} {bounds:<22} {size:>10} {native_hz:>9g} {episode_seconds:>9g}  {summary}"
 
 
 def cmd_random(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ import numpy as np
 from ctco.decision import Decision
 from ctco.envs.control_task import ControlTask
 from ctco.executor import execute
+from ctco.observations import ObservationLayout
 from ctco.timing import RHO, gamma_step
 
 
@@ -81,20 +82,22 @@ class Trajectory:
 
 
 def record_episode(env: ControlTask, policy: Policy, seed: int | None = None) -> Trajectory:
-    """Runs one episode of ``policy`` one ``env.step`` at a time, recording every step."""
+    """Runs one episode of ``policy`` one ``env.step`` at a time, recording every step (the
+    observations flat, as the agents read them: `ctco.observations`)."""
+    flat = ObservationLayout.of(env.observation_space, env.name).flatten
     obs, _ = env.reset(seed=seed)
     reset = getattr(policy, "reset", None)
     if reset is not None:
         reset()
     actions: list[np.ndarray] = []
-    observations, starts = [obs], []
+    observations, starts = [flat(obs)], []
     over = False
     while not over:
         starts.append(len(actions))
         for action in policy.decide(obs).actions:
             obs, _, terminated, truncated, _ = env.step(action)
             actions.append(action)
-            observations.append(obs)
+            observations.append(flat(obs))
             over = terminated or truncated
             if over:
                 break

@@ -20,7 +20,6 @@ from typing import Any
 
 import gymnasium
 import numpy as np
-from numpy.typing import NDArray
 
 from ctco.decision import Decision
 from ctco.envs.control_task import ControlTask
@@ -36,7 +35,8 @@ class Segment:
     """What one decision did.
 
     Attributes:
-        observation: the observation after the last executed base step.
+        observation: the observation after the last executed base step (as the task gives
+            it; the loop flattens it for the agent, see `ctco.observations`).
         reward: the option's discounted reward ``R`` of eq. 4.3 (rewards already times dt).
         reward_sum: the undiscounted sum of the rewards, ``sum_j r_j``.
         steps: base steps actually executed, ``k_exec``.
@@ -45,7 +45,7 @@ class Segment:
         info: the task's ``info`` of the last executed step.
     """
 
-    observation: NDArray[np.float64]
+    observation: Any
     reward: float
     reward_sum: float
     steps: int
@@ -105,4 +105,4 @@ def _execute_step_by_step(env: gymnasium.Env, decision: Decision, gamma: float) 
             break
     if steps == 0:
         raise ValueError("a decision must ask for at least one base step, got 0 actions")
-    return Segment(np.asarray(obs), reward, reward_sum, steps, terminated, truncated, info)
+    return Segment(obs, reward, reward_sum, steps, terminated, truncated, info)

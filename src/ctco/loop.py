@@ -26,7 +26,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -174,7 +174,7 @@ class _Loop:
 
     def start(self) -> None:
         for s, env in enumerate(self.envs):
-            self.obs[s] = env.reset()[0]
+            self.obs[s] = self.agent.layout.flatten(env.reset()[0])
         if self.dir is not None:
             if (self.dir / "checkpoint.npz").exists():
                 raise ValueError(
@@ -246,6 +246,7 @@ class _Loop:
             decision = decisions[s]
             assert decision is not None
             segment = execute(self.envs[s], decision, self.gamma)
+            segment = replace(segment, observation=self.agent.layout.flatten(segment.observation))
             self.agent.observe(int(s), self.obs[s], decision, segment)
             self.ep_discounted[s] += self.gamma ** self.ep_steps[s] * segment.reward
             self.ep_integral[s] += segment.reward_sum
@@ -257,7 +258,7 @@ class _Loop:
                 self._notify("decision", self._decision_row(int(s), decision, segment))
             if segment.episode_over:
                 self._end_episode(int(s))
-                self.obs[s] = self.envs[s].reset()[0]
+                self.obs[s] = self.agent.layout.flatten(self.envs[s].reset()[0])
 
     def _decision_row(self, s: int, decision: Decision, segment: Any) -> dict[str, Any]:
         """``duration`` is the executed one (steps x dt), ``chosen_duration`` the decision's."""

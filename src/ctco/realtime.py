@@ -53,6 +53,7 @@ from ctco.envs.control_task import ControlTask
 from ctco.executor import Segment
 from ctco.learner import CHUNKS
 from ctco.loop import StopOnInterrupt
+from ctco.observations import ObservationLayout
 from ctco.run_log import EPISODE_COLUMNS, CsvTable, episode_row, write_json
 from ctco.timing import check_positive, gamma_step
 
@@ -82,10 +83,11 @@ class PacedTask:
     def __init__(self, env: ControlTask) -> None:
         self.env = env
         self.dt = env.dt
+        self._flat = ObservationLayout.of(env.observation_space, env.name).flatten
         self._action: np.ndarray | None = None
 
     def reset(self, seed: int | None = None) -> np.ndarray:
-        return np.asarray(self.env.reset(seed=seed)[0])
+        return self._flat(self.env.reset(seed=seed)[0])
 
     def send(self, action: np.ndarray) -> None:
         self._action = self.env.check_action(action)
@@ -93,7 +95,7 @@ class PacedTask:
     def receive(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         assert self._action is not None, "send() comes before receive()"
         obs, reward, terminated, truncated, info = self.env.step(self._action)
-        return np.asarray(obs), float(reward), terminated, truncated, info
+        return self._flat(obs), float(reward), terminated, truncated, info
 
     def stop(self) -> None:
         self._action = None

@@ -39,6 +39,7 @@ from ctco.envs.timed_env import as_timed, env_name
 from ctco.evaluate import Policy
 from ctco.executor import Segment
 from ctco.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.observations import ObservationLayout
 from ctco.random_streams import Purpose, stream
 from ctco.replay import Fields, Replay
 
@@ -120,18 +121,19 @@ class Agent(ABC):
             env if callable(env) and not isinstance(env, gymnasium.Env | str) else None
         )
         first = self.envs[0]
+        self.layout = ObservationLayout.of(first.observation_space, first.name)
+        """How observations (a Box or a Dict) become the flat vectors the agent reads."""
         for other in self.envs[1:]:
-            if (other.name, other.dt, other.observation_space.shape) != (
+            if (other.name, other.dt, ObservationLayout.of(other.observation_space)) != (
                 first.name,
                 first.dt,
-                first.observation_space.shape,
+                self.layout,
             ):
                 raise ValueError("every seed of a population must run the same task at one rate")
         self.dt = first.dt
-        self.obs_dim = int(first.observation_space.shape[0])
-        task = getattr(first, "task", None)
-        self.image_shape: tuple[int, ...] | None = getattr(task, "image_shape", None)
-        """(H, W, 3) when the observation starts with an image (its pixels, row by row)."""
+        self.obs_dim = self.layout.size
+        self.image_shape: tuple[int, ...] | None = self.layout.image_shape
+        """(H, W, C) when the observation has an image (its pixels lead the flat vector)."""
         self.action_low = np.asarray(first.action_space.low, dtype=np.float64)
         self.action_high = np.asarray(first.action_space.high, dtype=np.float64)
 
@@ -197,14 +199,16 @@ class Agent(ABC):
         (omega, duration, actions), for the baselines what their decision is (see each)."""
         return self._decide_one(observation, deterministic, seed_index)
 
+    def observation_batch(self, observation: Any) -> np.ndarray:
+        """One observation (a Box's array or a Dict's dict) as every seed's flat row."""
+        try:
+            flat = self.layout.flatten(observation)
+        except ValueError as error:
+            raise ValueError(f"{self.envs[0].name}: {error}") from None
+        return np.broadcast_to(flat, (self.population, self.obs_dim))
+
     def _decide_one(self, observation: Any, deterministic: bool, seed_index: int) -> Decision:
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.shape != (self.obs_dim,):
-            raise ValueError(
-                f"observation must have shape ({self.obs_dim},) for {self.envs[0].name}, "
-                f"got {obs.shape}"
-            )
-        batch = np.broadcast_to(obs, (self.population, self.obs_dim))
+        batch = self.observation_batch(observation)
         if deterministic:
             return self.decide_deterministic(batch)[seed_index]
         return self.sample_decisions(batch)[seed_index]
@@ -222,13 +226,18 @@ class Agent(ABC):
         For a control loop of one's own at the task's rate. ``state`` carries the running
         decision (a CTCO option's remaining actions): the agent decides anew when it has run
         out, at an ``episode_start`` (or with ``state=None``), and otherwise returns the
-        decision's next action. Observations of shape ``(n, obs_dim)`` (a vectorized env) give
-        ``n`` actions, each with its own running decision. `predict_option` gives the whole
+        decision's next action. ``n`` stacked observations (a vectorized env's: an array, or a
+        dict of arrays, with a leading ``n``) give ``n`` actions, each with its own running
+        decision. `predict_option` gives the whole
         decision at once.
         """
-        obs = np.asarray(observation, dtype=np.float64)
-        batched = obs.ndim == 2
-        rows = obs if batched else obs[None]
+        n = self.layout.batch_size(observation)
+        batched = n is not None
+        rows = (
+            self.layout.flatten_batch(observation, n)
+            if n is not None
+            else self.observation_batch(observation)[:1]
+        )
         states = list(state) if batched and state is not None else [state] * len(rows)
         if episode_start is None:
             starts = np.array([s is None for s in states])
@@ -364,9 +373,9 @@ class DeterministicPolicy:
         self.index = index
 
     def decide(self, observation: Any) -> Decision:
-        obs = np.asarray(observation, dtype=np.float64)
-        batch = np.broadcast_to(obs, (self.agent.population, self.agent.obs_dim))
-        return self.agent.decide_deterministic(batch)[self.index]
+        return self.agent.decide_deterministic(self.agent.observation_batch(observation))[
+            self.index
+        ]
 
 
 class OffPolicyAgent(Agent):

@@ -554,9 +554,7 @@ class DACPolicy:
 
     def decide(self, observation: Any) -> Decision:
         agent = self.agent
-        obs = np.broadcast_to(
-            np.asarray(observation, np.float64), (agent.population, agent.obs_dim)
-        )
+        obs = agent.observation_batch(observation)
         params = agent._policy_params(obs, True, self.option, self.initial)[self.index]
         self.option[:] = round(params[agent.action_dim])
         self.initial[:] = False

@@ -30,7 +30,10 @@ from ctco.envs.open_loop import OpenLoopPhysics, RewardRates
 from ctco.envs.timed_env import checked_action
 from ctco.timing import dt_from_hz, whole_steps
 
-Observation = NDArray[np.float64]
+Observation = NDArray[np.float64] | dict[str, NDArray[Any]]
+"""A flat vector, or for a task with an image ``{"image": uint8 (H, W, C), "proprio": float32}``."""
+
+IMAGE_KEY, PROPRIO_KEY = "image", "proprio"
 
 
 def _may_terminate(task: control.Task) -> bool:
@@ -38,10 +41,29 @@ def _may_terminate(task: control.Task) -> bool:
     return type(task).get_termination is not control.Task.get_termination
 
 
-def flat_observation(task: control.Task, physics: dm_mujoco.Physics) -> Observation:
-    """The task's observation dict flattened in its own key order (as dm_control flattens it)."""
-    values = task.get_observation(physics).values()
-    return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values])
+def task_observation(task: control.Task, physics: dm_mujoco.Physics) -> Observation:
+    """The task's observation dict flattened in its own key order (as dm_control flattens it);
+    for a task with an image (``task.image_shape`` set), a gymnasium Dict observation: the
+    uint8 image under ``"image"``, every other entry flattened under ``"proprio"`` (float32)."""
+    values = dict(task.get_observation(physics))
+    if getattr(task, "image_shape", None) is None:
+        return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values.values()])
+    image = np.asarray(values.pop(IMAGE_KEY), dtype=np.uint8)
+    rest = np.concatenate([np.asarray(v, dtype=np.float32).ravel() for v in values.values()])
+    return {IMAGE_KEY: image, PROPRIO_KEY: rest}
+
+
+def space_of(observation: Observation) -> gymnasium.spaces.Space:
+    """The space of observations like ``observation`` (unbounded vectors, 0-255 images)."""
+    if not isinstance(observation, dict):
+        return gymnasium.spaces.Box(-np.inf, np.inf, shape=observation.shape, dtype=np.float64)
+    image, rest = observation[IMAGE_KEY], observation[PROPRIO_KEY]
+    return gymnasium.spaces.Dict(
+        {
+            IMAGE_KEY: gymnasium.spaces.Box(0, 255, shape=image.shape, dtype=np.uint8),
+            PROPRIO_KEY: gymnasium.spaces.Box(-np.inf, np.inf, shape=rest.shape, dtype=np.float32),
+        }
+    )
 
 
 class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
@@ -58,7 +80,6 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012  (gymnasium's convention)
     action_space: gymnasium.spaces.Box  # type: ignore[assignment]
-    observation_space: gymnasium.spaces.Box  # type: ignore[assignment]
 
     def __init__(
         self,
@@ -100,10 +121,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             high=np.asarray(spec.maximum, dtype=np.float64) * np.ones(spec.shape),
             dtype=np.float64,
         )
-        obs = self._start_episode()  # only to learn the observation's shape
-        self.observation_space = gymnasium.spaces.Box(
-            -np.inf, np.inf, shape=obs.shape, dtype=np.float64
-        )
+        self.observation_space = space_of(self._start_episode())  # its shapes only
         self._seed_task(seed)  # so that the first reset() starts where reset(seed=seed) does
         self._steps = 0
         self._needs_reset = True
@@ -136,7 +154,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self.physics.step(self.n_sub_steps)
         self.task.after_step(self.physics)
         rate = float(self.task.get_reward(self.physics))
-        obs = flat_observation(self.task, self.physics)
+        obs = task_observation(self.task, self.physics)
         self._steps += 1
         discount = self.task.get_termination(self.physics)
         terminated = discount is not None and float(discount) == 0.0
@@ -177,7 +195,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         truncated = self._steps >= self.episode_steps
         self._needs_reset = truncated
         info = {"task_reward": float(rates[-1]), "task_time": self._steps * self.dt}
-        obs = flat_observation(self.task, self.physics)
+        obs = task_observation(self.task, self.physics)
         return obs, rates * self.dt, False, truncated, info
 
     # ---------------------------------------------------------------------------------- helpers
@@ -233,7 +251,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
 
     def observation(self) -> Observation:
         """The current observation (as the last reset or step returned it)."""
-        return flat_observation(self.task, self.physics)
+        return task_observation(self.task, self.physics)
 
     def _seed_task(self, seed: int | None) -> None:
         self.task.random.seed(seed)
@@ -241,7 +259,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
     def _start_episode(self) -> Observation:
         with self.physics.reset_context():
             self.task.initialize_episode(self.physics)
-        return flat_observation(self.task, self.physics)
+        return task_observation(self.task, self.physics)
 
     def __repr__(self) -> str:
         return f"ControlTask({self.name!r}, hz={self.hz:g}, seconds={self.episode_seconds:g})"

@@ -12,6 +12,8 @@ every frequency), a time limit in seconds, and a state that a checkpoint can res
   ``reward="scaled"``: it is already a rate times ``dt`` and passes through;
 - ``episode_seconds``: a time limit in task seconds (truncation; the env's own termination and
   truncation still end an episode, and a truncated one still bootstraps);
+- observations pass through as the env gives them: a Box of any shape, or a Dict of Boxes
+  with at most one uint8 image (see `ctco.observations`);
 - ``seed``: the first ``reset()`` uses it, so a run is reproducible without ``reset(seed=)``;
 - ``get_state``/``set_state`` for checkpoints: exact for MuJoCo-based envs (the integration
   state) and for envs that keep their state in a numpy array ``unwrapped.state`` (gymnasium's
@@ -30,9 +32,11 @@ import gymnasium
 import numpy as np
 from numpy.typing import NDArray
 
+from ctco.observations import ObservationLayout
 from ctco.timing import check_positive, whole_steps
 
-Observation = NDArray[np.float64]
+Observation = Any
+"""What the wrapped env observes (a Box's array or a Dict's dict), passed through as it is."""
 RewardKind = Literal["rate", "scaled"]
 
 
@@ -64,7 +68,6 @@ class TimedEnv(
     """
 
     action_space: gymnasium.spaces.Box  # type: ignore[override]
-    observation_space: gymnasium.spaces.Box  # type: ignore[override]
 
     def __init__(
         self,
@@ -100,7 +103,7 @@ class TimedEnv(
             else whole_steps(self.episode_seconds, self.dt, what=f"the episode of {self.name}")
         )
         self.action_space = _bounded_box(env.action_space, self.name)
-        self.observation_space = _flat_box(env.observation_space, self.name)
+        self.observation_space = _readable(env.observation_space, self.name)
         self.seed = seed
         self.options: dict[str, Any] = {}
         self.from_registry = False
@@ -120,7 +123,7 @@ class TimedEnv(
         obs, info = self.env.reset(seed=seed, options=options)
         self._steps = 0
         self._needs_reset = False
-        return _as_observation(obs), {**info, "task_time": 0.0}
+        return obs, {**info, "task_time": 0.0}
 
     def step(
         self, action: NDArray[np.float64]
@@ -137,7 +140,7 @@ class TimedEnv(
         truncated = bool(truncated) or (over_time and not terminated)
         self._needs_reset = bool(terminated) or truncated
         info = {**info, "task_reward": rate, "task_time": self._steps * self.dt}
-        return _as_observation(obs), scaled, bool(terminated), truncated, info
+        return obs, scaled, bool(terminated), truncated, info
 
     # ---------------------------------------------------------------------------------- helpers
     @property
@@ -296,17 +299,9 @@ def _bounded_box(space: gymnasium.Space, name: str) -> gymnasium.spaces.Box:
     return gymnasium.spaces.Box(low, high, dtype=np.float64)
 
 
-def _flat_box(space: gymnasium.Space, name: str) -> gymnasium.spaces.Box:
-    if not isinstance(space, gymnasium.spaces.Box) or len(space.shape) != 1:
-        raise ValueError(
-            f"{name}: ctco's agents read a flat vector observation (a 1-D Box), got {space}; "
-            "wrap the env in gymnasium.wrappers.FlattenObservation first"
-        )
-    return gymnasium.spaces.Box(-np.inf, np.inf, shape=space.shape, dtype=np.float64)
-
-
-def _as_observation(obs: Any) -> Observation:
-    return np.asarray(obs, dtype=np.float64)
+def _readable(space: gymnasium.Space, name: str) -> gymnasium.Space:
+    ObservationLayout.of(space, name)  # refuses, by name, what the agents cannot read
+    return space
 
 
 def _physics_timestep(env: gymnasium.Env) -> float | None:

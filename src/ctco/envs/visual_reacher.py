@@ -17,9 +17,10 @@ Panda torque limits) and gravity compensation, like the real arm in its joint-ve
   predicted as ``p + J q_dot dt``, and the Cartesian velocity that would carry it out through a
   face is removed, ``q_dot -= pinv(J) v_out``; outside the box (numerically) the velocity
   towards it is put back in.
-- Observation: the latest wrist image (60 x 80 x 3, uint8 values), the 7 joint positions and
-  the 7 joint velocities, flattened in that order (``image_shape`` tells the agent where the
-  image ends). ``images=False`` drops the image (a fast mode for tests).
+- Observation: a gymnasium Dict (`ControlTask` builds it from ``image_shape``): ``"image"``,
+  the latest wrist image (60 x 80 x 3, uint8), and ``"proprio"``, the 7 joint positions and
+  the 7 joint velocities (float32). ``images=False`` drops the image (a fast mode for tests):
+  the 14 numbers alone, a flat vector.
 - Reward rate: 1 while ``rho(s) >= threshold`` (0.0125, thesis), else 0, where
   ``rho = sum over red pixels of (1/2 - |x|)(1/2 - |y|) / (W H)`` with ``x, y`` the pixel
   centre in [-1/2, 1/2] (thesis 5.1.3): an all-red image gives 1/16. ``images=False`` (a fast
