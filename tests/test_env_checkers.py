@@ -29,7 +29,8 @@ def wrappers():
     )
 
 
-CASES = [(name, lambda name=name: made(name)) for name in [*TASKS, "visual_reacher", "visual_reacher (images)"]] + [
+MADE = [*TASKS, "visual_reacher", "visual_reacher (images)"]
+CASES = [(name, lambda name=name: made(name)) for name in MADE] + [
     (name, lambda env=env: env) for name, env in wrappers()
 ]
 
