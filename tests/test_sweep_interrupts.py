@@ -154,10 +154,10 @@ import json, os, pathlib, sys
 from ctco import sweep
 from ctco.experiments import RunSpec
 
-def dies_or_trains(spec_dict, folder, sender, extend):
+def dies_or_trains(spec_dict, folder, sender, extend, checkpoint_every):
     if "warmup_seconds1" in folder:
         os._exit(9)  # as a process killed for memory would, without a word
-    sweep.run_in_child(spec_dict, folder, sender, extend)
+    sweep.run_in_child(spec_dict, folder, sender, extend, checkpoint_every)
 
 if __name__ == "__main__":
     root = pathlib.Path(sys.argv[1])
@@ -211,25 +211,118 @@ def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are
     assert "the seed range 5-2 runs backwards; write 2-5" in capsys.readouterr().err
 
 
-def test_a_runs_process_is_interrupted_when_the_sweeps_process_dies():
+def test_a_runs_process_is_asked_to_stop_when_the_sweeps_process_dies():
     import ctypes
     import signal
     import sys
 
-    from ctco.sweep import interrupt_when_parent_dies
+    from ctco.loop import STOP_SIGNAL
+    from ctco.sweep import stop_when_parent_dies
 
     if not sys.platform.startswith("linux"):
         pytest.skip("PR_SET_PDEATHSIG is Linux's")
     previous = ctypes.c_int(0)
     libc = ctypes.CDLL(None)
     libc.prctl(2, ctypes.byref(previous), 0, 0, 0)  # PR_GET_PDEATHSIG
+    handler = signal.getsignal(STOP_SIGNAL)
     try:
-        assert interrupt_when_parent_dies()
+        assert stop_when_parent_dies()
         asked = ctypes.c_int(0)
         libc.prctl(2, ctypes.byref(asked), 0, 0, 0)
-        assert asked.value == signal.SIGINT
+        assert asked.value == STOP_SIGNAL != signal.SIGINT
     finally:
         libc.prctl(1, previous.value, 0, 0, 0)
+        signal.signal(STOP_SIGNAL, handler)
+
+
+def test_the_stop_signal_asks_for_one_stop_however_often_it_comes():
+    import signal
+
+    from ctco import loop
+
+    class Owner:
+        stop_requested = False
+
+    owner = Owner()
+    handler = signal.getsignal(loop.STOP_SIGNAL)
+    try:
+        with loop.StopOnInterrupt(owner):
+            for _ in range(3):  # a second Ctrl-C would abort; this never does
+                signal.raise_signal(loop.STOP_SIGNAL)
+            assert owner.stop_requested
+        early = Owner()  # before a loop listens: remembered, and the loop stops at once
+        loop.listen_for_stop_signal()
+        signal.raise_signal(loop.STOP_SIGNAL)
+        with loop.StopOnInterrupt(early):
+            assert early.stop_requested
+    finally:
+        loop._stop_signalled.clear()
+        signal.signal(loop.STOP_SIGNAL, handler)
+
+
+def kill_the_sweep_alone(root, runs, workers):
+    """Starts a sweep in a session of its own, waits until every run learns, kill -9s the
+    sweep's process (not its group) and waits for its runs to write their summaries. Returns
+    the wall time of the kill and what the sweep printed before it."""
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    script = textwrap.dedent(
+        f"""
+        from ctco.experiments import RunSpec
+        from ctco.sweep import run_sweep
+        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
+        run_sweep(runs, {str(root)!r}, workers={workers}, checkpoint_every=None)
+        """
+    )
+    sweep = subprocess.Popen(
+        [sys.executable, "-c", script],
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    metrics = [root / r.folder / "metrics.csv" for r in runs]
+
+    def episodes(m):
+        return len(read_csv(m).get("seed", [])) if m.exists() else 0
+
+    before = [episodes(m) for m in metrics]
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not all(
+        episodes(m) > n for m, n in zip(metrics, before, strict=True)
+    ):  # every run has ended an episode in this life
+        time.sleep(0.5)
+    killed = time.time()
+    os.kill(sweep.pid, signal.SIGKILL)
+    output, _ = sweep.communicate(timeout=60)
+    summaries = [root / r.folder / "summary.json" for r in runs]
+    while time.monotonic() < deadline + 120 and not all(
+        s.exists() and s.stat().st_mtime > killed for s in summaries
+    ):
+        time.sleep(0.5)
+    return killed, output
+
+
+def test_every_running_run_checkpoints_when_the_sweeps_process_is_killed(tmp_path):
+    import dataclasses
+
+    runs = [dataclasses.replace(tiny(b, seeds=(0,)), minutes=10.0) for b in (0, 1)]
+    reached = [0.0, 0.0]
+    for trial in range(2):  # killed, resumed by the next sweep, killed again
+        killed, output = kill_the_sweep_alone(tmp_path, runs, workers=2)
+        for i, run in enumerate(runs):
+            folder = tmp_path / run.folder
+            assert (folder / "checkpoint.npz").stat().st_mtime > killed, (trial, output)
+            summary = json.loads((folder / "summary.json").read_text())
+            assert summary["completed"] is False, (trial, output)
+            assert status_of(run, tmp_path).state == "partial"
+            task_seconds = summary["task_seconds_done"][0]
+            assert task_seconds > reached[i], (trial, output)  # each life trained on
+            reached[i] = task_seconds
 
 
 def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):

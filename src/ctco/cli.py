@@ -45,6 +45,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _task_seconds_or_zero(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected task seconds, got {text!r}") from None
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected task seconds >= 0 (0: never), got {text!r}")
+    return value
+
+
 def cmd_tasks(args: argparse.Namespace) -> int:
     """Lists the tasks with their spaces, native rates and episode lengths."""
     header = f"{'task':<20} {'action':<22} {'obs':>10} {'native Hz':>9} {'episode s':>9}  summary"
@@ -457,6 +467,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         address=args.address,
         retry_failed=args.retry_failed,
         extend=args.extend,
+        checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,
     )
     print(f"{len(result.done)} of {len(runs)} runs done in {out}")
     for name, error in result.failed.items():
@@ -537,7 +548,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
     p.add_argument("--eval-every", type=float, default=300.0, help="task seconds (0: never)")
     p.add_argument("--eval-episodes", type=_positive_int, default=3)
-    p.add_argument("--checkpoint-every", type=float, default=600.0, help="task seconds")
+    p.add_argument(
+        "--checkpoint-every",
+        type=_task_seconds_or_zero,
+        default=600.0,
+        help="task seconds between checkpoints (0: at the end and on Ctrl-C only; default 600)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--option",
@@ -603,6 +619,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="train runs the folder holds for a shorter budget on to --minutes, from their "
         "checkpoints (without it a longer --minutes than the folder's is refused)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=_task_seconds_or_zero,
+        default=600.0,
+        help="task seconds between each run's checkpoints: what a killed sweep can lose "
+        "(0: at a run's end and when stopped only; default 600)",
     )
     p.add_argument("--dry-run", action="store_true", help="list the runs and their state")
     p.set_defaults(func=cmd_sweep)

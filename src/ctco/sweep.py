@@ -48,6 +48,9 @@ from ctco.experiments import RunSpec, split_seeds
 from ctco.jax_cache import SINGLE_THREADED_XLA
 from ctco.run_log import last_task_seconds
 
+CHECKPOINT_EVERY = 600.0
+"""Task seconds between a sweep's run checkpoints, by default: what a kill -9 can cost."""
+
 
 @dataclass(frozen=True)
 class RunStatus:
@@ -60,6 +63,8 @@ class RunStatus:
     error: str = ""
     extends: bool = False
     """Whether training it extends a shorter run (``shorter``, or ``failed`` while extending)."""
+    checkpoint_every: float | None = CHECKPOINT_EVERY
+    """Task seconds between the run's checkpoints (None: only at its end and when stopped)."""
 
 
 def status_of(spec: RunSpec, root: pathlib.Path, extend: bool = False) -> RunStatus:
@@ -127,9 +132,15 @@ def _other_run(spec: RunSpec, folder: pathlib.Path) -> str:
     )
 
 
-def train_run(spec_dict: dict[str, Any], folder: str, extend: bool = False) -> dict[str, Any]:
+def train_run(
+    spec_dict: dict[str, Any],
+    folder: str,
+    extend: bool = False,
+    checkpoint_every: float | None = CHECKPOINT_EVERY,
+) -> dict[str, Any]:
     """Trains one run into ``folder`` (resuming it if it has a checkpoint; with ``extend``, a
-    run of the same seeds and a shorter budget is trained on to the spec's); never raises:
+    run of the same seeds and a shorter budget is trained on to the spec's), checkpointing
+    every ``checkpoint_every`` task seconds; never raises:
     an exception is written to ``folder/error.txt`` and returned as ``{"error": ...}``."""
     from ctco.agents import AGENTS
     from ctco.config import parse_settings
@@ -153,6 +164,7 @@ def train_run(spec_dict: dict[str, Any], folder: str, extend: bool = False) -> d
             run_dir=path,
             resume=has_checkpoint,
             extend=extend and has_checkpoint,
+            checkpoint_every=checkpoint_every,
             progress=False,
         )
         return {"completed": bool(result.summary["completed"])}
@@ -318,10 +330,13 @@ def run_sweep(
     extend: bool = False,
     say: Callable[[str], None] = print,
     report_every: float = 300.0,
+    checkpoint_every: float | None = CHECKPOINT_EVERY,
 ) -> SweepResult:
     """Runs what is not finished yet; returns what finished and what failed. Says how far it
     has got when it starts, whenever a run ends and every ``report_every`` wall seconds. With
-    ``extend``, runs the folder holds for a shorter budget are trained on to the sweep's."""
+    ``extend``, runs the folder holds for a shorter budget are trained on to the sweep's. Each
+    run checkpoints every ``checkpoint_every`` task seconds (None: at its end and when
+    stopped)."""
     root = pathlib.Path(root)
     check_own_folders(runs)
     if root.exists() and not root.is_dir():
@@ -329,7 +344,16 @@ def run_sweep(
     root.mkdir(parents=True, exist_ok=True)
     with _only_sweep_in(root):
         return _run_sweep(
-            runs, root, backend, workers, address, retry_failed, extend, say, report_every
+            runs,
+            root,
+            backend,
+            workers,
+            address,
+            retry_failed,
+            extend,
+            say,
+            report_every,
+            checkpoint_every,
         )
 
 
@@ -363,6 +387,7 @@ def _run_sweep(
     extend: bool,
     say: Callable[[str], None],
     report_every: float,
+    checkpoint_every: float | None,
 ) -> SweepResult:
     _check_same_sweep(root, runs, extend)
     statuses = [status_of(spec, root, extend) for spec in runs]
@@ -378,7 +403,9 @@ def _run_sweep(
             say(f"sweep: {s.spec.folder} failed before ({s.error}); --retry-failed to retry")
     ordered = in_start_order(statuses)
     todo = [
-        s for s in ordered if s.state in ("new", "partial", "shorter") or s.folder.name in retried
+        replace(s, checkpoint_every=checkpoint_every)
+        for s in ordered
+        if s.state in ("new", "partial", "shorter") or s.folder.name in retried
     ]
     done = [s.spec.folder for s in statuses if s.state == "done"]
     workers = workers or max(1, (os.cpu_count() or 1))
@@ -407,7 +434,7 @@ def _run_local(
     workers: int,
     address: str | None,
     progress: Progress,
-    child: Callable[[dict[str, Any], str, Connection, bool], None] | None = None,
+    child: Callable[[dict[str, Any], str, Connection, bool, float | None], None] | None = None,
 ) -> Outcomes:
     """Each run in a process of its own (spawned), at most ``workers`` at a time.
 
@@ -424,7 +451,13 @@ def _run_local(
             while waiting and len(running) < workers and not stopping:
                 status = waiting.pop(0)
                 receiver, sender = context.Pipe(duplex=False)
-                args = (status.spec.as_dict(), str(status.folder), sender, status.extends)
+                args = (
+                    status.spec.as_dict(),
+                    str(status.folder),
+                    sender,
+                    status.extends,
+                    status.checkpoint_every,
+                )
                 started: BaseProcess = context.Process(target=child or run_in_child, args=args)
                 started.start()
                 sender.close()
@@ -452,31 +485,46 @@ def _run_local(
 
 
 def run_in_child(
-    spec_dict: dict[str, Any], folder: str, sender: Connection, extend: bool = False
+    spec_dict: dict[str, Any],
+    folder: str,
+    sender: Connection,
+    extend: bool = False,
+    checkpoint_every: float | None = CHECKPOINT_EVERY,
 ) -> None:
     """A run's process: single-threaded XLA, `train_run`, its outcome sent back. If the sweep's
-    process dies first (killed), the run gets a Ctrl-C: it checkpoints and ends, rather than
-    training on beside the next sweep that resumes it."""
-    interrupt_when_parent_dies()
+    process dies first (killed), the run is asked to stop (`loop.STOP_SIGNAL`): it checkpoints
+    and ends, rather than training on beside the next sweep that resumes it."""
+    stop_when_parent_dies()
     _single_threaded_xla()
     try:
-        outcome = train_run(spec_dict, folder, extend)
+        outcome = train_run(spec_dict, folder, extend, checkpoint_every)
     except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, its checkpoint kept
         outcome = {"completed": False}
-    sender.send(outcome)
-    sender.close()
+    try:
+        sender.send(outcome)
+        sender.close()
+    except OSError:  # the sweep is gone (killed): the run's files say all there is to say
+        pass
 
 
-def interrupt_when_parent_dies() -> bool:
-    """Asks Linux to send this process SIGINT when its parent dies (prctl PR_SET_PDEATHSIG);
-    False where that is not available."""
+def stop_when_parent_dies() -> bool:
+    """Asks Linux to send this process `loop.STOP_SIGNAL` when its parent dies (prctl
+    PR_SET_PDEATHSIG), and asks for the stop at once if the parent is already gone; False
+    where that is not available."""
+    from ctco.loop import STOP_SIGNAL, listen_for_stop_signal
+
+    listen_for_stop_signal()
     if not sys.platform.startswith("linux"):
         return False
+    parent = multiprocessing.parent_process()
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        return bool(libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGINT), 0, 0, 0) == 0)
+        armed = bool(libc.prctl(_PR_SET_PDEATHSIG, int(STOP_SIGNAL), 0, 0, 0) == 0)
     except (OSError, AttributeError):
         return False
+    if parent is not None and os.getppid() != parent.pid:  # it died before prctl
+        os.kill(os.getpid(), STOP_SIGNAL)
+    return armed
 
 
 _PR_SET_PDEATHSIG = 1
@@ -512,7 +560,10 @@ def _run_ray(
             os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address=address)
     remote = ray.remote(num_cpus=1)(_train_run_single_threaded)
-    pending = {remote.remote(s.spec.as_dict(), str(s.folder.resolve()), s.extends): s for s in todo}
+    pending = {
+        remote.remote(s.spec.as_dict(), str(s.folder.resolve()), s.extends, s.checkpoint_every): s
+        for s in todo
+    }
     cpus = int(ray.cluster_resources().get("CPU", 1))
     progress.workers = cpus
     while pending:
@@ -537,10 +588,10 @@ def _single_threaded_xla() -> None:
 
 
 def _train_run_single_threaded(
-    spec_dict: dict[str, Any], folder: str, extend: bool
+    spec_dict: dict[str, Any], folder: str, extend: bool, checkpoint_every: float | None
 ) -> dict[str, Any]:
     _single_threaded_xla()  # before this worker process first uses JAX
-    return train_run(spec_dict, folder, extend)
+    return train_run(spec_dict, folder, extend, checkpoint_every)
 
 
 def plan_runs(
