@@ -331,6 +331,8 @@ def print_realtime_summary(
 
 RUN_FILES = (
     "checkpoint.npz",
+    "checkpoint.previous.npz",
+    "checkpoint.damaged.npz",
     "config.json",
     "eval.csv",
     "learning_curve.png",

@@ -36,6 +36,7 @@ from ctco.decision import Decision
 from ctco.envs.control_task import ControlTask
 from ctco.evaluate import run_episode
 from ctco.executor import execute
+from ctco.npz_files import read_checkpoint, write_npz
 from ctco.run_log import (
     EPISODE_COLUMNS,
     EVAL_COLUMNS,
@@ -424,11 +425,7 @@ class _Loop:
         arrays.update(flatten({"loop": loop}))
         for i, env in enumerate(self.envs):
             arrays.update(flatten({"env": {str(i): _env_state_arrays(env)}}))
-        path = self.dir / "checkpoint.npz"
-        tmp = self.dir / "checkpoint.tmp.npz"
-        arrays["__meta__"] = np.array(json.dumps(self._meta()))
-        np.savez(tmp, **arrays)  # type: ignore[arg-type]
-        tmp.replace(path)
+        write_npz(self.dir / "checkpoint.npz", arrays, self._meta(), keep_previous=True)
         if self.tb is not None:
             for w in self.tb.writers.values():
                 w.flush()
@@ -439,9 +436,8 @@ class _Loop:
         path = self.dir / "checkpoint.npz"
         if not path.exists():
             raise ValueError(f"nothing to resume: {path} does not exist")
-        with np.load(path, allow_pickle=False) as f:
-            meta = json.loads(str(f["__meta__"]))
-            tree = unflatten({k: f[k] for k in f.files if k != "__meta__"})
+        meta, arrays = read_checkpoint(path)
+        tree = unflatten(arrays)
         started_with = self._budget_to_extend(meta) if extend else self.budget
         if extend:
             meta = {**meta, "task_seconds": self.budget}

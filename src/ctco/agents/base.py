@@ -16,7 +16,6 @@ per second of task time.
 from __future__ import annotations
 
 import dataclasses
-import json
 import pathlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -39,6 +38,7 @@ from ctco.envs.timed_env import as_timed, env_name
 from ctco.evaluate import Policy
 from ctco.executor import Segment
 from ctco.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.npz_files import read_npz, write_npz
 from ctco.observations import ObservationLayout
 from ctco.random_streams import Purpose, stream
 from ctco.replay import Fields, Replay
@@ -323,11 +323,7 @@ class Agent(ABC):
             "seeds": self.seeds,
         }
         arrays = flatten(self.state_dict(include_replay=include_replay))
-        tmp = path.with_name(path.name + ".tmp.npz")
-        arrays["__meta__"] = np.array(json.dumps(meta))
-        np.savez(tmp, **arrays)  # type: ignore[arg-type]
-        tmp.replace(path)
-        return path
+        return write_npz(path, arrays, meta, keep_previous=False)
 
     @classmethod
     def load(
@@ -680,9 +676,14 @@ def read_saved(path: str | pathlib.Path) -> tuple[dict[str, Any], dict[str, np.n
         path = path.with_suffix(".npz")
     if not path.exists():
         raise ValueError(f"no saved agent at {path}")
-    with np.load(path, allow_pickle=False) as f:
-        meta = json.loads(str(f["__meta__"]))
-        arrays = {k: f[k] for k in f.files if k != "__meta__"}
+    meta, arrays = read_npz(path)
+    if any(key.startswith("agent/") for key in arrays):  # a run's checkpoint.npz
+        arrays = {k.removeprefix("agent/"): v for k, v in arrays.items() if k.startswith("agent/")}
+    if not {"agent", "config", "env", "seeds"} <= set(meta):
+        raise ValueError(
+            f"{path} is a ctco file but not a saved agent (it says {sorted(meta)}); "
+            "load a model.npz or a checkpoint.npz"
+        )
     return meta, arrays
 
 
