@@ -128,7 +128,7 @@ class ObservationLayout:
     def __str__(self) -> str:
         def describe(key: str | None, shape: tuple[int, ...]) -> str:
             text = "x".join(map(str, shape))
-            return text if key is None else f"{key}: {text}"
+            return f"shape {shape}" if key is None else f"{key}: {text}"
 
         return ", ".join(describe(key, shape) for key, shape in self.parts)
 

@@ -14,6 +14,7 @@ Everything inside ctco is in seconds; frequencies (Hz) appear only at the edges.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,7 +28,10 @@ _STEP_TOLERANCE = 1e-9
 
 
 def check_positive(name: str, value: float) -> float:
-    """``value`` as a float; a ValueError naming it unless it is finite and > 0."""
+    """``value`` as a float; a ValueError naming it unless it is a finite number > 0 (not a
+    bool: ``hz=True`` is a mistake, not 1 Hz)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     value = float(value)
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")

@@ -203,8 +203,15 @@ class Agent(ABC):
         """One observation (a Box's array or a Dict's dict) as every seed's flat row."""
         try:
             flat = self.layout.flatten(observation)
-        except ValueError as error:
+        except (ValueError, TypeError) as error:
             raise ValueError(f"{self.envs[0].name}: {error}") from None
+        bad = np.flatnonzero(~np.isfinite(flat))
+        if bad.size:
+            raise ValueError(
+                f"{self.envs[0].name}: the observation must be finite, got {flat[bad[0]]} at "
+                f"entry {bad[0]}"
+                + (f" ({bad.size} entries are not finite)" if bad.size > 1 else "")
+            )
         return np.broadcast_to(flat, (self.population, self.obs_dim))
 
     def _decide_one(self, observation: Any, deterministic: bool, seed_index: int) -> Decision:
