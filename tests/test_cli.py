@@ -114,7 +114,12 @@ def test_train_then_eval_at_another_frequency(tmp_path, capsys):
     assert "seed 0:" in printed and "seed 1:" in printed and "mean:" in printed
     assert (out / "learning_curve.png").exists() and (out / "summary.json").exists()
     assert main(args) == 2  # the folder holds a run now
-    assert "already holds a run" in capsys.readouterr().err
+    said = capsys.readouterr().err
+    assert "already holds a run: --resume continues it, --overwrite replaces it" in said
+    assert "resume=True" not in said  # the command line's words, not the API's
+    assert main([*args, "--resume"]) == 0
+    said = capsys.readouterr().err
+    assert "is already finished (0.5 task-minutes): nothing to resume; --extend" in said
     assert main([*args, "--overwrite"]) == 0
     longer = [*args, "--minutes", "0.75", "--extend"]  # the later --minutes wins
     assert main(longer) == 0
@@ -181,3 +186,16 @@ def test_a_reader_that_leaves_early_gets_no_traceback(tmp_path):
         child.stdout.close()
         errors = child.stderr.read().decode()
     assert child.returncode == 1 and "Traceback" not in errors, errors
+
+
+def test_resume_without_a_folder_and_a_budget_shorter_than_an_episode_are_named(tmp_path, capsys):
+    assert main(["train", "--task", "point_mass", "--resume"]) == 2
+    assert "--resume continues an existing run: name its folder with --out" in (
+        capsys.readouterr().err
+    )
+    short = ["train", "--task", "point_mass_dense", "--minutes", "0.1", "--no-progress"]
+    tiny = ["--set", "hidden=32,32", "--set", "batch_size=16", "--out", str(tmp_path / "r")]
+    assert main([*short, *tiny]) == 0
+    said = capsys.readouterr().err
+    assert "a budget of 6 task seconds ends before the first episode of point_mass_dense" in said
+    assert "(20 s) does: there will be no final performance (it needs --minutes 0.33 or more)" in said

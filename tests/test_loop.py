@@ -80,7 +80,8 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path):
 
 def test_resume_refuses_other_settings_and_a_fresh_start_refuses_an_existing_run(tmp_path):
     short_run(tmp_path / "run", seconds=20.0)
-    with pytest.raises(ValueError, match=r"already holds a run; pass resume=True"):
+    refused = r"already holds a run; pass resume=True to continue it, or choose another run_dir"
+    with pytest.raises(ValueError, match=refused):
         short_run(tmp_path / "run", seconds=20.0)
     with pytest.raises(ValueError, match=r"was started with task_seconds=20\.0, not 30\.0"):
         short_run(tmp_path / "run", seconds=30.0, resume=True)

@@ -152,7 +152,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     cls = AGENTS[args.agent]
     settings = parse_settings(cls.config_class, args.set or [])
     _check_extend_arguments(args)
+    _check_run_folder(args)
     args.minutes = DEFAULT_MINUTES if args.minutes is None else args.minutes
+    if args.resume and _finished(args.out, args.minutes):
+        print(
+            f"ctco: {args.out} is already finished ({args.minutes:g} task-minutes): nothing to "
+            "resume; --extend --minutes M trains it on to a longer budget",
+            file=sys.stderr,
+        )
+        return 0
     if args.out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
@@ -168,6 +176,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     agent = cls(env, seeds=args.seeds, hz=args.hz, **settings)
     if args.realtime:
         return train_realtime(args, agent, options)
+    episode = agent.envs[0].episode_seconds
+    if episode is not None and args.minutes * 60.0 < episode:
+        print(
+            f"ctco: a budget of {args.minutes * 60.0:g} task seconds ends before the first "
+            f"episode of {args.task} ({episode:g} s) does: there will be no final performance "
+            f"(it needs --minutes {episode / 60.0:.2g} or more)",
+            file=sys.stderr,
+        )
     result = agent.learn(
         args.minutes * 60.0,
         run_dir=args.out,
@@ -236,6 +252,34 @@ def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:
         except (ValueError, SyntaxError):
             out[key] = text
     return out
+
+
+def _check_run_folder(args: argparse.Namespace) -> None:
+    """``--resume`` needs the run's folder; a folder that holds a run needs a word of what to
+    do with it."""
+    if args.resume and args.out is None:
+        raise ValueError("--resume continues an existing run: name its folder with --out")
+    out = None if args.out is None else pathlib.Path(args.out)
+    if (
+        out is not None
+        and (out / "checkpoint.npz").exists()
+        and not (args.resume or args.extend or args.overwrite)
+    ):
+        raise ValueError(
+            f"{out} already holds a run: --resume continues it, --overwrite replaces it, or "
+            "choose another --out"
+        )
+
+
+def _finished(out: str | None, minutes: float) -> bool:
+    """Whether the run in ``out`` has finished a budget of ``minutes``."""
+    if out is None or not (pathlib.Path(out) / "summary.json").exists():
+        return False
+    import json
+
+    summary = json.loads((pathlib.Path(out) / "summary.json").read_text())
+    done = summary.get("task_seconds_done") or [0.0]
+    return bool(summary.get("completed")) and min(done) >= minutes * 60.0 - 1e-9
 
 
 def _check_extend_arguments(args: argparse.Namespace) -> None:

@@ -179,8 +179,8 @@ class _Loop:
         if self.dir is not None:
             if (self.dir / "checkpoint.npz").exists():
                 raise ValueError(
-                    f"{self.dir} already holds a run; pass resume=True (--resume) to continue it, "
-                    "or choose another folder (or --overwrite)"
+                    f"{self.dir} already holds a run; pass resume=True to continue it, or "
+                    "choose another run_dir"
                 )
             self.dir.mkdir(parents=True, exist_ok=True)
             for stale in ("metrics.csv", "eval.csv"):
