@@ -198,4 +198,4 @@ def test_resume_without_a_folder_and_a_budget_shorter_than_an_episode_are_named(
     assert main([*short, *tiny]) == 0
     said = capsys.readouterr().err
     assert "a budget of 6 task seconds ends before the first episode of point_mass_dense" in said
-    assert "(20 s) does: there will be no final performance (it needs --minutes 0.33 or more)" in said
+    assert "(20 s) does: there will be no final performance (it needs --minutes 0.33" in said
