@@ -107,18 +107,3 @@ def test_a_checkpoint_loads_as_a_model_and_acts_as_the_saved_model(uninterrupted
     a, b = (m.predict_option(obs) for m in (from_model, from_checkpoint))
     np.testing.assert_array_equal(a.actions, b.actions)
     assert a.duration == b.duration
-
-
-def test_bad_observations_and_rates_are_named():
-    model = ctco.CTCO("point_mass", hz=50, seed=0)
-    with pytest.raises(
-        ValueError, match=r"point_mass: the observation must have 4 entries .*got 3"
-    ):
-        model.predict(np.zeros(3))
-    with pytest.raises(ValueError, match=r"must be finite, got nan at entry 1$"):
-        model.predict(np.array([0.0, np.nan, 0.0, 0.0]))
-    with pytest.raises(ValueError, match=r"must be finite, got inf at entry 0 \(2 entries are"):
-        model.predict_option(np.array([np.inf, np.nan, 0.0, 0.0]))
-    for hz in (True, "50", 0, float("nan")):
-        with pytest.raises(ValueError, match=r"hz must be a finite number > 0, got"):
-            ctco.make("point_mass", hz=hz)

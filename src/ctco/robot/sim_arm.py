@@ -28,7 +28,7 @@ import numpy as np
 import ctco.envs  # noqa: F401  (chooses the GL backend before mujoco is imported)
 from ctco.envs.visual_reacher import START_POSE, ReacherOptions, visual_reacher
 from ctco.robot.boundary import JOINTS, ArmState, check_command, finite_command
-from ctco.robot.transport import RequestServer, Server, ZmqRobot, encode_state
+from ctco.robot.transport import RequestServer, Server, ZmqRobot, encode_state, require_zmq
 
 CONTROL_DT = 0.001
 """The interface node's control period (s): 1 kHz."""
@@ -162,6 +162,10 @@ class SimArmProcess:
     def __init__(
         self, max_speed: float = 0.3, command_timeout: float = 0.1, start_timeout: float = 120.0
     ) -> None:
+        try:
+            require_zmq()  # both ends need it: say so here, not as a silent child
+        except ImportError as missing:
+            raise ValueError(str(missing)) from None
         self.process = subprocess.Popen(
             [
                 sys.executable,

@@ -22,11 +22,14 @@ from ctco.robot.boundary import ArmState, Robot, RobotError
 Handler = Callable[[dict[str, Any]], tuple[dict[str, Any], bytes | None]]
 
 
-def _zmq() -> Any:
+def require_zmq() -> Any:
     try:
         import zmq
     except ImportError as error:
-        raise ImportError("the robot transport needs pyzmq: pip install 'ctco[robot]'") from error
+        raise ImportError(
+            "the robot transport (the simulated arm's process, a real robot) needs pyzmq: "
+            'pip install "ctco[robot]" (or ".[robot]" in a checkout)'
+        ) from error
     return zmq
 
 
@@ -64,7 +67,7 @@ class Server:
     """The robot side: a REP socket on ``address`` (``*`` as the port picks a free one)."""
 
     def __init__(self, address: str = "tcp://127.0.0.1:*") -> None:
-        zmq = _zmq()
+        zmq = require_zmq()
         self._zmq = zmq
         self.context = zmq.Context()
         self.socket = self.context.socket(zmq.REP)
@@ -108,7 +111,7 @@ class ZmqRobot(Robot):
     def __init__(self, endpoint: str, timeout: float = 0.5) -> None:
         if not timeout > 0:
             raise ValueError(f"timeout must be > 0 s, got {timeout!r}")
-        self._zmq = _zmq()
+        self._zmq = require_zmq()
         self.endpoint = endpoint
         self.timeout = float(timeout)
         self.context = self._zmq.Context.instance()  # shared: never terminated on its own
