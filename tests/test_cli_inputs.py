@@ -52,6 +52,7 @@ GOOD = {
     "report": ["results/sweeps/none"],
     "archive": ["runs/none", "results/none"],
     "bench": ["--quick"],
+    "demo": ["--minutes", "0.1"],
     "settings": ["ctco"],
 }
 """An argument list that passes each subcommand's checks: half the lists start from one, so

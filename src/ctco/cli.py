@@ -558,6 +558,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    """CTCO at 50 and 500 Hz side by side in about two minutes (see `ctco.demo`)."""
+    from ctco import demo
+
+    out = pathlib.Path(args.out)
+    results = demo.run_demo(out, tuple(args.hz), args.minutes, progress=not args.no_progress)
+    print()
+    print(demo.table(results, args.minutes))
+    print(f"\nlearning curves: {demo.plot(results, out)}; run folders: {out}/<rate>hz")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ctco",
@@ -567,6 +579,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tasks", help="list the tasks")
     p.set_defaults(func=cmd_tasks)
+
+    p = sub.add_parser(
+        "demo",
+        help="CTCO at 50 and 500 Hz side by side on point_mass_dense (about two minutes)",
+        description="Trains CTCO with the same settings and budget at each rate and prints "
+        "returns and decisions per task second side by side: frequency invariance in a table.",
+    )
+    p.add_argument("--hz", nargs="+", type=_positive_float, default=[50.0, 500.0])
+    p.add_argument("--minutes", type=_positive_float, default=4.0, help="task minutes per rate")
+    p.add_argument("--out", default="runs/demo", help="folder of the runs and the figure")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("random", help="returns of a random-option policy at several frequencies")
     p.add_argument("--task", nargs="+", choices=task_names(), help="tasks (default: all)")
@@ -721,7 +745,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from ctco.jax_cache import SINGLE_THREADED_XLA
 
         os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
-    if args.command in ("train", "eval", "bench"):  # a sweep's runs turn it on in their processes
+    if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
         from ctco.jax_cache import enable_compilation_cache
 
         enable_compilation_cache()

@@ -319,12 +319,13 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
     seeds = np.unique(episodes["seed"]).astype(int)
     for s in seeds:
         mine = episodes["seed"] == s
-        ax.plot(minutes[mine], episodes["discounted_return"][mine], lw=0.8, alpha=0.35)
+        label = f"seed {s}" if len(seeds) <= 5 else None
+        ax.plot(minutes[mine], episodes["discounted_return"][mine], lw=0.8, alpha=0.35, label=label)
         ax_d.plot(minutes[mine], episodes["duration_mean"][mine], lw=0.8, alpha=0.35)
-    centres, means = _binned_mean(minutes, episodes["discounted_return"])
-    ax.plot(
-        centres, means, color="k", lw=2, label=f"training episodes, mean of {len(seeds)} seed(s)"
-    )
+    window = max(float(minutes.max()) / 20.0, 1e-9)
+    times, means = trailing_mean(minutes, episodes["discounted_return"], window)
+    seeds_text = f"{len(seeds)} seed" + ("s" if len(seeds) != 1 else "")
+    ax.plot(times, means, color="k", lw=2, label=f"mean of {seeds_text}, last {window:.2g} min")
     evaluations = run_dir / "eval.csv"
     ev = read_csv(evaluations) if evaluations.exists() else {}
     if ev:
@@ -350,13 +351,12 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
     return out
 
 
-def _binned_mean(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    span = float(x.max()) if x.size else 0.0
-    width = max(span / 40.0, 1e-9)
-    edges = np.arange(0.0, span + width, width)
-    which = np.clip(np.digitize(x, edges) - 1, 0, len(edges) - 1)
-    centres, means = [], []
-    for b in np.unique(which):
-        centres.append(edges[b] + width / 2)
-        means.append(y[which == b].mean())
-    return np.array(centres), np.array(means)
+def trailing_mean(x: np.ndarray, y: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """The mean of ``y`` over the trailing ``window`` of ``x`` at every point, in ``x``'s order:
+    a curve that starts at the first point and ends at the last (no bin past the data)."""
+    order = np.argsort(x, kind="stable")
+    x, y = x[order], y[order]
+    sums = np.concatenate([[0.0], np.cumsum(y)])
+    first = np.searchsorted(x, x - window, side="right")
+    last = np.arange(1, x.size + 1)
+    return x, (sums[last] - sums[first]) / (last - first)
