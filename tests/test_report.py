@@ -421,7 +421,7 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     assert short.per_seed == [1.0, 1.2] and not short.completed
     table = sensitivity_tables([short])[0]
     assert "| 1.10 +- 1.27 (2 of 3 seeds) /" in table
-    assert "(ours: 3 seeds (1 cell with seeds to come), 1 task-minutes;" in table.splitlines()[0]
+    assert "(ours: 3 seeds (1 cell with seeds to come), 1 task-minute;" in table.splitlines()[0]
 
     # the sweep keeps the folder's split: the parts it holds, the seeds they miss as parts
     more = replace(spec, seeds=(0, 1, 2, 3))
@@ -484,3 +484,18 @@ def test_the_frequency_axis_is_labelled_at_the_measured_rates_only():
     assert ax.get_xticklabels(minor=True) == []
     assert ax.get_xscale() == "log"
     plt.close(fig)
+
+
+def test_the_cost_table_lists_each_configuration_from_the_lowest_rate_up():
+    import pathlib
+    import re
+
+    archive = pathlib.Path(__file__).resolve().parent.parent / "results" / "sweeps" / "fig5_3"
+    (table,) = [t for t in cost_tables(load_results(archive)) if t.startswith("### cheetah")]
+    rows = [re.match(r"\| (.+?) \| (\d+) Hz", line) for line in table.splitlines()[4:]]
+    cells = [(m.group(1), float(m.group(2))) for m in rows if m]
+    labels = list(dict.fromkeys(label for label, _ in cells))
+    assert len(cells) >= 4 and cells == sorted(cells, key=lambda c: (labels.index(c[0]), c[1]))
+    assert [label for label, _ in cells] == sorted(
+        (label for label, _ in cells), key=labels.index
+    )  # each configuration's rows together

@@ -15,7 +15,8 @@ import numpy as np
 from ctco.config import describe, make_config, parse_settings
 from ctco.envs import TASKS, make, task_names, task_spec
 from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
-from ctco.experiments import AGENT_NAMES, RunSpec
+from ctco.experiments import AGENT_NAMES, EXPERIMENTS, RunSpec
+from ctco.markdown import count
 from ctco.observations import ObservationLayout
 
 if TYPE_CHECKING:
@@ -99,11 +100,13 @@ def cmd_random(args: argparse.Namespace) -> int:
     tasks = args.task or list(TASKS)
     columns = [f"{hz:g} Hz" for hz in args.hz]
     print(
-        f"Random options (N_RBF={args.n_rbf}, d ~ U(0, {args.d_max:g}] s), {args.episodes} "
-        f"episodes per cell, seed {args.seed}.\nDiscounted return J = sum_t exp(-0.4 t) r_t dt "
-        "(thesis eq. 5.1), mean +- 95% interval; decisions per second of task time.\n"
+        f"Random options (N_RBF={args.n_rbf}, d ~ U(0, {args.d_max:g}] s), "
+        f"{count(args.episodes, 'episode')} per cell, seed {args.seed}.\n"
+        "Discounted return J = sum_t exp(-0.4 t) r_t dt "
+        "(thesis eq. 5.1), mean +- 95% interval; decisions per second of task time; wall "
+        "seconds of the cell.\n"
     )
-    print(f"{'task':<20} " + " ".join(f"{c:>30}" for c in columns))
+    print(f"{'task':<20} " + " ".join(f"{c:>35}" for c in columns))
     for name in tasks:
         cells = []
         for hz in args.hz:
@@ -116,8 +119,8 @@ def cmd_random(args: argparse.Namespace) -> int:
             wall = time.perf_counter() - start
             mean, half = mean_and_interval([r.discounted_return for r in results])
             rate = np.mean([r.decisions_per_second for r in results])
-            cells.append(f"J={mean:7.4f} +-{half:6.4f} {rate:4.1f}/s {wall:4.1f}s")
-        print(f"{name:<20} " + " ".join(f"{c:>30}" for c in cells), flush=True)
+            cells.append(f"J={mean:7.4f} +-{half:6.4f} {rate:4.1f}/s wall {wall:4.1f}s")
+        print(f"{name:<20} " + " ".join(f"{c:>35}" for c in cells), flush=True)
     return 0
 
 
@@ -156,8 +159,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     args.minutes = DEFAULT_MINUTES if args.minutes is None else args.minutes
     if args.resume and _finished(args.out, args.minutes):
         print(
-            f"ctco: {args.out} is already finished ({args.minutes:g} task-minutes): nothing to "
-            "resume; --extend --minutes M trains it on to a longer budget",
+            f"ctco: {args.out} is already finished ({count(args.minutes, 'task-minute')}): "
+            "nothing to resume; --extend --minutes M trains it on to a longer budget",
             file=sys.stderr,
         )
         return 0
@@ -197,7 +200,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     summary = result.summary
     final = summary["final_performance"]
     print(
-        f"\n{args.agent} on {args.task} at {args.hz:g} Hz, {args.minutes:g} task-minutes, "
+        f"\n{args.agent} on {args.task} at {args.hz:g} Hz, {count(args.minutes, 'task-minute')}, "
         f"seeds {args.seeds}"
     )
     moving = summary["final_performance_moving_average"]
@@ -349,12 +352,12 @@ def print_realtime_summary(
 ) -> None:
     print(
         f"\n{args.agent} on {args.task} in real time at {s['hz']:g} Hz: "
-        f"{s['task_seconds']:.1f} s, {s['episodes']} episodes"
+        f"{s['task_seconds']:.1f} s, {count(s['episodes'], 'episode')}"
     )
     if episodes:
         last = episodes[-max(1, len(episodes) // 10) :]
         mean = float(np.mean([e["discounted_return"] for e in last]))
-        print(f"discounted return, last {len(last)} episodes: {mean:.4f}")
+        print(f"discounted return, last {count(len(last), 'episode')}: {mean:.4f}")
     print(
         f"cycles {s['cycles']}, missed deadlines {s['missed_deadlines']} "
         f"({s['missed_per_1000_cycles']:.1f} per 1000)"
@@ -413,7 +416,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     agent = cls.load(path, hz=hz)
     print(
         f"{meta['agent']} trained on {meta['env']['task']} at {meta['env']['hz']:g} Hz, evaluated "
-        f"at {hz:g} Hz, {args.episodes} episodes per seed (deterministic policy)"
+        f"at {hz:g} Hz, {count(args.episodes, 'episode')} per seed (deterministic policy)"
     )
     everything = []
     for i, seed in enumerate(agent.seeds):
@@ -429,7 +432,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         rate = np.mean([r.decisions_per_second for r in results])
         print(f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({rate:.2f} decisions/s)")
     mean, half = mean_and_interval(everything)
-    print(f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {len(everything)} episodes)")
+    over = count(len(everything), "episode")
+    print(f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {over})")
     return 0
 
 
@@ -490,7 +494,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.order == "seeds":
         runs = seeds_first(runs)
     if args.dry_run:
-        print(f"{spec.title}: {len(runs)} runs in {out}, in the order a sweep starts them")
+        print(f"{spec.title}: {count(len(runs), 'run')} in {out}, in the order a sweep starts them")
         for status in in_start_order([status_of(run, out, args.extend) for run in runs]):
             run = status.spec
             print(
@@ -594,19 +598,38 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("random", help="returns of a random-option policy at several frequencies")
     p.add_argument("--task", nargs="+", choices=task_names(), help="tasks (default: all)")
-    p.add_argument("--hz", nargs="+", type=_positive_float, default=[50.0, 500.0])
-    p.add_argument("--episodes", type=_positive_int, default=10)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--n-rbf", type=_positive_int, default=3)
-    p.add_argument("--d-max", type=_positive_float, default=1.0, help="longest option, seconds")
+    p.add_argument(
+        "--hz",
+        nargs="+",
+        type=_positive_float,
+        default=[50.0, 500.0],
+        help="interaction frequencies, side by side (default: 50 500)",
+    )
+    p.add_argument(
+        "--episodes", type=_positive_int, default=10, help="per task and rate (default: 10)"
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="of the options and the start states (default: 0)"
+    )
+    p.add_argument(
+        "--n-rbf", type=_positive_int, default=3, help="RBFs per random option (default: 3)"
+    )
+    p.add_argument(
+        "--d-max",
+        type=_positive_float,
+        default=1.0,
+        help="longest option, seconds: durations are uniform in (0, d_max] (default: 1)",
+    )
     p.set_defaults(func=cmd_random)
 
     p = sub.add_parser("train", help="train an agent; budget in task minutes")
-    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco")
+    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco", help="(default: ctco)")
     p.add_argument("--task", choices=task_names(), default="point_mass")
-    p.add_argument("--hz", type=_positive_float, default=50.0, help="interaction frequency")
+    p.add_argument(
+        "--hz", type=_positive_float, default=50.0, help="interaction frequency (default: 50)"
+    )
     p.add_argument("--minutes", type=_positive_float, help="task minutes per seed (default: 20)")
-    p.add_argument("--seeds", type=parse_seeds, default=[0], help="e.g. 0-4 or 0,2,5")
+    p.add_argument("--seeds", type=parse_seeds, default=[0], help="e.g. 0-4 or 0,2,5 (default: 0)")
     p.add_argument("--out", help="run folder (default runs/<agent>_<task>_<hz>hz_<time>)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a setting (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
@@ -616,8 +639,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="train the run in --out (finished or not) on to a longer --minutes",
     )
     p.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
-    p.add_argument("--eval-every", type=float, default=300.0, help="task seconds (0: never)")
-    p.add_argument("--eval-episodes", type=_positive_int, default=3)
+    p.add_argument(
+        "--eval-every",
+        type=_task_seconds_or_zero,
+        default=300.0,
+        help="task seconds between evaluations (0: never; default 300)",
+    )
+    p.add_argument(
+        "--eval-episodes", type=_positive_int, default=3, help="per evaluation (default: 3)"
+    )
     p.add_argument(
         "--checkpoint-every",
         type=_task_seconds_or_zero,
@@ -650,7 +680,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("sweep", help="run a named experiment of the thesis (see --dry-run)")
-    p.add_argument("name", help="table5_1, table5_2, table5_3, fig5_3, fig5_4, fig5_5, fig4_2")
+    p.add_argument("name", help=", ".join(EXPERIMENTS))
     p.add_argument("--seeds", type=parse_seeds, help="e.g. 0-4 (default: the thesis' 30)")
     p.add_argument("--minutes", type=_positive_float, help="task minutes (default: 400)")
     p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
@@ -732,7 +762,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("settings", help="list an agent's settings")
-    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco")
+    p.add_argument("--agent", choices=AGENT_NAMES, default="ctco", help="(default: ctco)")
     p.set_defaults(func=cmd_settings)
     return parser
 

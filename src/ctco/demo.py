@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from ctco.markdown import count
+
 TASK = "point_mass_dense"
 SETTINGS: dict[str, Any] = {
     "n_rbf": 1,
@@ -103,7 +105,8 @@ def _clear_previous_demo(run_dir: pathlib.Path) -> None:
 def table(results: list[RateResult], minutes: float) -> str:
     """The side-by-side table `ctco demo` prints."""
     lines = [
-        f"CTCO on {TASK}, the same settings and {minutes:g} task-minutes at each rate (seed 0)",
+        f"CTCO on {TASK}, the same settings and {count(minutes, 'task-minute')} at each rate "
+        "(seed 0)",
         "",
         "| rate | final performance | learned policy | random options "
         "| decisions per task second | mean duration | wall |",

@@ -18,3 +18,9 @@ def replace_block(path: str | pathlib.Path, name: str, text: str) -> pathlib.Pat
         re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block, content, flags=re.S)
     )
     return path
+
+
+def count(n: float, noun: str) -> str:
+    """``count(1, "episode")`` -> "1 episode"; ``count(2.5, "task-minute")`` -> "2.5
+    task-minutes"."""
+    return f"{n:g} {noun}" + ("" if n == 1 else "s")

@@ -223,7 +223,8 @@ def _budgets(cells: dict[Cell, RunResult]) -> str:
     waiting = f" ({short} {'cell' if short == 1 else 'cells'} with seeds to come)" if short else ""
     return (
         f"ours: {'/'.join(map(str, seeds))} seeds{waiting}, "
-        f"{'/'.join(f'{m:g}' for m in minutes)} task-minutes; thesis: 30 seeds, 400"
+        f"{'/'.join(f'{m:g}' for m in minutes)} task-minute"
+        f"{'' if minutes == [1.0] else 's'}; thesis: 30 seeds, 400"
     )
 
 
@@ -368,7 +369,10 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
             "| decisions per task second | mean duration (s) |",
             "|---|---:|---:|---:|---:|---:|---:|",
         ]
-        for r in (r for r in results if r.spec.task == task):
+        mine = [r for r in results if r.spec.task == task]
+        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        mine.sort(key=lambda r: (labels.index(r.spec.label or r.spec.agent), r.spec.hz))
+        for r in mine:  # configurations as given, each from the lowest rate to the highest
             e = r.episodes
             late = final_window(e["task_seconds"], 60.0 * r.minutes)
             late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
