@@ -466,7 +466,7 @@ def _limit_text(flops: float, rate: float, rows: list[tuple[str, float]]) -> str
     if not np.isnan(sb3):
         text += (
             f" Three times SB3's rate would need {3 * sb3 * flops / 1e9:.0f} GFLOP/s "
-            f"({3 * sb3 * flops / rate:.1f}x the matmul rate)."
+            f"({3 * sb3 * flops / rate:.2g}x the matmul rate)."
         )
     return text
 

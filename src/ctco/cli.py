@@ -751,7 +751,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_archive)
 
     p = sub.add_parser("bench", help="speed and memory, side by side with SB3 and SBX")
-    p.add_argument("--quick", action="store_true", help="short measurements (under 2 minutes)")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="short measurements (84 s measured on a quiet machine, 496 s beside other work)",
+    )
     p.add_argument(
         "--write",
         nargs="?",
