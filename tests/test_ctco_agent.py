@@ -281,5 +281,5 @@ def test_step_wise_predict_replays_the_deterministic_options_step_by_step():
     assert batch.shape == (2, 2) and len(states) == 2
     for i in range(2):
         np.testing.assert_array_equal(batch[i], agent.predict_option(rows[i]).actions[0])
-    with pytest.raises(ValueError, match=r"observation must have shape \(4,\)"):
+    with pytest.raises(ValueError, match=r"observation must have 4 entries \(shape \(4,\)\)"):
         agent.predict(np.zeros(5))

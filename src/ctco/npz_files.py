@@ -11,6 +11,7 @@ has the one before it to fall back to (`read_checkpoint`; the damaged file is ke
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 import shutil
 import sys
@@ -40,8 +41,13 @@ def write_npz(
     tmp = path.with_name(f"{path.stem}.tmp{path.suffix}")
     np.savez(tmp, **arrays, **{META: np.array(json.dumps(meta))})  # type: ignore[arg-type]
     _check_intact(tmp)
-    if keep_previous and path.exists():
-        path.replace(previous_of(path))
+    if keep_previous and path.exists():  # a second name for it: `path` never goes missing
+        previous = previous_of(path)
+        previous.unlink(missing_ok=True)
+        try:
+            os.link(path, previous)
+        except OSError:  # a file system without hard links
+            shutil.copyfile(path, previous)
     tmp.replace(path)
     return path
 

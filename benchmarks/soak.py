@@ -1,0 +1,204 @@
+"""Soak test: a sweep whose processes are killed at random for minutes ends as if never killed.
+
+    python benchmarks/soak.py                  # 5 wall-minutes of kills, then finished
+    python benchmarks/soak.py --minutes 2 --write   # and the record in docs/experiments.md
+
+A sweep of tiny CTCO runs (point_mass_dense at 50 Hz, one seed, 1 task-minute each, a
+checkpoint every 10 task seconds) runs once undisturbed into one folder, and again into
+another while, every few seconds (uniform in 3-15 s of wall time), one of these happens:
+
+- ``kill -9`` of the sweep's process alone (its runs are asked to stop, checkpoint and end);
+- ``kill -9`` of one run's process (the sweep names it failed and goes on);
+- ``kill -9`` of the whole process group (a crash of everything: each run loses what it did
+  since its last checkpoint);
+- Ctrl-C to the process group (the runs checkpoint; a second one would abort).
+
+After each, the next sweep starts on the same folder (``retry_failed``, so runs killed outright
+are retried from their checkpoints). When the time is up the last sweep finishes every run;
+then every run's metrics.csv and eval.csv must equal the undisturbed sweep's, cell for cell
+(wall times aside).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import pathlib
+import platform
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+
+KINDS = ("sweep", "run", "group", "ctrl-c")
+RUNS = 4
+SCRIPT = textwrap.dedent(
+    """
+    import sys
+    from ctco.experiments import RunSpec
+    from ctco.sweep import run_sweep
+    runs = [
+        RunSpec("ctco", "point_mass_dense", 50.0, (0,), 1.0,
+                (("n_rbf", 1), ("hidden", (32, 32)), ("batch_size", 16),
+                 ("warmup_seconds", float(w))), f"warmup {w}")
+        for w in range({runs})
+    ]
+    result = run_sweep(runs, sys.argv[1], workers=2, retry_failed=True, checkpoint_every=10.0,
+                       say=lambda line: None)
+    sys.exit(0 if len(result.done) == len(runs) else 3)
+    """
+)
+
+
+def start_sweep(root: pathlib.Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-c", SCRIPT.format(runs=RUNS), str(root)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux's /proc)."""
+    out = []
+    for entry in pathlib.Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def wait_for_group(pgid: int, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while group_alive(pgid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if group_alive(pgid):
+        os.killpg(pgid, signal.SIGKILL)
+
+
+def kill_one(sweep: subprocess.Popen, kind: str, rng: random.Random) -> bool:
+    """Does ``kind`` to the running sweep; False if there was nothing of that kind to kill."""
+    if kind == "sweep":
+        sweep.kill()
+    elif kind == "run":
+        runs = [p for p in children(sweep.pid) if p != sweep.pid]
+        if not runs:
+            return False
+        os.kill(rng.choice(runs), signal.SIGKILL)
+        return True
+    elif kind == "group":
+        os.killpg(sweep.pid, signal.SIGKILL)
+    else:
+        os.killpg(sweep.pid, signal.SIGINT)
+    return True
+
+
+def compare(reference: pathlib.Path, soaked: pathlib.Path) -> list[str]:
+    """What differs between the two sweeps' runs (empty: every cell equal)."""
+    import numpy as np
+
+    from ctco.run_log import read_csv
+
+    problems = []
+    for run in sorted(p.name for p in reference.iterdir() if p.is_dir()):
+        for table in ("metrics.csv", "eval.csv"):
+            a, b = read_csv(reference / run / table), read_csv(soaked / run / table)
+            for column in (c for c in a if c != "wall_seconds"):
+                if column not in b or a[column].shape != b[column].shape:
+                    problems.append(f"{run}/{table}: {column} has another length")
+                elif not np.array_equal(a[column], b[column]):
+                    problems.append(f"{run}/{table}: {column} differs")
+    return problems
+
+
+def soak(minutes: float, seed: int) -> dict:
+    rng = random.Random(seed)
+    work = pathlib.Path(tempfile.mkdtemp(prefix="ctco-soak-"))
+    reference, soaked = work / "reference", work / "soaked"
+    start = time.perf_counter()
+    assert start_sweep(reference).wait() == 0, "the undisturbed sweep failed"
+    undisturbed = time.perf_counter() - start
+    kills = dict.fromkeys(KINDS, 0)
+    deadline = time.monotonic() + 60.0 * minutes
+    while time.monotonic() < deadline:
+        sweep = start_sweep(soaked)
+        time.sleep(rng.uniform(3.0, 15.0))
+        if sweep.poll() is not None:  # it finished everything: nothing left to kill
+            break
+        kind = rng.choice(KINDS)
+        if kill_one(sweep, kind, rng):
+            kills[kind] += 1
+        if kind == "run":
+            time.sleep(rng.uniform(0.0, 3.0))  # the others go on a little, then the sweep goes
+            sweep.kill()
+        wait_for_group(sweep.pid)
+        sweep.wait()
+        print(f"soak: {sum(kills.values())} kills so far {kills}", flush=True)
+    last = start_sweep(soaked)
+    code = last.wait()
+    return {
+        "kills": kills,
+        "finished": code == 0,
+        "problems": compare(reference, soaked) if code == 0 else ["the last sweep failed"],
+        "undisturbed_seconds": undisturbed,
+        "folder": str(work),
+        "minutes": minutes,
+    }
+
+
+def record(result: dict) -> str:
+    kills = result["kills"]
+    verdict = (
+        "every run's metrics.csv and eval.csv equal the undisturbed sweep's, cell for cell "
+        "(wall times aside)"
+        if not result["problems"]
+        else "DIFFERENCES: " + "; ".join(result["problems"][:5])
+    )
+    return (
+        f"Measured {datetime.date.today()} on {platform.node()} ({platform.machine()}): "
+        f"{RUNS} runs of 1 task-minute, 2 at a time, {result['minutes']:g} wall-minutes of kills "
+        f"every 3-15 s. `python benchmarks/soak.py --minutes {result['minutes']:g}`.\n\n"
+        f"| kill -9 of the sweep | kill -9 of a run | kill -9 of the group | Ctrl-C | result |\n"
+        f"|---:|---:|---:|---:|---|\n"
+        f"| {kills['sweep']} | {kills['run']} | {kills['group']} | {kills['ctrl-c']} "
+        f"| {verdict} |"
+    )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=5.0, help="wall minutes of kills")
+    parser.add_argument("--seed", type=int, default=0, help="of the kills' times and kinds")
+    parser.add_argument("--write", action="store_true", help="record in docs/experiments.md")
+    args = parser.parse_args()
+    result = soak(args.minutes, args.seed)
+    text = record(result)
+    print(text)
+    if args.write:
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "src"))
+        from ctco.markdown import replace_block
+
+        page = pathlib.Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
+        print(f"wrote {replace_block(page, 'soak', text)}")
+    return 0 if result["finished"] and not result["problems"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
