@@ -45,7 +45,7 @@ SCRIPT = textwrap.dedent(
         RunSpec("ctco", "point_mass_dense", 50.0, (0,), 1.0,
                 (("n_rbf", 1), ("hidden", (32, 32)), ("batch_size", 16),
                  ("warmup_seconds", float(w))), f"warmup {w}")
-        for w in range({runs})
+        for w in range(NUMBER_OF_RUNS)
     ]
     result = run_sweep(runs, sys.argv[1], workers=2, retry_failed=True, checkpoint_every=10.0,
                        say=lambda line: None)
@@ -56,7 +56,7 @@ SCRIPT = textwrap.dedent(
 
 def start_sweep(root: pathlib.Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-c", SCRIPT.format(runs=RUNS), str(root)],
+        [sys.executable, "-c", SCRIPT.replace("NUMBER_OF_RUNS", str(RUNS)), str(root)],
         start_new_session=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
