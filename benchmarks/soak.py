@@ -1,10 +1,10 @@
 """Soak test: a sweep whose processes are killed at random for minutes ends as if never killed.
 
-    python benchmarks/soak.py                  # 5 wall-minutes of kills, then finished
+    python benchmarks/soak.py                  # up to 5 wall-minutes of kills, then finished
     python benchmarks/soak.py --minutes 2 --write   # and the record in docs/experiments.md
 
-A sweep of tiny CTCO runs (point_mass_dense at 50 Hz, one seed, 1 task-minute each, a
-checkpoint every 10 task seconds) runs once undisturbed into one folder, and again into
+A sweep of tiny CTCO runs (point_mass_dense at 50 Hz, one seed, 8 runs of 2 task-minutes by
+default, a checkpoint every 10 task seconds) runs once undisturbed into one folder, and again into
 another while, every few seconds (uniform in 3-15 s of wall time), one of these happens:
 
 - ``kill -9`` of the sweep's process alone (its runs are asked to stop, checkpoint and end);
@@ -35,14 +35,13 @@ import textwrap
 import time
 
 KINDS = ("sweep", "run", "group", "ctrl-c")
-RUNS = 4
 SCRIPT = textwrap.dedent(
     """
     import sys
     from ctco.experiments import RunSpec
     from ctco.sweep import run_sweep
     runs = [
-        RunSpec("ctco", "point_mass_dense", 50.0, (0,), 1.0,
+        RunSpec("ctco", "point_mass_dense", 50.0, (0,), RUN_MINUTES,
                 (("n_rbf", 1), ("hidden", (32, 32)), ("batch_size", 16),
                  ("warmup_seconds", float(w))), f"warmup {w}")
         for w in range(NUMBER_OF_RUNS)
@@ -54,9 +53,10 @@ SCRIPT = textwrap.dedent(
 )
 
 
-def start_sweep(root: pathlib.Path) -> subprocess.Popen:
+def start_sweep(root: pathlib.Path, runs: int, run_minutes: float) -> subprocess.Popen:
+    script = SCRIPT.replace("NUMBER_OF_RUNS", str(runs)).replace("RUN_MINUTES", repr(run_minutes))
     return subprocess.Popen(
-        [sys.executable, "-c", SCRIPT.replace("NUMBER_OF_RUNS", str(RUNS)), str(root)],
+        [sys.executable, "-c", script, str(root)],
         start_new_session=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -128,17 +128,17 @@ def compare(reference: pathlib.Path, soaked: pathlib.Path) -> list[str]:
     return problems
 
 
-def soak(minutes: float, seed: int) -> dict:
+def soak(minutes: float, seed: int, runs: int, run_minutes: float) -> dict:
     rng = random.Random(seed)
     work = pathlib.Path(tempfile.mkdtemp(prefix="ctco-soak-"))
     reference, soaked = work / "reference", work / "soaked"
     start = time.perf_counter()
-    assert start_sweep(reference).wait() == 0, "the undisturbed sweep failed"
+    assert start_sweep(reference, runs, run_minutes).wait() == 0, "the undisturbed sweep failed"
     undisturbed = time.perf_counter() - start
     kills = dict.fromkeys(KINDS, 0)
     deadline = time.monotonic() + 60.0 * minutes
     while time.monotonic() < deadline:
-        sweep = start_sweep(soaked)
+        sweep = start_sweep(soaked, runs, run_minutes)
         time.sleep(rng.uniform(3.0, 15.0))
         if sweep.poll() is not None:  # it finished everything: nothing left to kill
             break
@@ -151,7 +151,7 @@ def soak(minutes: float, seed: int) -> dict:
         wait_for_group(sweep.pid)
         sweep.wait()
         print(f"soak: {sum(kills.values())} kills so far {kills}", flush=True)
-    last = start_sweep(soaked)
+    last = start_sweep(soaked, runs, run_minutes)
     code = last.wait()
     return {
         "kills": kills,
@@ -160,6 +160,9 @@ def soak(minutes: float, seed: int) -> dict:
         "undisturbed_seconds": undisturbed,
         "folder": str(work),
         "minutes": minutes,
+        "seed": seed,
+        "runs": runs,
+        "run_minutes": run_minutes,
     }
 
 
@@ -173,8 +176,10 @@ def record(result: dict) -> str:
     )
     return (
         f"Measured {datetime.date.today()} on {platform.node()} ({platform.machine()}): "
-        f"{RUNS} runs of 1 task-minute, 2 at a time, {result['minutes']:g} wall-minutes of kills "
-        f"every 3-15 s. `python benchmarks/soak.py --minutes {result['minutes']:g}`.\n\n"
+        f"{result['runs']} runs of {result['run_minutes']:g} task-minutes, 2 at a time, "
+        f"{result['minutes']:g} wall-minutes of kills every 3-15 s (fewer if the sweep finished "
+        f"first). `python benchmarks/soak.py --minutes {result['minutes']:g} --seed "
+        f"{result['seed']} --runs {result['runs']} --run-minutes {result['run_minutes']:g}`.\n\n"
         f"| kill -9 of the sweep | kill -9 of a run | kill -9 of the group | Ctrl-C | result |\n"
         f"|---:|---:|---:|---:|---|\n"
         f"| {kills['sweep']} | {kills['run']} | {kills['group']} | {kills['ctrl-c']} "
@@ -186,9 +191,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=5.0, help="wall minutes of kills")
     parser.add_argument("--seed", type=int, default=0, help="of the kills' times and kinds")
+    parser.add_argument("--runs", type=int, default=8, help="runs in the sweep")
+    parser.add_argument("--run-minutes", type=float, default=2.0, help="task minutes per run")
     parser.add_argument("--write", action="store_true", help="record in docs/experiments.md")
     args = parser.parse_args()
-    result = soak(args.minutes, args.seed)
+    result = soak(args.minutes, args.seed, args.runs, args.run_minutes)
     text = record(result)
     print(text)
     if args.write:
