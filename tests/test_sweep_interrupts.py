@@ -11,31 +11,37 @@ from ctco.sweep import run_sweep, status_of
 from tiny_sweeps import tiny
 
 
-def sweep_then_ctrl_c(root, runs, workers, ready):
-    """Starts a sweep as `ctco sweep` would, waits until ``ready()``, sends Ctrl-C to its
-    process group, and returns what it printed."""
-    import os
-    import signal
+def start_sweep_process(root, runs, workers, options=""):
+    """A sweep started as `ctco sweep` would start it, in a process group of its own."""
     import subprocess
     import sys
     import textwrap
-    import time
 
     script = textwrap.dedent(
         f"""
         from ctco.experiments import RunSpec
         from ctco.sweep import run_sweep
         runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
-        run_sweep(runs, {str(root)!r}, workers={workers})
+        run_sweep(runs, {str(root)!r}, workers={workers}{options})
         """
     )
-    sweep = subprocess.Popen(
+    return subprocess.Popen(
         [sys.executable, "-c", script],
         start_new_session=True,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
     )
+
+
+def sweep_then_ctrl_c(root, runs, workers, ready):
+    """Starts a sweep as `ctco sweep` would, waits until ``ready()``, sends Ctrl-C to its
+    process group, and returns what it printed."""
+    import os
+    import signal
+    import time
+
+    sweep = start_sweep_process(root, runs, workers)
     deadline = time.monotonic() + 300
     while not ready() and time.monotonic() < deadline:
         time.sleep(0.5)
@@ -265,26 +271,9 @@ def kill_the_sweep_alone(root, runs, workers):
     sweep's process (not its group) and waits for its runs to write their summaries. Returns
     the wall time of the kill and what the sweep printed before it."""
     import signal
-    import subprocess
-    import sys
-    import textwrap
     import time
 
-    script = textwrap.dedent(
-        f"""
-        from ctco.experiments import RunSpec
-        from ctco.sweep import run_sweep
-        runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
-        run_sweep(runs, {str(root)!r}, workers={workers}, checkpoint_every=None)
-        """
-    )
-    sweep = subprocess.Popen(
-        [sys.executable, "-c", script],
-        start_new_session=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    sweep = start_sweep_process(root, runs, workers, ", checkpoint_every=None")
     metrics = [root / r.folder / "metrics.csv" for r in runs]
 
     def episodes(m):

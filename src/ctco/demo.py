@@ -136,7 +136,7 @@ def plot(results: list[RateResult], out: pathlib.Path) -> pathlib.Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ctco.run_log import read_csv
+    from ctco.run_log import read_csv, save_learning_figure
 
     fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=(3, 1.4))
     for r in results:
@@ -155,15 +155,5 @@ def plot(results: list[RateResult], out: pathlib.Path) -> pathlib.Path:
         )
         ax_d.plot(minutes, episodes["duration_mean"], lw=1, color=line.get_color())
     ax.axhline(np.mean([r.random for r in results]), color="grey", ls=":", label="random options")
-    ax.set_ylabel("discounted return (eq. 5.1)")
-    ax.set_title(f"CTCO on {TASK}: the same learning at every interaction frequency")
-    ax.legend(loc="lower right", fontsize=8)
-    ax.grid(alpha=0.3)
-    ax_d.set_ylabel("mean option\nduration (s)")
-    ax_d.set_xlabel("task time (minutes)")
-    ax_d.grid(alpha=0.3)
-    fig.tight_layout()
-    path = out / "demo.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    title = f"CTCO on {TASK}: the same learning at every interaction frequency"
+    return save_learning_figure(fig, title, "lower right", out / "demo.png", dpi=120)

@@ -337,18 +337,26 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
             color="tab:red",
             label="evaluation (deterministic), per seed",
         )
+    return save_learning_figure(fig, title, "best", run_dir / "learning_curve.png", dpi=110)
+
+
+def save_learning_figure(fig: Any, title: str, legend: str, path: pathlib.Path, dpi: int) -> Any:
+    """Labels a figure of two panels (discounted return above, option durations below) against
+    task minutes, writes it to ``path`` and closes it."""
+    import matplotlib.pyplot as plt
+
+    ax, ax_d = fig.axes[:2]
     ax.set_ylabel("discounted return (eq. 5.1)")
     ax.set_title(title)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc=legend, fontsize=8)
     ax.grid(alpha=0.3)
-    ax_d.set_ylabel("mean executed duration (s)")
+    ax_d.set_ylabel("mean executed\nduration (s)")
     ax_d.set_xlabel("task time (minutes)")
     ax_d.grid(alpha=0.3)
     fig.tight_layout()
-    out = run_dir / "learning_curve.png"
-    fig.savefig(out, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
-    return out
+    return path
 
 
 def trailing_mean(x: np.ndarray, y: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
