@@ -2,13 +2,15 @@
 
     python benchmarks/soak.py                  # up to 5 wall-minutes of kills, then finished
     python benchmarks/soak.py --minutes 2 --write   # and the record in docs/experiments.md
+    python benchmarks/soak.py --backend ray --write  # the same through a local Ray instance
 
 A sweep of tiny CTCO runs (point_mass_dense at 50 Hz, one seed, 8 runs of 2 task-minutes by
 default, a checkpoint every 10 task seconds) runs once undisturbed into one folder, and again into
 another while, every few seconds (uniform in 3-15 s of wall time), one of these happens:
 
 - ``kill -9`` of the sweep's process alone (its runs are asked to stop, checkpoint and end);
-- ``kill -9`` of one run's process (the sweep names it failed and goes on);
+- ``kill -9`` of one run's process (the sweep names it failed and goes on; with Ray, of one of
+  Ray's worker processes running a run);
 - ``kill -9`` of the whole process group (a crash of everything: each run loses what it did
   since its last checkpoint);
 - Ctrl-C to the process group (the runs checkpoint; a second one would abort).
@@ -17,11 +19,17 @@ After each, the next sweep starts on the same folder (``retry_failed``, so runs 
 are retried from their checkpoints). When the time is up the last sweep finishes every run;
 then every run's metrics.csv and eval.csv must equal the undisturbed sweep's, cell for cell
 (wall times aside).
+
+With ``--backend ray`` the sweep starts its own local Ray instance each time. Ray ends a job's
+workers when its driver dies, so a ``kill -9`` of the sweep costs each run what it did since its
+last checkpoint, as a kill of the group does; the kills come every 15-45 s, since Ray itself
+takes several seconds to start.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import pathlib
@@ -46,15 +54,25 @@ SCRIPT = textwrap.dedent(
                  ("warmup_seconds", float(w))), f"warmup {w}")
         for w in range(NUMBER_OF_RUNS)
     ]
-    result = run_sweep(runs, sys.argv[1], workers=2, retry_failed=True, checkpoint_every=10.0,
-                       say=lambda line: None)
+    result = run_sweep(runs, sys.argv[1], backend=BACKEND, workers=2, retry_failed=True,
+                       checkpoint_every=10.0, say=lambda line: None)
     sys.exit(0 if len(result.done) == len(runs) else 3)
     """
 )
 
 
-def start_sweep(root: pathlib.Path, runs: int, run_minutes: float) -> subprocess.Popen:
-    script = SCRIPT.replace("NUMBER_OF_RUNS", str(runs)).replace("RUN_MINUTES", repr(run_minutes))
+KILL_INTERVALS = {"local": (3.0, 15.0), "ray": (15.0, 45.0)}
+"""Wall seconds between kills, uniform in this range, per backend."""
+
+
+def start_sweep(
+    root: pathlib.Path, runs: int, run_minutes: float, backend: str
+) -> subprocess.Popen:
+    script = (
+        SCRIPT.replace("NUMBER_OF_RUNS", str(runs))
+        .replace("RUN_MINUTES", repr(run_minutes))
+        .replace("BACKEND", repr(backend))
+    )
     return subprocess.Popen(
         [sys.executable, "-c", script, str(root)],
         start_new_session=True,
@@ -63,42 +81,52 @@ def start_sweep(root: pathlib.Path, runs: int, run_minutes: float) -> subprocess
     )
 
 
-def children(pid: int) -> list[int]:
-    """The processes whose parent is ``pid`` (Linux's /proc)."""
-    out = []
+def processes() -> dict[int, tuple[int, int, str]]:
+    """Every process as pid -> (parent pid, session id, command line), from Linux's /proc."""
+    out = {}
     for entry in pathlib.Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
                 fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
+                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except (OSError, UnicodeDecodeError):
                 continue
-            if int(fields[1]) == pid:
-                out.append(int(entry.name))
+            out[int(entry.name)] = (int(fields[1]), int(fields[3]), command)
     return out
 
 
-def group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-        return True
-    except ProcessLookupError:
-        return False
+def run_processes(sweep_pid: int, backend: str) -> list[int]:
+    """The processes training the sweep's runs: its children, or Ray's workers running a run."""
+    if backend == "local":
+        return [pid for pid, (parent, _, _) in processes().items() if parent == sweep_pid]
+    return [
+        pid
+        for pid, (_, session, command) in processes().items()
+        if session == sweep_pid and command.startswith("ray::_train_run")
+    ]
 
 
-def wait_for_group(pgid: int, timeout: float = 120.0) -> None:
+def in_session(sid: int) -> list[int]:
+    return [pid for pid, (_, session, _) in processes().items() if session == sid]
+
+
+def wait_for_session(sid: int, timeout: float = 120.0) -> None:
+    """Until every process the sweep started has ended (Ray's agents take up to a minute or
+    so after their raylet has gone); then kills what is left."""
     deadline = time.monotonic() + timeout
-    while group_alive(pgid) and time.monotonic() < deadline:
+    while in_session(sid) and time.monotonic() < deadline:
         time.sleep(0.2)
-    if group_alive(pgid):
-        os.killpg(pgid, signal.SIGKILL)
+    for pid in in_session(sid):
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
 
 
-def kill_one(sweep: subprocess.Popen, kind: str, rng: random.Random) -> bool:
+def kill_one(sweep: subprocess.Popen, kind: str, rng: random.Random, backend: str) -> bool:
     """Does ``kind`` to the running sweep; False if there was nothing of that kind to kill."""
     if kind == "sweep":
         sweep.kill()
     elif kind == "run":
-        runs = [p for p in children(sweep.pid) if p != sweep.pid]
+        runs = run_processes(sweep.pid, backend)
         if not runs:
             return False
         os.kill(rng.choice(runs), signal.SIGKILL)
@@ -128,31 +156,34 @@ def compare(reference: pathlib.Path, soaked: pathlib.Path) -> list[str]:
     return problems
 
 
-def soak(minutes: float, seed: int, runs: int, run_minutes: float) -> dict:
+def soak(minutes: float, seed: int, runs: int, run_minutes: float, backend: str) -> dict:
     rng = random.Random(seed)
     work = pathlib.Path(tempfile.mkdtemp(prefix="ctco-soak-"))
     reference, soaked = work / "reference", work / "soaked"
     start = time.perf_counter()
-    assert start_sweep(reference, runs, run_minutes).wait() == 0, "the undisturbed sweep failed"
+    undisturbed_sweep = start_sweep(reference, runs, run_minutes, backend)
+    assert undisturbed_sweep.wait() == 0, "the undisturbed sweep failed"
+    wait_for_session(undisturbed_sweep.pid)
     undisturbed = time.perf_counter() - start
     kills = dict.fromkeys(KINDS, 0)
     deadline = time.monotonic() + 60.0 * minutes
     while time.monotonic() < deadline:
-        sweep = start_sweep(soaked, runs, run_minutes)
-        time.sleep(rng.uniform(3.0, 15.0))
+        sweep = start_sweep(soaked, runs, run_minutes, backend)
+        time.sleep(rng.uniform(*KILL_INTERVALS[backend]))
         if sweep.poll() is not None:  # it finished everything: nothing left to kill
             break
         kind = rng.choice(KINDS)
-        if kill_one(sweep, kind, rng):
+        if kill_one(sweep, kind, rng, backend):
             kills[kind] += 1
         if kind == "run":
             time.sleep(rng.uniform(0.0, 3.0))  # the others go on a little, then the sweep goes
             sweep.kill()
-        wait_for_group(sweep.pid)
         sweep.wait()
+        wait_for_session(sweep.pid)
         print(f"soak: {sum(kills.values())} kills so far {kills}", flush=True)
-    last = start_sweep(soaked, runs, run_minutes)
+    last = start_sweep(soaked, runs, run_minutes, backend)
     code = last.wait()
+    wait_for_session(last.pid)
     return {
         "kills": kills,
         "finished": code == 0,
@@ -163,6 +194,7 @@ def soak(minutes: float, seed: int, runs: int, run_minutes: float) -> dict:
         "seed": seed,
         "runs": runs,
         "run_minutes": run_minutes,
+        "backend": backend,
     }
 
 
@@ -174,12 +206,17 @@ def record(result: dict) -> str:
         if not result["problems"]
         else "DIFFERENCES: " + "; ".join(result["problems"][:5])
     )
+    backend = result["backend"]
+    low, high = KILL_INTERVALS[backend]
+    where = "local worker processes" if backend == "local" else "a local Ray instance"
     return (
-        f"Measured {datetime.date.today()} on {platform.node()} ({platform.machine()}): "
-        f"{result['runs']} runs of {result['run_minutes']:g} task-minutes, 2 at a time, "
-        f"{result['minutes']:g} wall-minutes of kills every 3-15 s (fewer if the sweep finished "
-        f"first). `python benchmarks/soak.py --minutes {result['minutes']:g} --seed "
-        f"{result['seed']} --runs {result['runs']} --run-minutes {result['run_minutes']:g}`.\n\n"
+        f"Measured {datetime.date.today()} on {platform.node()} ({platform.machine()}), "
+        f"{where}: {result['runs']} runs of {result['run_minutes']:g} task-minutes, 2 at a "
+        f"time, {result['minutes']:g} wall-minutes of kills every {low:g}-{high:g} s (fewer if "
+        f"the sweep finished first); the undisturbed sweep took "
+        f"{result['undisturbed_seconds']:.0f} s. `python benchmarks/soak.py --backend {backend} "
+        f"--minutes {result['minutes']:g} --seed {result['seed']} --runs {result['runs']} "
+        f"--run-minutes {result['run_minutes']:g}`.\n\n"
         f"| kill -9 of the sweep | kill -9 of a run | kill -9 of the group | Ctrl-C | result |\n"
         f"|---:|---:|---:|---:|---|\n"
         f"| {kills['sweep']} | {kills['run']} | {kills['group']} | {kills['ctrl-c']} "
@@ -193,9 +230,10 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="of the kills' times and kinds")
     parser.add_argument("--runs", type=int, default=8, help="runs in the sweep")
     parser.add_argument("--run-minutes", type=float, default=2.0, help="task minutes per run")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local")
     parser.add_argument("--write", action="store_true", help="record in docs/experiments.md")
     args = parser.parse_args()
-    result = soak(args.minutes, args.seed, args.runs, args.run_minutes)
+    result = soak(args.minutes, args.seed, args.runs, args.run_minutes, args.backend)
     text = record(result)
     print(text)
     if args.write:
@@ -203,7 +241,8 @@ def main() -> int:
         from ctco.markdown import replace_block
 
         page = pathlib.Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
-        print(f"wrote {replace_block(page, 'soak', text)}")
+        block = "soak" if args.backend == "local" else "soak-ray"
+        print(f"wrote {replace_block(page, block, text)}")
     return 0 if result["finished"] and not result["problems"] else 1
 
 
