@@ -5,7 +5,7 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
-from ctco.markdown import replace_block as replace_block_in
+from ctco.core.markdown import replace_block as replace_block_in
 
 DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
 

@@ -22,8 +22,8 @@ os.environ.setdefault(
 
 from _docs import publish
 
-from ctco.bench import ctco_wall_per_task_minute
-from ctco.jax_cache import enable_compilation_cache
+from ctco.core.jax_cache import enable_compilation_cache
+from ctco.experiments.bench import ctco_wall_per_task_minute
 
 AGENTS = ("ctco", "sac", "figar", "dac")
 

@@ -26,8 +26,8 @@ import numpy as np
 from _docs import publish, save_figure
 from point_mass_frequencies import summarize
 
-from ctco.report import binned_curve
-from ctco.run_log import read_csv
+from ctco.experiments.plots import binned_curve
+from ctco.training.run_log import read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BASELINES = {"sac": "SAC", "figar": "FiGAR-SAC", "dac": "DAC-PPO"}
@@ -58,7 +58,7 @@ def iqm_text(per_seed: list[float]) -> str:
     try:
         from rliable import library, metrics
 
-        from ctco.report import iqm_interval
+        from ctco.experiments.tables import iqm_interval
     except ImportError:
         return "(pip install 'ctco[stats]')"
     iqm, (low, high) = iqm_interval(np.asarray(per_seed), 2000, library, metrics)

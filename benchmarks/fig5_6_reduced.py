@@ -21,7 +21,7 @@ import shutil
 import numpy as np
 from _docs import DOCS, publish
 
-from ctco.run_log import read_csv
+from ctco.training.run_log import read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

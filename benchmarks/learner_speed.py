@@ -22,7 +22,12 @@ import platform
 import jax
 from _docs import replace_block
 
-from ctco.bench import ctco_updates_per_second, filled_agent, flops_per_update, matmul_rate
+from ctco.experiments.bench import (
+    ctco_updates_per_second,
+    filled_agent,
+    flops_per_update,
+    matmul_rate,
+)
 
 
 def measure(populations: list[int]) -> tuple[list[dict[str, float]], float]:

@@ -35,8 +35,8 @@ def pendulum(dt: float, seed: int):
 def measure(dt: float, seeds: list[int], minutes: float, episodes: int) -> dict[str, float]:
     import ctco
     from ctco.agents import RandomOptions
-    from ctco.evaluate import run_episode
-    from ctco.statistics import mean_and_interval
+    from ctco.core.statistics import mean_and_interval
+    from ctco.training.evaluate import run_episode
 
     model = ctco.CTCO(lambda s: pendulum(dt, s), seeds=seeds)
     start = time.perf_counter()

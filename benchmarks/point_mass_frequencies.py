@@ -8,7 +8,7 @@ at a time, with single-threaded XLA so that two processes do not fight over the 
 run is a folder ``runs/<agent>_pm_<hz>`` as ``ctco train`` writes it (``--resume`` works).
 ``report`` reads those folders. Final performance is the thesis' measure: the mean discounted
 return (eq. 5.1) of the training episodes in the last 10% of the budget, per seed; the table
-gives the mean over seeds and its 95% interval (Student's t, `ctco.statistics`; tables
+gives the mean over seeds and its 95% interval (Student's t, `ctco.core.statistics`; tables
 recorded before 2026-12-14 used 1.96 standard errors).
 """
 
@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from _docs import replace_block, save_figure
 
-from ctco.run_log import final_performance, read_csv
-from ctco.statistics import half_width
-from ctco.thesis import SENSITIVITY_TABLES
+from ctco.core.statistics import half_width
+from ctco.experiments.thesis import SENSITIVITY_TABLES
+from ctco.training.run_log import final_performance, read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 THESIS_TABLE_5_1 = {  # beta_h = 0.005, N_RBF = 3, 400 task-minutes, 30 seeds

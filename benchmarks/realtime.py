@@ -3,7 +3,7 @@
     python benchmarks/realtime.py                 # print
     python benchmarks/realtime.py --write         # docs/realtime.md
 
-At 25, 50 and 100 Hz, CTCO and SAC learn from images in real time (`ctco.realtime`) while
+At 25, 50 and 100 Hz, CTCO and SAC learn from images in real time (`ctco.training.realtime`) while
 the arm runs in its own process at 1 kHz behind the ZeroMQ boundary. Per run: inference
 latency, the action's lateness after the cycle's start (it includes reading the arm and its
 image), missed deadlines (an action sent after its cycle ended) per thousand cycles,
@@ -21,16 +21,16 @@ import platform
 
 from _docs import publish
 
-from ctco.jax_cache import SINGLE_THREADED_XLA
+from ctco.core.jax_cache import SINGLE_THREADED_XLA
 
 os.environ.setdefault(
     "XLA_FLAGS", SINGLE_THREADED_XLA
 )  # as `ctco train --realtime`; before JAX runs
 
 import ctco
-from ctco.realtime import RealTimeRunner
 from ctco.robot.reacher import RobotReacher
 from ctco.robot.sim_arm import SimArmProcess
+from ctco.training.realtime import RealTimeRunner
 
 SETTINGS = {"encoder_channels": 8, "encoder_layers": 2, "batch_size": 64}
 """The reduced encoder of the reduced fig5_6 (the default one costs 5 s an update on one core)."""

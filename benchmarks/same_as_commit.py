@@ -35,9 +35,9 @@ def train_and_dump(out: str, task_seconds: float, old_key_split: bool, seeds: li
     """In a child process: train, then save the replay rows and the critics' parameters."""
     import jax
     import jax.numpy as jnp
+    from ctco.loop import train  # the old path, which every commit (and today's alias) has
 
     from ctco.agents.ctco import CTCO
-    from ctco.loop import train
 
     if old_key_split:
         new_init_state = CTCO.init_state

@@ -31,9 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds: float) -> None:
     """In a child process: train, then save the episode returns and the learner's state."""
     import jax
+    from ctco.loop import train  # the old path, which every commit (and today's alias) has
 
     from ctco.agents import AGENTS
-    from ctco.loop import train
 
     agent = AGENTS[agent_name](task, hz=hz, seed=0)
     result = train(agent, task_seconds, None, eval_every=None, progress=False)

@@ -46,8 +46,8 @@ KINDS = ("sweep", "run", "group", "ctrl-c")
 SCRIPT = textwrap.dedent(
     """
     import sys
-    from ctco.experiments import RunSpec
-    from ctco.sweep import run_sweep
+    from ctco.experiments.specs import RunSpec
+    from ctco.experiments.sweep import run_sweep
     runs = [
         RunSpec("ctco", "point_mass_dense", 50.0, (0,), RUN_MINUTES,
                 (("n_rbf", 1), ("hidden", (32, 32)), ("batch_size", 16),
@@ -142,7 +142,7 @@ def compare(reference: pathlib.Path, soaked: pathlib.Path) -> list[str]:
     """What differs between the two sweeps' runs (empty: every cell equal)."""
     import numpy as np
 
-    from ctco.run_log import read_csv
+    from ctco.training.run_log import read_csv
 
     problems = []
     for run in sorted(p.name for p in reference.iterdir() if p.is_dir()):
@@ -238,7 +238,7 @@ def main() -> int:
     print(text)
     if args.write:
         sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "src"))
-        from ctco.markdown import replace_block
+        from ctco.core.markdown import replace_block
 
         page = pathlib.Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
         block = "soak" if args.backend == "local" else "soak-ray"

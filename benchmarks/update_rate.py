@@ -28,7 +28,7 @@ from _docs import replace_block
 def one_run(rate: float, seed: int, minutes: float) -> tuple[float, int, float, float]:
     os.environ["XLA_FLAGS"] = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
     import ctco
-    from ctco.evaluate import run_episode
+    from ctco.training.evaluate import run_episode
 
     start = time.perf_counter()
     agent = ctco.CTCO("point_mass_dense", hz=50, seed=seed, update_rate=rate)

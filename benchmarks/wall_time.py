@@ -67,7 +67,7 @@ Row = tuple[float, float, float, list[int]]
 
 def from_runs(args: argparse.Namespace) -> list[Row]:
     """Wall seconds when every seed has passed ``--minutes`` of task time, from metrics.csv."""
-    from ctco.run_log import read_csv
+    from ctco.training.run_log import read_csv
 
     rows = []
     for folder in args.runs:

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from ctco.jax_cache import enable_compilation_cache
+from ctco.core.jax_cache import enable_compilation_cache
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -10,8 +10,8 @@ import pytest
 from ctco.agents import CTCO, DAC, SAC, FiGAR
 from ctco.agents.dac import gae, pi_hat, ppo_policy_loss
 from ctco.agents.figar import figar_soft_value
-from ctco.executor import execute
-from ctco.timing import gamma_step
+from ctco.core.timing import gamma_step
+from ctco.envs.executor import execute
 
 SMALL = {"hidden": (32, 32), "batch_size": 16}
 

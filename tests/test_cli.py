@@ -77,7 +77,7 @@ def test_lazy_names_are_the_real_ones():
     import ctco
     import ctco.agents
     import ctco.envs.control_task
-    from ctco.experiments import AGENT_NAMES
+    from ctco.experiments.specs import AGENT_NAMES
 
     assert ctco.CTCO is ctco.agents.CTCO and ctco.Option is ctco.agents.Option
     assert ctco.ControlTask is ctco.envs.ControlTask is ctco.envs.control_task.ControlTask

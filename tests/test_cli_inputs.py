@@ -72,9 +72,10 @@ def argument_lists(draw):
 @pytest.fixture
 def no_work(monkeypatch, tmp_path):
     """Everything up to the work runs as it is; the work itself is the marker."""
-    from ctco import bench, evaluate, sweep
     from ctco.agents import base
-    from ctco.config import make_config
+    from ctco.core.config import make_config
+    from ctco.experiments import bench, sweep
+    from ctco.training import evaluate
 
     def checked_agent(self, env, seed=0, *, seeds=None, hz=None, **config):
         make_config(self.config_class, config)

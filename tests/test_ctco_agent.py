@@ -9,9 +9,9 @@ import ctco
 from ctco.agents import CTCO
 from ctco.agents.ctco import squash_option
 from ctco.agents.soft_actor_critic import critic_target
-from ctco.executor import execute
-from ctco.options import rbf_features
-from ctco.timing import gamma_step, option_steps
+from ctco.core.options import rbf_features
+from ctco.core.timing import gamma_step, option_steps
+from ctco.envs.executor import execute
 
 SMALL = {"hidden": (32, 32), "batch_size": 16}
 
@@ -251,13 +251,16 @@ def test_a_population_needs_a_task_per_seed():
 def test_step_wise_predict_replays_the_deterministic_options_step_by_step():
     """SB3's ``predict(obs, state, episode_start) -> (action, state)`` at the base rate gives
     the actions the loop's executor would run: each option's actions, then a new decision."""
-    from ctco.evaluate import run_episode
+    from ctco.training.evaluate import run_episode
 
     agent = make_agent(hz=100)
     env = ctco.make("point_mass", hz=100, seed=0)
     reference = []
 
     class Recording:
+        def reset(self):
+            pass
+
         def decide(self, observation):
             decision = agent.deterministic_policy(0).decide(observation)
             reference.extend(decision.actions)

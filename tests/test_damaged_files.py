@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import ctco
-from ctco.run_log import EPISODE_COLUMNS, read_csv
+from ctco.training.run_log import EPISODE_COLUMNS, read_csv
 
 TINY = {"hidden": (32, 32), "batch_size": 16, "n_rbf": 1, "beta_h": 0.0}
 BUDGET = 40.0  # two 20-second episodes of point_mass_dense

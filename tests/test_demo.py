@@ -6,8 +6,8 @@ import numpy as np
 
 import ctco
 from ctco import demo
-from ctco.evaluate import run_episode
-from ctco.run_log import trailing_mean
+from ctco.training.evaluate import run_episode
+from ctco.training.run_log import trailing_mean
 
 
 def test_the_demos_table_holds_what_its_runs_measured(tmp_path):

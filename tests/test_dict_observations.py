@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import ctco
-from ctco.observations import ObservationLayout
+from ctco.core.observations import ObservationLayout
 
 needs_rendering = pytest.mark.skipif(
     os.environ.get("MUJOCO_GL") == "disable", reason="no offscreen OpenGL (EGL or OSMesa)"

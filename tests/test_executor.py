@@ -5,12 +5,12 @@ import pytest
 
 import ctco
 from ctco.agents import RandomOptions
-from ctco.decision import Decision
-from ctco.evaluate import run_episode
-from ctco.executor import execute
-from ctco.options import option_actions
-from ctco.statistics import mean_and_interval
-from ctco.timing import discounted_return, gamma_step, option_steps
+from ctco.core.decision import Decision
+from ctco.core.options import option_actions
+from ctco.core.statistics import mean_and_interval
+from ctco.core.timing import discounted_return, gamma_step, option_steps
+from ctco.envs.executor import execute
+from ctco.training.evaluate import run_episode
 
 
 class Recording:
@@ -19,6 +19,9 @@ class Recording:
     def __init__(self, policy):
         self.policy = policy
         self.decisions = []
+
+    def reset(self):
+        self.policy.reset()
 
     def decide(self, obs):
         decision = self.policy.decide(obs)

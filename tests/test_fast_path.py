@@ -6,9 +6,9 @@ import pytest
 
 import ctco
 from ctco.agents.random_options import RandomOptions
+from ctco.core.timing import gamma_step
+from ctco.envs.executor import execute
 from ctco.envs.open_loop import AffinePoints, Trajectory
-from ctco.executor import execute
-from ctco.timing import gamma_step
 
 FAST_TASKS = ["point_mass", "point_mass_dense", "cheetah", "ball_in_cup"]
 TOLERANCE = 1e-9

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import ctco
-from ctco.timing import discounted_return
+from ctco.core.timing import discounted_return
 
 RATES = (50, 100, 250, 500)
 

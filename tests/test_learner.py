@@ -3,7 +3,7 @@
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size
 
 
 def counting_step(state, batch):

@@ -1,7 +1,7 @@
 """Every agent learns: a test-sized check on point_mass_dense (CTCO at 50 and 500 Hz).
 
 Why this task: point_mass's own reward is non-zero only within about 3 cm of the target, and a
-plain CTCO there scores 0 for about 30 task-minutes before it climbs (DESIGN.md, Calibration),
+plain CTCO there scores 0 for about 30 task-minutes before it climbs (docs/design.md, Calibration),
 far beyond test time. point_mass_dense keeps the same physics with a reward that falls linearly
 from 1 at the target to 0 at 30 cm, so the learning signal is there from the start.
 
@@ -20,8 +20,8 @@ import pytest
 
 import ctco
 from ctco.agents import CTCO, DAC, SAC, FiGAR, RandomOptions
-from ctco.evaluate import run_episode
-from ctco.timing import discounted_return
+from ctco.core.timing import discounted_return
+from ctco.training.evaluate import run_episode
 
 STARTS = [500 + j for j in range(5)]
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ctco.agents import CTCO
-from ctco.run_log import EPISODE_COLUMNS, read_csv
+from ctco.training.run_log import EPISODE_COLUMNS, read_csv
 
 SMALL = {"hidden": (32, 32), "batch_size": 16}
 COMPARED = [c for c in EPISODE_COLUMNS if c != "wall_seconds"]
@@ -52,7 +52,7 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path):
         f"""
         import os, signal
         from ctco.agents import CTCO
-        from ctco.jax_cache import enable_compilation_cache
+        from ctco.core.jax_cache import enable_compilation_cache
         enable_compilation_cache()
         def die(event):  # SIGKILL in the middle of the third episode's bookkeeping
             if event["kind"] == "episode" and event["row"]["episode"] == 2:
@@ -198,8 +198,8 @@ def test_a_population_decides_and_updates_like_single_seed_runs():
     seeds = [0, 1]
     population = CTCO("point_mass_dense", hz=50, seeds=seeds, **SMALL)
     singles = [CTCO("point_mass_dense", hz=50, seed=s, **SMALL) for s in seeds]
-    from ctco.executor import execute
-    from ctco.timing import gamma_step
+    from ctco.core.timing import gamma_step
+    from ctco.envs.executor import execute
 
     gamma = gamma_step(0.02)
     obs = np.stack([env.reset()[0] for env in population.envs])

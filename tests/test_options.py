@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ctco import options
+from ctco.core import options
 
 
 def gaussian(x, c, h):

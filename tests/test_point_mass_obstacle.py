@@ -98,7 +98,7 @@ def test_a_detour_reaches_the_goal_and_earns_the_sparse_reward(hz):
 
 def test_random_options_rarely_reach_the_goal():
     from ctco.agents import RandomOptions
-    from ctco.evaluate import run_episode
+    from ctco.training.evaluate import run_episode
 
     env = ctco.make("point_mass_obstacle", hz=50, seed=0)
     policy = RandomOptions(env.action_space, env.dt, seed=0)

@@ -1,12 +1,13 @@
-"""Every numpy random stream of a run has its own key of fixed length (`ctco.random_streams`)."""
+"""Every numpy random stream of a run has its own key of fixed length
+(`ctco.core.random_streams`)."""
 
 import itertools
 
 import numpy as np
 import pytest
 
-from ctco.random_streams import Purpose, stream
-from ctco.replay import Replay
+from ctco.agents.replay import Replay
+from ctco.core.random_streams import Purpose, stream
 
 
 def draws(rng: np.random.Generator) -> list[int]:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import ctco
-from ctco.realtime import PacedTask, RealTimeRunner
 from ctco.robot.boundary import RobotError
+from ctco.training.realtime import PacedTask, RealTimeRunner
 
 TINY = {"hidden": (16, 16), "batch_size": 8, "update_rate": 10.0}
 HZ = 25

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ctco.replay import Replay
+from ctco.agents.replay import Replay
 
 FIELDS = {
     "image": ((2, 3, 3), np.uint8),

@@ -7,20 +7,19 @@ import re
 import numpy as np
 import pytest
 
-from ctco.experiments import RunSpec
-from ctco.report import (
+from ctco.experiments.plots import plot_sensitivity_grid, sensitivity_grid
+from ctco.experiments.report import write_report
+from ctco.experiments.results import load_results
+from ctco.experiments.specs import RunSpec
+from ctco.experiments.tables import (
     cost_tables,
     iqm_tables,
-    load_results,
     means_agree,
-    plot_sensitivity_grid,
     seed_rows,
     sensitivity_cells,
-    sensitivity_grid,
     sensitivity_tables,
-    write_report,
 )
-from ctco.run_log import EPISODE_COLUMNS
+from ctco.training.run_log import EPISODE_COLUMNS
 
 
 def fake_sweep(root, finals, minutes=1.0):
@@ -144,8 +143,8 @@ def test_no_interval_estimates_for_a_handful_of_seeds(tmp_path):
 def test_figure_5_5_draws_the_commands_of_trained_agents_step_by_step(tmp_path):
     from ctco.agents import AGENTS
     from ctco.envs import make
-    from ctco.evaluate import record_episode
-    from ctco.report import plot_trajectories
+    from ctco.experiments.plots import plot_trajectories
+    from ctco.training.evaluate import record_episode
 
     spec = RunSpec(
         "ctco",
@@ -186,7 +185,7 @@ def test_the_cost_table_gives_wall_per_task_minute_and_late_decision_rates(tmp_p
 def test_the_iqm_interval_is_the_same_every_time_and_leaves_numpy_s_generator_alone():
     library = pytest.importorskip("rliable.library")
     metrics = pytest.importorskip("rliable.metrics")
-    from ctco.report import iqm_interval
+    from ctco.experiments.tables import iqm_interval
 
     values = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
     np.random.seed(123)  # noqa: NPY002  (rliable uses the global generator)
@@ -251,7 +250,7 @@ def test_an_archived_sweep_keeps_no_checkpoint_reports_the_same_and_counts_as_do
     import shutil
 
     from ctco.cli import main
-    from ctco.sweep import status_of
+    from ctco.experiments.sweep import status_of
 
     root, dest = tmp_path / "table5_1", tmp_path / "kept" / "table5_1"
     root.mkdir()
@@ -283,7 +282,7 @@ def test_an_archived_sweep_keeps_no_checkpoint_reports_the_same_and_counts_as_do
         status = status_of(other, fresh)
         assert status.state == "foreign" and "seeds [0, 1, 2] for 60 task-s" in status.error
     # never trained over, not even with --retry-failed: the copied run stays as it was
-    from ctco.sweep import run_sweep
+    from ctco.experiments.sweep import run_sweep
 
     before = (fresh / spec.folder / "metrics.csv").read_text()
     other = RunSpec(**{**spec.__dict__, "minutes": 2.0})
@@ -296,7 +295,7 @@ def test_an_archived_sweep_keeps_no_checkpoint_reports_the_same_and_counts_as_do
 
 
 def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():
-    from ctco.run_log import final_performance
+    from ctco.training.run_log import final_performance
 
     ends = np.arange(20.0, 401.0, 20.0)  # 20-second episodes of one seed, a 400-s run
     episodes = {"seed": np.zeros_like(ends), "task_seconds": ends, "discounted_return": ends}
@@ -310,7 +309,7 @@ def test_the_final_window_is_the_last_tenth_of_the_budget_and_ends_with_it():
 
 
 def test_the_authors_measure_averages_the_last_two_one_minute_bins():
-    from ctco.run_log import final_performance, moving_average_performance
+    from ctco.training.run_log import final_performance, moving_average_performance
 
     ends = np.arange(20.0, 601.0, 20.0)  # 20-second episodes, a 10-minute run
     returns = ends.copy()
@@ -359,7 +358,7 @@ def fake_comparison(root, returns_by_hz):
 
 
 def test_the_comparison_gives_both_measures_and_the_paired_difference(tmp_path):
-    from ctco.report import comparison_tables, paired_tables
+    from ctco.experiments.tables import comparison_tables, paired_tables
 
     fake_comparison(tmp_path, {50.0: [1.0, 2.0, 3.0], 500.0: [1.5, 2.1, 3.6]})
     results = load_results(tmp_path)
@@ -388,8 +387,8 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     population of the same seeds, finished only when every part is."""
     from dataclasses import replace
 
-    from ctco.experiments import split_seeds
-    from ctco.sweep import _check_same_sweep, plan_runs
+    from ctco.experiments.specs import split_seeds
+    from ctco.experiments.sweep import check_same_sweep, plan_runs
 
     whole = tmp_path / "whole"
     whole.mkdir()
@@ -434,7 +433,7 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     listed.mkdir()
     (listed / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
     assert plan_runs([spec], listed, seeds_per_run=2) == parts
-    _check_same_sweep(listed, parts)
+    check_same_sweep(listed, parts)
     assert sorted(json.loads((listed / "sweep.json").read_text())) == sorted(
         p.folder for p in parts
     )
@@ -472,7 +471,7 @@ def test_the_seed_table_gives_each_seeds_numbers_behind_the_cell(tmp_path):
 
 
 def test_the_frequency_axis_is_labelled_at_the_measured_rates_only():
-    from ctco.report import _frequency_axis, _pyplot
+    from ctco.experiments.plots import _frequency_axis, _pyplot
 
     plt = _pyplot()
     fig, ax = plt.subplots()

@@ -6,10 +6,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ctco import sweep
-from ctco.experiments import EXPERIMENTS, experiment
-from ctco.run_log import read_csv
-from ctco.sweep import plan_runs, run_sweep, status_of
+from ctco.experiments.specs import EXPERIMENTS, experiment, sweep
+from ctco.experiments.sweep import plan_runs, run_sweep, status_of
+from ctco.training.run_log import read_csv
 from tiny_sweeps import COMPARED, SECONDS, episodes, tiny
 
 
@@ -163,13 +162,13 @@ def test_sweep_extend_needs_minutes(capsys):
 
 def test_extend_plans_a_configurations_parts_with_the_longer_budget(tmp_path):
     parts = plan_runs([tiny(0)], tmp_path, seeds_per_run=1)
-    sweep._check_same_sweep(tmp_path, parts)  # as a sweep that trained them records them
+    sweep.check_same_sweep(tmp_path, parts)  # as a sweep that trained them records them
     long = replace(tiny(0), minutes=2 * SECONDS)
     assert plan_runs([long], tmp_path) == [long]  # another budget: another run
     longer = plan_runs([long], tmp_path, extend=True)
     assert [r.folder for r in longer] == [r.folder for r in parts]
     assert {r.minutes for r in longer} == {2 * SECONDS}
-    sweep._check_same_sweep(tmp_path, longer, extend=True)
+    sweep.check_same_sweep(tmp_path, longer, extend=True)
     stored = json.loads((tmp_path / "sweep.json").read_text())
     assert {d["minutes"] for d in stored.values()} == {2 * SECONDS}
 
@@ -218,8 +217,8 @@ def test_settings_for_every_run_join_the_folder_names_and_bad_ones_are_named(tmp
 
 def test_no_two_runs_of_a_sweep_share_a_folder(tmp_path, capsys):
     from ctco.cli import main
-    from ctco.experiments import experiment
-    from ctco.sweep import run_sweep
+    from ctco.experiments.specs import experiment
+    from ctco.experiments.sweep import run_sweep
 
     out = str(tmp_path / "t")
     args = ["sweep", "table5_1", "--dry-run", "--tasks", "point_mass", "--seeds", "0", "--out", out]
@@ -282,7 +281,7 @@ def test_order_seeds_trains_every_configurations_first_seed_before_any_second(tm
 
 
 def test_a_sweep_started_again_first_resumes_what_it_had_begun(tmp_path):
-    from ctco.sweep import RunStatus, in_start_order
+    from ctco.experiments.sweep import RunStatus, in_start_order
 
     specs = [tiny(w) for w in range(7)]
     states = ["new", "partial", "new", "shorter", "failed", "partial", "failed"]

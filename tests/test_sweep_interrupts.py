@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-from ctco.run_log import EPISODE_COLUMNS, read_csv
-from ctco.sweep import run_sweep, status_of
+from ctco.experiments.sweep import run_sweep, status_of
+from ctco.training.run_log import EPISODE_COLUMNS, read_csv
 from tiny_sweeps import tiny
 
 
@@ -19,8 +19,8 @@ def start_sweep_process(root, runs, workers, options=""):
 
     script = textwrap.dedent(
         f"""
-        from ctco.experiments import RunSpec
-        from ctco.sweep import run_sweep
+        from ctco.experiments.specs import RunSpec
+        from ctco.experiments.sweep import run_sweep
         runs = [RunSpec.from_dict(d) for d in {[r.as_dict() for r in runs]!r}]
         run_sweep(runs, {str(root)!r}, workers={workers}{options})
         """
@@ -79,7 +79,7 @@ def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
 
 def write_metrics(folder, task_seconds):
     folder.mkdir(parents=True, exist_ok=True)
-    from ctco.run_log import CsvTable
+    from ctco.training.run_log import CsvTable
 
     table = CsvTable(folder / "metrics.csv", EPISODE_COLUMNS)
     for t in task_seconds:
@@ -87,7 +87,7 @@ def write_metrics(folder, task_seconds):
 
 
 def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path):
-    from ctco.run_log import last_task_seconds
+    from ctco.training.run_log import last_task_seconds
 
     assert last_task_seconds(tmp_path / "missing.csv") == 0.0
     write_metrics(tmp_path / "short", [])
@@ -103,7 +103,7 @@ def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path
 
 
 def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
-    from ctco.run_log import CsvTable
+    from ctco.training.run_log import CsvTable
 
     write_metrics(tmp_path, [20.0, 40.0, 60.0])
     table = CsvTable(tmp_path / "metrics.csv", EPISODE_COLUMNS)
@@ -113,7 +113,7 @@ def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
 
 
 def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):
-    from ctco.sweep import Progress, RunStatus
+    from ctco.experiments.sweep import Progress, RunStatus
 
     a, b, c = (tiny(x) for x in (0, 1, 2))  # 30 task-seconds each
     statuses = [
@@ -140,7 +140,7 @@ def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp
 
 
 def test_time_left_counts_the_workers_the_remaining_runs_can_use():
-    from ctco.sweep import Progress
+    from ctco.experiments.sweep import Progress
 
     now = [0.0]
     progress = Progress([], lambda line: None, workers=2, clock=lambda: now[0])
@@ -157,8 +157,8 @@ def test_time_left_counts_the_workers_the_remaining_runs_can_use():
 
 CRASHING_SWEEP = """
 import json, os, pathlib, sys
-from ctco import sweep
-from ctco.experiments import RunSpec
+from ctco.experiments import sweep
+from ctco.experiments.specs import RunSpec
 
 def dies_or_trains(spec_dict, folder, sender, extend, checkpoint_every):
     if "warmup_seconds1" in folder:
@@ -170,7 +170,7 @@ if __name__ == "__main__":
     runs = [RunSpec.from_dict(d) for d in json.loads(sys.argv[2])]
     statuses = [sweep.status_of(r, root) for r in runs]
     progress = sweep.Progress(statuses, print, workers=2)
-    outcomes = sweep._run_local(statuses, 2, None, progress, child=dies_or_trains)
+    outcomes = sweep.run_local(statuses, 2, None, progress, child=dies_or_trains)
     print(json.dumps({s.spec.folder: o for s, o in outcomes}))
 """
 
@@ -202,7 +202,7 @@ def test_a_second_sweep_on_a_busy_folder_a_file_as_folder_and_backward_seeds_are
     tmp_path, capsys
 ):
     from ctco.cli import main
-    from ctco.sweep import _only_sweep_in
+    from ctco.experiments.sweep import _only_sweep_in
 
     busy = rf"another sweep is running in .* \(process {os.getpid()}\)"
     with _only_sweep_in(tmp_path), pytest.raises(ValueError, match=busy):  # a sweep there
@@ -222,8 +222,8 @@ def test_a_runs_process_is_asked_to_stop_when_the_sweeps_process_dies():
     import signal
     import sys
 
-    from ctco.loop import STOP_SIGNAL
-    from ctco.sweep import stop_when_parent_dies
+    from ctco.experiments.sweep import stop_when_parent_dies
+    from ctco.training.interrupts import STOP_SIGNAL
 
     if not sys.platform.startswith("linux"):
         pytest.skip("PR_SET_PDEATHSIG is Linux's")
@@ -244,26 +244,26 @@ def test_a_runs_process_is_asked_to_stop_when_the_sweeps_process_dies():
 def test_the_stop_signal_asks_for_one_stop_however_often_it_comes():
     import signal
 
-    from ctco import loop
+    from ctco.training import interrupts
 
     class Owner:
         stop_requested = False
 
     owner = Owner()
-    handler = signal.getsignal(loop.STOP_SIGNAL)
+    handler = signal.getsignal(interrupts.STOP_SIGNAL)
     try:
-        with loop.StopOnInterrupt(owner):
+        with interrupts.StopOnInterrupt(owner):
             for _ in range(3):  # a second Ctrl-C would abort; this never does
-                signal.raise_signal(loop.STOP_SIGNAL)
+                signal.raise_signal(interrupts.STOP_SIGNAL)
             assert owner.stop_requested
         early = Owner()  # before a loop listens: remembered, and the loop stops at once
-        loop.listen_for_stop_signal()
-        signal.raise_signal(loop.STOP_SIGNAL)
-        with loop.StopOnInterrupt(early):
+        interrupts.listen_for_stop_signal()
+        signal.raise_signal(interrupts.STOP_SIGNAL)
+        with interrupts.StopOnInterrupt(early):
             assert early.stop_requested
     finally:
-        loop._stop_signalled.clear()
-        signal.signal(loop.STOP_SIGNAL, handler)
+        interrupts._stop_signalled.clear()
+        signal.signal(interrupts.STOP_SIGNAL, handler)
 
 
 def kill_the_sweep_alone(root, runs, workers):
@@ -317,7 +317,7 @@ def test_every_running_run_checkpoints_when_the_sweeps_process_is_killed(tmp_pat
 def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
     import signal
 
-    from ctco.sweep import RunStatus, _outcome
+    from ctco.experiments.sweep import RunStatus, _outcome
 
     class Died:
         def __init__(self, code):

@@ -8,8 +8,8 @@ import pytest
 
 import ctco
 from ctco.agents import CTCO, DAC, SAC, FiGAR
-from ctco.executor import execute
-from ctco.timing import gamma_step
+from ctco.core.timing import gamma_step
+from ctco.envs.executor import execute
 
 SMALL = {"hidden": (16, 16), "batch_size": 8}
 

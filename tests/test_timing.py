@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ctco import timing
+from ctco.core import timing
 
 
 def test_gamma_step_is_exp_minus_rho_dt():

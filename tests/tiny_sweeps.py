@@ -3,8 +3,8 @@ share compiled programs, and a run folder's episodes in a comparable order."""
 
 import numpy as np
 
-from ctco.experiments import RunSpec
-from ctco.run_log import EPISODE_COLUMNS, read_csv
+from ctco.experiments.specs import RunSpec
+from ctco.training.run_log import EPISODE_COLUMNS, read_csv
 
 SECONDS = 0.5  # task-minutes per run: a 30-second run of point_mass_dense, learning included
 

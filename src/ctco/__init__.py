@@ -9,13 +9,16 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from ctco import _moved
 from ctco.envs import TASKS, make, task_names
+
+_moved.install()  # `import ctco.loop` and the other flat paths of before 2026-12 still work
 
 if TYPE_CHECKING:
     from ctco.agents import CTCO, DAC, SAC, CTCOConfig, FiGAR, Option
-    from ctco.callbacks import Callback, CallbackList, StopOnEvaluationReturn
     from ctco.envs import ControlTask
     from ctco.envs.timed_env import TimedEnv
+    from ctco.training.callbacks import Callback, CallbackList, StopOnEvaluationReturn
 
 __version__ = "0.1.0"
 
@@ -28,9 +31,9 @@ _LAZY = {
     "Option": "ctco.agents",
     "ControlTask": "ctco.envs",
     "TimedEnv": "ctco.envs.timed_env",
-    "Callback": "ctco.callbacks",
-    "CallbackList": "ctco.callbacks",
-    "StopOnEvaluationReturn": "ctco.callbacks",
+    "Callback": "ctco.training.callbacks",
+    "CallbackList": "ctco.training.callbacks",
+    "StopOnEvaluationReturn": "ctco.training.callbacks",
 }
 
 

@@ -12,12 +12,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ctco.config import describe, make_config, parse_settings
+from ctco.core.config import describe, make_config, parse_settings
+from ctco.core.markdown import count
+from ctco.core.observations import ObservationLayout
 from ctco.envs import TASKS, make, task_names, task_spec
 from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
-from ctco.experiments import AGENT_NAMES, EXPERIMENTS, RunSpec
-from ctco.markdown import count
-from ctco.observations import ObservationLayout
+from ctco.experiments.specs import AGENT_NAMES, EXPERIMENTS, RunSpec
+from ctco.training.run_dir import RunDir
 
 if TYPE_CHECKING:
     from ctco.envs import ControlTask
@@ -94,8 +95,8 @@ def _task_row(name: str, native_hz: float, episode_seconds: float, summary: str)
 def cmd_random(args: argparse.Namespace) -> int:
     """Continuous-time returns of a random-option policy at several frequencies, side by side."""
     from ctco.agents import RandomOptions
-    from ctco.evaluate import run_episode
-    from ctco.statistics import mean_and_interval
+    from ctco.core.statistics import mean_and_interval
+    from ctco.training.evaluate import run_episode
 
     tasks = args.task or list(TASKS)
     columns = [f"{hz:g} Hz" for hz in args.hz]
@@ -168,7 +169,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         args.out = f"runs/{args.agent}_{args.task}_{args.hz:g}hz_{stamp}"
     if args.overwrite and not args.resume:
-        remove_run(args.out)
+        RunDir(args.out).remove_run()
     options = parse_task_options(args.task, args.option or [])
     env: Any = args.task
     if options:
@@ -265,7 +266,7 @@ def _check_run_folder(args: argparse.Namespace) -> None:
     out = None if args.out is None else pathlib.Path(args.out)
     if (
         out is not None
-        and (out / "checkpoint.npz").exists()
+        and RunDir(out).holds_run()
         and not (args.resume or args.extend or args.overwrite)
     ):
         raise ValueError(
@@ -276,13 +277,7 @@ def _check_run_folder(args: argparse.Namespace) -> None:
 
 def _finished(out: str | None, minutes: float) -> bool:
     """Whether the run in ``out`` has finished a budget of ``minutes``."""
-    if out is None or not (pathlib.Path(out) / "summary.json").exists():
-        return False
-    import json
-
-    summary = json.loads((pathlib.Path(out) / "summary.json").read_text())
-    done = summary.get("task_seconds_done") or [0.0]
-    return bool(summary.get("completed")) and min(done) >= minutes * 60.0 - 1e-9
+    return out is not None and RunDir(out).completed(minutes * 60.0)
 
 
 def _check_extend_arguments(args: argparse.Namespace) -> None:
@@ -301,7 +296,7 @@ def _check_extend_arguments(args: argparse.Namespace) -> None:
 def train_realtime(args: argparse.Namespace, agent: Any, options: dict[str, Any]) -> int:
     """``ctco train --realtime``: acts on the task paced by the wall clock, the learner beside
     it; the visual reacher runs against a robot process (the simulated arm by default)."""
-    from ctco.realtime import PacedTask, RealTimeRunner
+    from ctco.training.realtime import PacedTask, RealTimeRunner
 
     if len(args.seeds) != 1:
         raise ValueError(f"a real-time run has one seed, got --seeds {args.seeds}")
@@ -376,40 +371,16 @@ def print_realtime_summary(
         print(f"the learner failed: {s['learner_error']} (acting went on with its last weights)")
 
 
-RUN_FILES = (
-    "checkpoint.npz",
-    "checkpoint.previous.npz",
-    "checkpoint.damaged.npz",
-    "config.json",
-    "eval.csv",
-    "learning_curve.png",
-    "metrics.csv",
-    "model.npz",
-    "realtime.json",
-    "summary.json",
-)
-
-
-def remove_run(folder: str) -> None:
-    """Deletes what a previous run wrote to ``folder`` (only ctco's own files)."""
-    import shutil
-
-    root = pathlib.Path(folder)
-    for name in RUN_FILES:
-        (root / name).unlink(missing_ok=True)
-    shutil.rmtree(root / "tb", ignore_errors=True)
-
-
 def cmd_eval(args: argparse.Namespace) -> int:
     """Evaluates a trained run's deterministic policy at any frequency."""
     from ctco.agents import AGENTS
     from ctco.agents.base import read_saved
-    from ctco.evaluate import run_episode
-    from ctco.loop import EVAL_SEED_OFFSET
-    from ctco.statistics import mean_and_interval
+    from ctco.core.statistics import mean_and_interval
+    from ctco.training.evaluate import run_episode
+    from ctco.training.loop import EVAL_SEED_OFFSET
 
     run = pathlib.Path(args.run)
-    path = run / "model.npz" if run.is_dir() else run
+    path = RunDir(run).model if run.is_dir() else run
     meta, _ = read_saved(path)
     cls = AGENTS[meta["agent"]]
     hz = args.hz if args.hz is not None else meta["env"]["hz"]
@@ -466,8 +437,8 @@ def with_settings(runs: list[RunSpec], pairs: list[str]) -> list[RunSpec]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Runs (or lists) an experiment's runs; finished runs are kept, half-finished resumed."""
-    from ctco.experiments import experiment
-    from ctco.sweep import (
+    from ctco.experiments.specs import experiment
+    from ctco.experiments.sweep import (
         check_own_folders,
         in_start_order,
         plan_runs,
@@ -503,7 +474,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             )
         return 0
     if not runs:
-        from ctco.report import plot_rbf_basis
+        from ctco.experiments.plots import plot_rbf_basis
 
         out.mkdir(parents=True, exist_ok=True)
         figures = plot_rbf_basis(out) if spec.name == "fig4_2" else []
@@ -527,7 +498,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Turns a sweep folder into the thesis' tables and figures (report.md, PNG, PDF)."""
-    from ctco.report import publish_report, write_report
+    from ctco.experiments.report import publish_report, write_report
 
     page = publish_report(args.sweep, args.write) if args.write else None
     path = pathlib.Path(args.sweep) / "report.md" if page else write_report(args.sweep)
@@ -540,7 +511,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_archive(args: argparse.Namespace) -> int:
     """Copies a sweep's finished runs without their checkpoints, to keep in version control."""
-    from ctco.sweep import archive_sweep
+    from ctco.experiments.sweep import archive_sweep
 
     copied = archive_sweep(args.sweep, args.dest, models=args.models)
     print(f"copied {len(copied)} finished runs of {args.sweep} to {args.dest}")
@@ -550,8 +521,8 @@ def cmd_archive(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ctco import bench
-    from ctco.markdown import replace_block
+    from ctco.core.markdown import replace_block
+    from ctco.experiments import bench
 
     report = bench.run(args.quick, say=lambda line: print(line, flush=True))
     print()
@@ -776,11 +747,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "realtime", False):
         import os
 
-        from ctco.jax_cache import SINGLE_THREADED_XLA
+        from ctco.core.jax_cache import SINGLE_THREADED_XLA
 
         os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
     if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
-        from ctco.jax_cache import enable_compilation_cache
+        from ctco.core.jax_cache import enable_compilation_cache
 
         enable_compilation_cache()
     try:

@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from ctco.markdown import count
+from ctco.core.markdown import count
+from ctco.training.run_dir import RunDir
 
 TASK = "point_mass_dense"
 SETTINGS: dict[str, Any] = {
@@ -59,7 +60,7 @@ def run_demo(
     """Trains CTCO at each rate into ``out/<hz>hz`` and measures it (see the module)."""
     from ctco.agents import CTCO, RandomOptions
     from ctco.envs import make
-    from ctco.evaluate import run_episode
+    from ctco.training.evaluate import run_episode
 
     results = []
     for hz in rates:
@@ -97,7 +98,7 @@ def _clear_previous_demo(run_dir: pathlib.Path) -> None:
     """A demo run folder from before is replaced; any other folder there is not touched."""
     if not run_dir.exists():
         return
-    if not (run_dir / "config.json").exists() and any(run_dir.iterdir()):
+    if not RunDir(run_dir).config.exists() and any(run_dir.iterdir()):
         raise ValueError(f"{run_dir} holds files that are not a ctco run; choose another --out")
     shutil.rmtree(run_dir)
 
@@ -136,14 +137,14 @@ def plot(results: list[RateResult], out: pathlib.Path) -> pathlib.Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ctco.run_log import read_csv, save_learning_figure
+    from ctco.training.run_log import read_csv, save_learning_figure
 
     fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=(3, 1.4))
     for r in results:
-        episodes = read_csv(r.run_dir / "metrics.csv")
+        episodes = read_csv(RunDir(r.run_dir).metrics)
         minutes = episodes["task_seconds"] / 60.0
         line = ax.plot(minutes, episodes["discounted_return"], lw=0.8, alpha=0.35)[0]
-        evaluations = read_csv(r.run_dir / "eval.csv")
+        evaluations = read_csv(RunDir(r.run_dir).evaluations)
         ax.plot(
             evaluations["task_seconds"] / 60.0,
             evaluations["discounted_return_mean"],

@@ -1,11 +1,11 @@
 """Agents: they decide; the shared loop executes, stores and learns.
 
-Importing them turns on JAX's persistent compilation cache (`ctco.jax_cache`), as the command
+Importing them turns on JAX's persistent compilation cache (`ctco.core.jax_cache`), as the command
 line does: a second process that builds the same agent skips most of its compilation
 (``CTCO_JAX_CACHE=0`` keeps it off).
 """
 
-from ctco.jax_cache import enable_compilation_cache
+from ctco.core.jax_cache import enable_compilation_cache
 
 enable_compilation_cache()
 

@@ -1,6 +1,6 @@
 """What every agent shares: a population of seeds, each with its own task, and the SB3 surface.
 
-An agent is driven by the one training loop (``ctco.loop``) through four calls:
+An agent is driven by the one training loop (``ctco.training.loop``) through four calls:
 
 - ``decide(observations, task_seconds, deciding)``: a `Decision` for every seed that decides now;
 - ``observe(seed_index, observation, decision, segment)``: what the decision did (one replay row);
@@ -29,19 +29,19 @@ import jax.numpy as jnp
 import numpy as np
 from flax import serialization
 
+from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size
 from ctco.agents.networks import ImageObservation
-from ctco.config import make_config
-from ctco.decision import Decision
+from ctco.agents.replay import Fields, Replay
+from ctco.core.config import make_config
+from ctco.core.decision import Decision, Policy
+from ctco.core.npz_files import read_npz, write_npz
+from ctco.core.observations import ObservationLayout
+from ctco.core.random_streams import Purpose, stream
+from ctco.core.timing import gamma_step
 from ctco.envs import TASKS, make
 from ctco.envs.control_task import ControlTask
+from ctco.envs.executor import Segment
 from ctco.envs.timed_env import as_timed, env_name
-from ctco.evaluate import Policy
-from ctco.executor import Segment
-from ctco.learner import CHUNKS, PopulationLearner, chunk_size
-from ctco.npz_files import read_npz, write_npz
-from ctco.observations import ObservationLayout
-from ctco.random_streams import Purpose, stream
-from ctco.replay import Fields, Replay
 
 EnvLike = ControlTask | gymnasium.Env | str | Callable[[int], Any]
 """A task name (``ctco tasks``), one env (a `ControlTask` or any gymnasium env with a known
@@ -136,10 +136,23 @@ class Agent(ABC):
         """(H, W, C) when the observation has an image (its pixels lead the flat vector)."""
         self.action_low = np.asarray(first.action_space.low, dtype=np.float64)
         self.action_high = np.asarray(first.action_space.high, dtype=np.float64)
+        self.updates = np.zeros(self.population, dtype=np.int64)
+        """Gradient updates each seed has done."""
 
     @property
     def population(self) -> int:
         return len(self.seeds)
+
+    @property
+    def rho(self) -> float:
+        """The discount rate per task second (every agent's configuration has one)."""
+        return float(self.config.rho)
+
+    @property
+    def gamma_step(self) -> float:
+        """The discount of one base step, ``exp(-rho dt)``: `ctco.core.timing.gamma_step`, the
+        one place it is computed."""
+        return gamma_step(self.dt, self.rho)
 
     # ------------------------------------------------------------------------- the loop's calls
     @abstractmethod
@@ -187,8 +200,8 @@ class Agent(ABC):
     def learn(
         self, task_seconds: float, run_dir: str | pathlib.Path | None = None, **kwargs: Any
     ) -> Any:
-        """Trains for ``task_seconds`` of task time per seed; see `ctco.loop.train`."""
-        from ctco.loop import train
+        """Trains for ``task_seconds`` of task time per seed; see `ctco.training.loop.train`."""
+        from ctco.training.loop import train
 
         return train(self, task_seconds, run_dir=run_dir, **kwargs)
 
@@ -369,11 +382,14 @@ class RunningDecision:
 
 
 class DeterministicPolicy:
-    """The deterministic policy of one seed of a population (an `evaluate.Policy`)."""
+    """The deterministic policy of one seed of a population (a `ctco.core.decision.Policy`)."""
 
     def __init__(self, agent: Agent, index: int) -> None:
         self.agent = agent
         self.index = index
+
+    def reset(self) -> None:
+        """No memory: nothing to forget."""
 
     def decide(self, observation: Any) -> Decision:
         return self.agent.decide_deterministic(self.agent.observation_batch(observation))[
@@ -403,7 +419,6 @@ class OffPolicyAgent(Agent):
         self.replay = Replay(self.fields(), capacity, self.population, frames=frames)
         self.learner = PopulationLearner(self._update_from_replay)
         self.decisions = np.zeros(self.population, dtype=np.int64)
-        self.updates = np.zeros(self.population, dtype=np.int64)
         self.learning_since = np.full(self.population, np.nan)
         self._predictions = np.zeros(self.population, dtype=np.int64)
         self._act = jax.jit(jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, None)), static_argnums=4)
@@ -464,8 +479,7 @@ class OffPolicyAgent(Agent):
         """``network`` on the observation, behind an image encoder when there is an image."""
         if self.image_shape is None:
             return network
-        channels = getattr(self.config, "encoder_channels", 32)
-        layers = getattr(self.config, "encoder_layers", 4)
+        channels, layers = self.config.encoder_channels, self.config.encoder_layers
         return ImageObservation(network, self.image_shape, channels, layers)
 
     def _update_from_replay(
@@ -517,7 +531,7 @@ class OffPolicyAgent(Agent):
         state: Any = None,
     ) -> list[Decision | None]:
         """As `Agent.decide`; ``state`` replaces the learner's state (the real-time actor
-        decides with the weights the learner last published, see `ctco.realtime`)."""
+        decides with the weights the learner last published, see `ctco.training.realtime`)."""
         warm = deciding & (task_seconds < self.config.warmup_seconds)
         learned = deciding & ~warm
         params = self._policy_params(observations, False, state=state) if learned.any() else None

@@ -39,11 +39,11 @@ from ctco.agents.networks import (
     sigmoid_interval,
     tanh_box,
 )
+from ctco.agents.replay import Fields
 from ctco.agents.soft_actor_critic import SoftActorCritic, SoftActorCriticConfig, SoftValue
-from ctco.config import field, non_negative, positive, positive_int
-from ctco.decision import Decision
-from ctco.options import option_actions
-from ctco.replay import Fields
+from ctco.core.config import field, non_negative, positive, positive_int
+from ctco.core.decision import Decision
+from ctco.core.options import option_actions
 
 
 @dataclass(frozen=True)

@@ -42,11 +42,18 @@ import optax
 from ctco.agents import networks
 from ctco.agents.base import Agent, EnvLike, population_keys
 from ctco.agents.networks import normal_log_prob
-from ctco.config import field, fraction, layer_sizes, non_negative, positive, positive_int, validate
-from ctco.decision import Decision
-from ctco.evaluate import Policy
-from ctco.executor import Segment
-from ctco.random_streams import Purpose, stream
+from ctco.core.config import (
+    field,
+    fraction,
+    layer_sizes,
+    non_negative,
+    positive,
+    positive_int,
+    validate,
+)
+from ctco.core.decision import Decision, Policy
+from ctco.core.random_streams import Purpose, stream
+from ctco.envs.executor import Segment
 
 
 @dataclass(frozen=True)
@@ -173,12 +180,11 @@ class DAC(Agent):
         self.norm_mean = np.zeros((S, self.obs_dim))
         self.norm_var = np.ones((S, self.obs_dim))
         self.rollout_steps = max(1, round(cfg.rollout_seconds / self.dt))
-        self.gamma = math.exp(-cfg.rho * self.dt)
+        self.gamma = self.gamma_step
         self.lam = math.exp(-self.dt / cfg.gae_seconds)
         self.prev_option = np.zeros(S, dtype=np.int64)
         self.initial = np.ones(S, dtype=bool)
         self.decisions = np.zeros(S, dtype=np.int64)
-        self.updates = np.zeros(S, dtype=np.int64)
         self.rollouts = np.zeros(S, dtype=np.int64)
         self._predictions = np.zeros(S, dtype=np.int64)
         n = self.rollout_steps

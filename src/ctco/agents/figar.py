@@ -34,10 +34,10 @@ from ctco.agents.networks import (
     tanh_gaussian,
     to_unit_box,
 )
+from ctco.agents.replay import Fields
 from ctco.agents.soft_actor_critic import SoftActorCritic, SoftActorCriticConfig, SoftValue
-from ctco.config import field, fraction, positive_int
-from ctco.decision import Decision
-from ctco.replay import Fields
+from ctco.core.config import field, fraction, positive_int
+from ctco.core.decision import Decision
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Networks and squashed Gaussians shared by the SAC-family agents (flax.linen, pure functions).
 
-Log-densities of the squashings (thesis 4.2, DESIGN.md), measured in the *normalized* box:
+Log-densities of the squashings (thesis 4.2; docs/design.md), measured in the *normalized* box:
 
 - tanh into a box ``[low, high]``: ``x = scale * tanh(u) + centre``, ``u ~ N(mu, sigma)``. The
   density is that of the normalized action ``tanh(u)`` in ``[-1, 1]``:

@@ -11,9 +11,9 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from ctco.decision import Decision
-from ctco.options import option_actions
-from ctco.timing import check_positive
+from ctco.core.decision import Decision
+from ctco.core.options import option_actions
+from ctco.core.timing import check_positive
 
 
 class RandomOptions:
@@ -33,6 +33,9 @@ class RandomOptions:
         self.n_rbf = int(n_rbf)
         self.d_max = check_positive("d_max", d_max)
         self.rng = np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        """No memory: nothing to forget."""
 
     def decide(self, observation: Any) -> Decision:
         """A random option; ``observation`` is ignored."""

@@ -20,9 +20,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ctco.agents.networks import GaussianHeads, TwinQ, tanh_box, tanh_gaussian, to_unit_box
+from ctco.agents.replay import Fields
 from ctco.agents.soft_actor_critic import SoftActorCritic, SoftActorCriticConfig, SoftValue
-from ctco.decision import Decision
-from ctco.replay import Fields
+from ctco.core.decision import Decision
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,8 @@ import optax
 
 from ctco.agents.base import OffPolicyAgent
 from ctco.agents.networks import polyak
-from ctco.config import (
+from ctco.agents.replay import Fields
+from ctco.core.config import (
     field,
     fraction,
     layer_sizes,
@@ -45,9 +46,8 @@ from ctco.config import (
     positive_int,
     validate,
 )
-from ctco.decision import Decision
-from ctco.executor import Segment
-from ctco.replay import Fields
+from ctco.core.decision import Decision
+from ctco.envs.executor import Segment
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ctco.core.timing import check_positive
 from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
-from ctco.timing import check_positive
 
 if TYPE_CHECKING:
     from ctco.envs.control_task import ControlTask

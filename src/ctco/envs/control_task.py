@@ -4,7 +4,7 @@
 ``Environment``: it owns the step count and the time limit. (dm_control's ``Environment``
 counts its limit in steps of its construction-time control step and silently restarts the
 episode on the step after it; at a changed control step that teleports the body in the
-middle of what the learner believes is one episode. See DESIGN.md, Calibration.)
+middle of what the learner believes is one episode. See docs/design.md, Calibration.)
 
 Per base step of ``dt`` seconds it does exactly what dm_control does per control step:
 ``task.before_step``, ``physics.step(n_sub_steps)``, ``task.after_step``, then the reward and
@@ -26,9 +26,9 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
 from numpy.typing import NDArray
 
+from ctco.core.timing import dt_from_hz, whole_steps
 from ctco.envs.open_loop import OpenLoopPhysics, RewardRates
 from ctco.envs.timed_env import checked_action
-from ctco.timing import dt_from_hz, whole_steps
 
 Observation = NDArray[np.float64] | dict[str, NDArray[Any]]
 """A flat vector, or for a task with an image ``{"image": uint8 (H, W, C), "proprio": float32}``."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ctco.timing import dt_from_hz, whole_steps
+from ctco.core.timing import dt_from_hz, whole_steps
 
 
 @dataclass(frozen=True)

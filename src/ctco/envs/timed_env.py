@@ -13,7 +13,7 @@ every frequency), a time limit in seconds, and a state that a checkpoint can res
 - ``episode_seconds``: a time limit in task seconds (truncation; the env's own termination and
   truncation still end an episode, and a truncated one still bootstraps);
 - observations pass through as the env gives them: a Box of any shape, or a Dict of Boxes
-  with at most one uint8 image (see `ctco.observations`);
+  with at most one uint8 image (see `ctco.core.observations`);
 - ``seed``: the first ``reset()`` uses it, so a run is reproducible without ``reset(seed=)``;
 - ``get_state``/``set_state`` for checkpoints: exact for MuJoCo-based envs (the integration
   state) and for envs that keep their state in a numpy array ``unwrapped.state`` (gymnasium's
@@ -32,8 +32,8 @@ import gymnasium
 import numpy as np
 from numpy.typing import NDArray
 
-from ctco.observations import ObservationLayout
-from ctco.timing import check_positive, whole_steps
+from ctco.core.observations import ObservationLayout
+from ctco.core.timing import check_positive, whole_steps
 
 Observation = Any
 """What the wrapped env observes (a Box's array or a Dict's dict), passed through as it is."""

@@ -411,8 +411,11 @@ class VisualServo:
         jac = np.vstack([jacp[:, :7], jacr[:, :7]])
         return np.linalg.pinv(jac) @ np.concatenate([v_world, np.zeros(3)])
 
+    def reset(self) -> None:
+        """No memory: nothing to forget."""
+
     def decide(self, observation: np.ndarray) -> Any:
-        from ctco.decision import Decision
+        from ctco.core.decision import Decision
 
         image = self.env.task.current_image(self.env.physics)
         limit = self.env.task.options.max_speed

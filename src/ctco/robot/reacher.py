@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ctco.core.timing import dt_from_hz, whole_steps
 from ctco.envs import task_spec
 from ctco.envs.visual_reacher import (
     RHO_THRESHOLD,
@@ -21,11 +22,11 @@ from ctco.envs.visual_reacher import (
     rho_weights,
 )
 from ctco.robot.boundary import ArmState, Robot, RobotError, SafetyLayer
-from ctco.timing import dt_from_hz, whole_steps
 
 
 class RobotReacher:
-    """A `ctco.realtime.RealTimeTask`: `send` commands the arm, `receive` reads it a cycle later."""
+    """A `ctco.training.realtime.RealTimeTask`: `send` commands the arm, `receive` reads it a
+    cycle later."""
 
     def __init__(
         self,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,3 +29,13 @@ class Decision:
     def steps(self) -> int:
         """Base steps the decision asks for (``k``)."""
         return int(self.actions.shape[0])
+
+
+class Policy(Protocol):
+    """Anything that decides from an observation, episode by episode: `run_episode` calls
+    ``reset()`` at every episode's start, where a policy with memory (DAC's options) forgets
+    it and one without does nothing."""
+
+    def reset(self) -> None: ...
+
+    def decide(self, observation: Any) -> Decision: ...

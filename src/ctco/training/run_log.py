@@ -1,25 +1,18 @@
-"""What a training run writes to its folder: CSV metrics, TensorBoard events, plots, summary.
-
-run_dir/config.json        agent, settings, task, seeds, budget
-run_dir/metrics.csv        one row per training episode per seed
-run_dir/eval.csv           one row per evaluation (deterministic policy) per seed
-run_dir/tb/seed_<s>/       TensorBoard events (episode metrics, losses, temperatures)
-run_dir/learning_curve.png discounted return against task minutes
-run_dir/summary.json       final performance and wall time
-run_dir/checkpoint.npz     the latest checkpoint (see ctco.loop)
-"""
+"""What a training run logs into its folder (`ctco.training.run_dir`): episode and evaluation
+tables (CSV), TensorBoard events, the learning-curve plot, and the final-performance measures
+its summary and the reports use."""
 
 from __future__ import annotations
 
 import csv
-import json
 import pathlib
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from ctco.statistics import mean_and_interval
+from ctco.core.statistics import mean_and_interval
+from ctco.training.run_dir import RunDir
 
 EPISODE_COLUMNS = [
     "seed",
@@ -196,22 +189,6 @@ class TensorBoard:
             w.close()
 
 
-def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
-    tmp.replace(path)
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    raise TypeError(f"not JSON serializable: {value!r}")
-
-
 FINAL_FRACTION = 0.1
 """Final performance is over the training episodes of the last 10% of the budget."""
 
@@ -303,10 +280,10 @@ def moving_average_performance(
     return _over_seeds(per_seed, 60.0 * minutes)
 
 
-def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | None:
+def plot_learning_curve(run_dir: RunDir, title: str) -> pathlib.Path | None:
     """Discounted return of training episodes (per seed and binned mean) and of evaluations,
     and the mean executed decision duration, against task minutes."""
-    episodes = read_csv(run_dir / "metrics.csv") if (run_dir / "metrics.csv").exists() else {}
+    episodes = read_csv(run_dir.metrics) if run_dir.metrics.exists() else {}
     if not episodes:
         return None
     import matplotlib
@@ -326,8 +303,7 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
     times, means = trailing_mean(minutes, episodes["discounted_return"], window)
     seeds_text = f"{len(seeds)} seed" + ("s" if len(seeds) != 1 else "")
     ax.plot(times, means, color="k", lw=2, label=f"mean of {seeds_text}, last {window:.2g} min")
-    evaluations = run_dir / "eval.csv"
-    ev = read_csv(evaluations) if evaluations.exists() else {}
+    ev = read_csv(run_dir.evaluations) if run_dir.evaluations.exists() else {}
     if ev:
         ax.plot(
             ev["task_seconds"] / 60.0,
@@ -337,7 +313,7 @@ def plot_learning_curve(run_dir: pathlib.Path, title: str) -> pathlib.Path | Non
             color="tab:red",
             label="evaluation (deterministic), per seed",
         )
-    return save_learning_figure(fig, title, "best", run_dir / "learning_curve.png", dpi=110)
+    return save_learning_figure(fig, title, "best", run_dir.learning_curve, dpi=110)
 
 
 def save_learning_figure(fig: Any, title: str, legend: str, path: pathlib.Path, dpi: int) -> Any:

@@ -109,8 +109,8 @@ def matmul_rate(n: int = 256, batch: int = 256, repeats: int = 256) -> float:
 def filled_agent(agent: str, task: str, hz: float, seeds: int, rows: int = 600) -> Any:
     """An off-policy ctco agent whose replay holds ``rows`` random decisions per seed."""
     from ctco.agents import AGENTS
-    from ctco.executor import execute
-    from ctco.timing import gamma_step
+    from ctco.core.timing import gamma_step
+    from ctco.envs.executor import execute
 
     model: Any = AGENTS[agent](
         task, hz=hz, seeds=list(range(seeds)), batch_size=BATCH, hidden=HIDDEN
@@ -179,9 +179,9 @@ def library_updates_per_second(library: str, updates: int) -> float:
     """Gradient updates per second of ``model.train`` on a replay of random transitions."""
     from stable_baselines3.common.logger import configure
 
-    import ctco
+    from ctco.envs import make
 
-    env = ctco.make(WALL_TASK, hz=50, seed=0)
+    env = make(WALL_TASK, hz=50, seed=0)
     model = sb3_style_sac(library, env, learning_starts=0, buffer_size=10_000)
     model.set_logger(configure(None, [""]))
     obs, _ = env.reset(seed=0)
@@ -234,9 +234,9 @@ def sb3_wall_per_task_minute(hz: float, measure_seconds: float) -> float:
     ``hz / 50`` environment steps, learning from the first 256 transitions on."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    import ctco
+    from ctco.envs import make
 
-    env = ctco.make(WALL_TASK, hz=hz, seed=0)
+    env = make(WALL_TASK, hz=hz, seed=0)
     every = max(1, round(hz / UPDATE_RATE))
     model = sb3_style_sac(
         "sb3",
@@ -301,7 +301,7 @@ def memory_of_long_run(agent: str, hz: float, seconds: float, minutes: float = 4
     """Peak memory of a ``minutes``-long run, extrapolated from a ``seconds``-long one run in a
     fresh process (see `extrapolate_peak`)."""
     code = (
-        "import json, sys; from ctco.bench import memory_probe; "
+        "import json, sys; from ctco.experiments.bench import memory_probe; "
         f"print(json.dumps(memory_probe({agent!r}, {hz!r}, {seconds!r})))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

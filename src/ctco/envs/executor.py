@@ -21,7 +21,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from ctco.decision import Decision
+from ctco.core.decision import Decision
 from ctco.envs.control_task import ControlTask
 
 FAST_PATH_MIN_STEPS = 2
@@ -36,7 +36,7 @@ class Segment:
 
     Attributes:
         observation: the observation after the last executed base step (as the task gives
-            it; the loop flattens it for the agent, see `ctco.observations`).
+            it; the loop flattens it for the agent, see `ctco.core.observations`).
         reward: the option's discounted reward ``R`` of eq. 4.3 (rewards already times dt).
         reward_sum: the undiscounted sum of the rewards, ``sum_j r_j``.
         steps: base steps actually executed, ``k_exec``.
@@ -57,6 +57,30 @@ class Segment:
     def episode_over(self) -> bool:
         return self.terminated or self.truncated
 
+    @classmethod
+    def of_rewards(
+        cls,
+        observation: Any,
+        rewards: Any,
+        gamma: float,
+        terminated: bool,
+        truncated: bool,
+        info: dict[str, Any],
+    ) -> Segment:
+        """The segment of the executed steps' ``rewards`` (eq. 4.3: ``R = sum_j gamma^j r_j``),
+        for a path that has them all at once (the fast path, the real-time runner)."""
+        r = np.asarray(rewards, dtype=np.float64)
+        weights = gamma ** np.arange(r.shape[0])
+        return cls(
+            observation,
+            float(weights @ r),
+            float(r.sum()),
+            int(r.shape[0]),
+            terminated,
+            truncated,
+            info,
+        )
+
 
 def execute(env: gymnasium.Env, decision: Decision, gamma: float, fast: bool = True) -> Segment:
     """Runs ``decision.actions`` on ``env``; ``gamma`` is ``gamma_step``.
@@ -75,16 +99,7 @@ def execute(env: gymnasium.Env, decision: Decision, gamma: float, fast: bool = T
 
 def _execute_open_loop(env: ControlTask, decision: Decision, gamma: float) -> Segment:
     obs, rewards, terminated, truncated, info = env.step_open_loop(decision.actions)
-    weights = gamma ** np.arange(rewards.shape[0])
-    return Segment(
-        obs,
-        float(weights @ rewards),
-        float(rewards.sum()),
-        int(rewards.shape[0]),
-        terminated,
-        truncated,
-        info,
-    )
+    return Segment.of_rewards(obs, rewards, gamma, terminated, truncated, info)
 
 
 def _execute_step_by_step(env: gymnasium.Env, decision: Decision, gamma: float) -> Segment:

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ctco.timing import check_positive, option_steps
+from ctco.core.timing import check_positive, option_steps
 
 
 def _check_n_rbf(n_rbf: int) -> int:

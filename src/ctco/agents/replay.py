@@ -2,9 +2,9 @@
 
 Every seed has its own buffer (the arrays carry a leading seed axis). Sampling draws indices
 uniformly with replacement, O(batch) per batch whatever the size, from the random stream
-``(the seed's entropy, REPLAY_BATCH, the update's number)`` (`ctco.random_streams`): batch ``u``
-of a seed is the same however the updates are grouped into calls, and a resumed run needs no
-sampler state.
+``(the seed's entropy, REPLAY_BATCH, the update's number)`` (`ctco.core.random_streams`):
+batch ``u`` of a seed is the same however the updates are grouped into calls, and a resumed run
+needs no sampler state.
 Rows are stored as float32; ``nbytes_per_row`` reports the memory per stored decision.
 
 Images are stored once, as uint8, in a ring of frames beside the rows (``frames=`` names the
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import DTypeLike
 
-from ctco.random_streams import Purpose, stream
+from ctco.core.random_streams import Purpose, stream
 
 Fields = Mapping[str, tuple[tuple[int, ...], DTypeLike]]
 

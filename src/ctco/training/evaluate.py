@@ -3,22 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
 
 import numpy as np
 
-from ctco.decision import Decision
+from ctco.core.decision import Policy
+from ctco.core.observations import ObservationLayout
+from ctco.core.timing import RHO, gamma_step
 from ctco.envs.control_task import ControlTask
-from ctco.executor import execute
-from ctco.observations import ObservationLayout
-from ctco.timing import RHO, gamma_step
-
-
-class Policy(Protocol):
-    """Anything that decides from an observation. A policy with memory (DAC's options) also
-    has ``reset()``, which `run_episode` calls at the start of every episode."""
-
-    def decide(self, observation: Any) -> Decision: ...
+from ctco.envs.executor import execute
+from ctco.training.episodes import EpisodeTally
 
 
 @dataclass(frozen=True)
@@ -49,22 +42,16 @@ def run_episode(
     """Runs one episode of ``policy`` on ``env`` decision by decision."""
     gamma = gamma_step(env.dt, rho)
     obs, _ = env.reset(seed=seed)
-    reset = getattr(policy, "reset", None)
-    if reset is not None:
-        reset()
-    discounted = integral = 0.0
-    steps = 0
-    durations = []
+    policy.reset()
+    tally = EpisodeTally()
     while True:
         segment = execute(env, policy.decide(obs), gamma)
-        discounted += gamma**steps * segment.reward  # R_i is discounted from its own start
-        integral += segment.reward_sum
-        steps += segment.steps
-        durations.append(segment.steps * env.dt)
+        tally.add(segment, env.dt, gamma)
         obs = segment.observation
         if segment.episode_over:
             break
-    return EpisodeResult(discounted, integral, steps * env.dt, np.asarray(durations))
+    seconds = tally.steps * env.dt
+    return EpisodeResult(tally.discounted, tally.integral, seconds, np.asarray(tally.durations))
 
 
 @dataclass(frozen=True)
@@ -83,12 +70,10 @@ class Trajectory:
 
 def record_episode(env: ControlTask, policy: Policy, seed: int | None = None) -> Trajectory:
     """Runs one episode of ``policy`` one ``env.step`` at a time, recording every step (the
-    observations flat, as the agents read them: `ctco.observations`)."""
+    observations flat, as the agents read them: `ctco.core.observations`)."""
     flat = ObservationLayout.of(env.observation_space, env.name).flatten
     obs, _ = env.reset(seed=seed)
-    reset = getattr(policy, "reset", None)
-    if reset is not None:
-        reset()
+    policy.reset()
     actions: list[np.ndarray] = []
     observations, starts = [flat(obs)], []
     over = False

@@ -19,11 +19,7 @@ killed run and produces the same metrics as a run that never stopped.
 
 from __future__ import annotations
 
-import json
 import pathlib
-import signal
-import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -32,25 +28,32 @@ from typing import Any
 import numpy as np
 
 from ctco.agents.base import Agent, config_to_json, flatten, unflatten
-from ctco.decision import Decision
-from ctco.envs.control_task import ControlTask
-from ctco.evaluate import run_episode
-from ctco.executor import execute
-from ctco.npz_files import read_checkpoint, write_npz
-from ctco.run_log import (
+from ctco.core.decision import Decision
+from ctco.core.npz_files import read_checkpoint, write_npz
+from ctco.core.timing import check_positive
+from ctco.envs.executor import execute
+from ctco.training.episodes import EpisodeTally
+from ctco.training.evaluate import run_episode
+from ctco.training.interrupts import StopOnInterrupt
+from ctco.training.progress_bar import ProgressBar
+from ctco.training.resume import (
+    check_same_settings,
+    env_state_arrays,
+    env_state_from_arrays,
+    padded,
+)
+from ctco.training.run_dir import RunDir
+from ctco.training.run_log import (
     EPISODE_COLUMNS,
     EVAL_COLUMNS,
     CsvTable,
     TensorBoard,
-    episode_row,
     final_performance,
     final_window,
     moving_average_performance,
     plot_learning_curve,
     read_csv,
-    write_json,
 )
-from ctco.timing import check_positive, gamma_step
 
 EVAL_SEED_OFFSET = 1_000_003
 """Evaluation episode j of seed s starts from reset(seed=s + EVAL_SEED_OFFSET + j)."""
@@ -133,17 +136,14 @@ class _Loop:
             else check_positive("checkpoint_every", checkpoint_every)
         )
         self.callback = callback
-        self.dir = None if run_dir is None else pathlib.Path(run_dir)
+        self.dir = None if run_dir is None else RunDir(run_dir)
         self.envs = agent.envs
         self.dt = agent.dt
-        self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
+        self.gamma = agent.gamma_step
         S = agent.population
         self.base_steps = np.zeros(S, dtype=np.int64)
         self.obs = np.zeros((S, agent.obs_dim))
-        self.ep_discounted = np.zeros(S)
-        self.ep_integral = np.zeros(S)
-        self.ep_steps = np.zeros(S, dtype=np.int64)
-        self.ep_durations: list[list[float]] = [[] for _ in range(S)]
+        self.tallies = [EpisodeTally() for _ in range(S)]
         self.episode = np.zeros(S, dtype=np.int64)
         self.next_eval = np.zeros(S) if self.eval_every is not None else np.full(S, np.inf)
         self.next_on_schedule = self.next_eval.copy()  # the same, not capped at the budget
@@ -177,15 +177,15 @@ class _Loop:
         for s, env in enumerate(self.envs):
             self.obs[s] = self.agent.layout.flatten(env.reset()[0])
         if self.dir is not None:
-            if (self.dir / "checkpoint.npz").exists():
+            if self.dir.holds_run():
                 raise ValueError(
                     f"{self.dir} already holds a run; pass resume=True to continue it, or "
                     "choose another run_dir"
                 )
-            self.dir.mkdir(parents=True, exist_ok=True)
-            for stale in ("metrics.csv", "eval.csv"):
-                (self.dir / stale).unlink(missing_ok=True)
-            write_json(self.dir / "config.json", self._meta())
+            self.dir.path.mkdir(parents=True, exist_ok=True)
+            for stale in (self.dir.metrics, self.dir.evaluations):
+                stale.unlink(missing_ok=True)
+            self.dir.write_config(self._meta())
         self._open_logs(purge_ms=None)
 
     def _open_logs(self, purge_ms: np.ndarray | None) -> None:
@@ -193,13 +193,13 @@ class _Loop:
             self.metrics = self.evals = None
             self.tb = None
             return
-        self.metrics = CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS)
-        self.evals = CsvTable(self.dir / "eval.csv", EVAL_COLUMNS)
-        self.tb = TensorBoard(self.dir / "tb", self.agent.seeds, purge_ms)
+        self.metrics = CsvTable(self.dir.metrics, EPISODE_COLUMNS)
+        self.evals = CsvTable(self.dir.evaluations, EVAL_COLUMNS)
+        self.tb = TensorBoard(self.dir.tensorboard, self.agent.seeds, purge_ms)
 
     # -------------------------------------------------------------------------- the loop
     def run(self, progress: bool) -> TrainResult:
-        bar = _ProgressBar(self.budget, enabled=progress)
+        bar = ProgressBar(self.budget, enabled=progress)
         self.clock = time.perf_counter()
         with StopOnInterrupt(self):
             try:
@@ -209,13 +209,13 @@ class _Loop:
         self._checkpoint()
         summary = self._finish()
         return TrainResult(
-            self.dir,
+            None if self.dir is None else self.dir.path,
             summary,
             _columns(self.rows, EPISODE_COLUMNS),
             _columns(self.eval_rows, EVAL_COLUMNS),
         )
 
-    def _rounds(self, bar: _ProgressBar) -> None:
+    def _rounds(self, bar: ProgressBar) -> None:
         agent = self.agent
         while True:
             seconds = self.base_steps * self.dt
@@ -249,10 +249,7 @@ class _Loop:
             segment = execute(self.envs[s], decision, self.gamma)
             segment = replace(segment, observation=self.agent.layout.flatten(segment.observation))
             self.agent.observe(int(s), self.obs[s], decision, segment)
-            self.ep_discounted[s] += self.gamma ** self.ep_steps[s] * segment.reward
-            self.ep_integral[s] += segment.reward_sum
-            self.ep_steps[s] += segment.steps
-            self.ep_durations[s].append(segment.steps * self.dt)  # executed, as in evaluation
+            self.tallies[s].add(segment, self.dt, self.gamma)
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
             if self.callback is not None:
@@ -274,22 +271,17 @@ class _Loop:
         }
 
     def _end_episode(self, s: int) -> None:
-        durations = np.asarray(self.ep_durations[s])
-        row = episode_row(
+        durations = np.asarray(self.tallies[s].durations)
+        row = self.tallies[s].row(
             seed=self.agent.seeds[s],
             episode=int(self.episode[s]),
             task_seconds=float(self.base_steps[s] * self.dt),
-            discounted_return=float(self.ep_discounted[s]),
-            integral_return=float(self.ep_integral[s]),
-            durations=durations,
-            episode_seconds=float(self.ep_steps[s] * self.dt),
+            dt=self.dt,
             updates=int(self._updates()[s]),
             wall_seconds=self._wall(),
         )
         self.episode[s] += 1
-        self.ep_discounted[s] = self.ep_integral[s] = 0.0
-        self.ep_steps[s] = 0
-        self.ep_durations[s] = []
+        self.tallies[s] = EpisodeTally()
         self.rows.append(row)
         if self.metrics is not None:
             self.metrics.append(row)
@@ -324,7 +316,7 @@ class _Loop:
         self.update_counts[applied] += 1
 
     def _updates(self) -> np.ndarray:
-        return np.asarray(getattr(self.agent, "updates", np.zeros(self.agent.population)))
+        return self.agent.updates
 
     def _evaluate_due(self, caught_up: np.ndarray) -> None:
         """Evaluates every caught-up seed whose next evaluation time has come.
@@ -346,7 +338,7 @@ class _Loop:
         policy = self.agent.deterministic_policy(s)
         seed = self.agent.seeds[s] + EVAL_SEED_OFFSET
         results = [
-            run_episode(self.eval_envs[s], policy, self.rho, seed=seed + j)
+            run_episode(self.eval_envs[s], policy, self.agent.rho, seed=seed + j)
             for j in range(self.eval_episodes)
         ]
         returns = [r.discounted_return for r in results]
@@ -377,10 +369,6 @@ class _Loop:
             )
         self._notify("eval", row)
 
-    @property
-    def rho(self) -> float:
-        return float(getattr(self.agent.config, "rho", 0.4))
-
     def _notify(self, kind: str, row: dict[str, Any]) -> None:
         if (
             self.callback is not None
@@ -410,10 +398,10 @@ class _Loop:
         loop = {
             "base_steps": self.base_steps,
             "obs": self.obs,
-            "ep_discounted": self.ep_discounted,
-            "ep_integral": self.ep_integral,
-            "ep_steps": self.ep_steps,
-            "ep_durations": _padded(self.ep_durations),
+            "ep_discounted": np.array([t.discounted for t in self.tallies]),
+            "ep_integral": np.array([t.integral for t in self.tallies]),
+            "ep_steps": np.array([t.steps for t in self.tallies], dtype=np.int64),
+            "ep_durations": padded([t.durations for t in self.tallies]),
             "episode": self.episode,
             "next_eval": self.next_eval,
             "next_on_schedule": self.next_on_schedule,
@@ -424,8 +412,8 @@ class _Loop:
         }
         arrays.update(flatten({"loop": loop}))
         for i, env in enumerate(self.envs):
-            arrays.update(flatten({"env": {str(i): _env_state_arrays(env)}}))
-        write_npz(self.dir / "checkpoint.npz", arrays, self._meta(), keep_previous=True)
+            arrays.update(flatten({"env": {str(i): env_state_arrays(env)}}))
+        write_npz(self.dir.checkpoint, arrays, self._meta(), keep_previous=True)
         if self.tb is not None:
             for w in self.tb.writers.values():
                 w.flush()
@@ -433,7 +421,7 @@ class _Loop:
     def restore(self, extend: bool = False) -> None:
         if self.dir is None:
             raise ValueError("resume needs the run's folder (run_dir)")
-        path = self.dir / "checkpoint.npz"
+        path = self.dir.checkpoint
         if not path.exists():
             raise ValueError(f"nothing to resume: {path} does not exist")
         meta, arrays = read_checkpoint(path)
@@ -441,26 +429,25 @@ class _Loop:
         started_with = self._budget_to_extend(meta) if extend else self.budget
         if extend:
             meta = {**meta, "task_seconds": self.budget}
-        _check_same_settings(self.dir, meta, self._meta(), self.agent.config)
+        check_same_settings(self.dir.path, meta, self._meta(), self.agent.config)
         self.agent.load_state_dict(tree["agent"])
         loop = tree["loop"]
-        for name in (
-            "base_steps",
-            "obs",
-            "ep_discounted",
-            "ep_integral",
-            "ep_steps",
-            "episode",
-            "next_eval",
-        ):
+        for name in ("base_steps", "obs", "episode", "next_eval"):
             getattr(self, name)[...] = loop[name]
-        self.ep_durations = [
-            [float(d) for d in row if np.isfinite(d)] for row in loop["ep_durations"]
+        self.tallies = [
+            EpisodeTally(float(d), float(i), int(k), [float(x) for x in row if np.isfinite(x)])
+            for d, i, k, row in zip(
+                loop["ep_discounted"],
+                loop["ep_integral"],
+                loop["ep_steps"],
+                loop["ep_durations"],
+                strict=True,
+            )
         ]
         self.next_checkpoint = float(loop["next_checkpoint"])
         self.wall_before = float(loop["wall_seconds"])
         for i, env in enumerate(self.envs):
-            env.set_state(_env_state_from_arrays(env, tree["env"][str(i)]))
+            env.set_state(env_state_from_arrays(env, tree["env"][str(i)]))
         purge_ms = np.round(self.base_steps * self.dt * 1000).astype(np.int64)
         self._open_logs(purge_ms=purge_ms)
         assert self.metrics is not None and self.evals is not None
@@ -474,8 +461,8 @@ class _Loop:
             self.next_on_schedule[...] = self._next_on_schedule_from_evaluations(started_with)
         if extend:
             self._extend(started_with)
-        elif _read_json(self.dir / "config.json").get("task_seconds") != self.budget:
-            write_json(self.dir / "config.json", self._meta())  # killed while extending
+        elif self.dir.read_config().get("task_seconds") != self.budget:
+            self.dir.write_config(self._meta())  # killed while extending
 
     def _budget_to_extend(self, meta: dict[str, Any]) -> float:
         """The budget the checkpoint was written for, which extending may only lengthen."""
@@ -501,10 +488,9 @@ class _Loop:
             self._extend_eval_schedule(old_budget)
             self.clock = time.perf_counter()
             self._checkpoint()
-        write_json(self.dir / "config.json", self._meta())
-        summary = self.dir / "summary.json"
-        if _read_json(summary).get("task_seconds", self.budget) != self.budget:
-            summary.unlink()
+        self.dir.write_config(self._meta())
+        if self.dir.read_summary().get("task_seconds", self.budget) != self.budget:
+            self.dir.summary.unlink()
 
     def _extend_eval_schedule(self, old_budget: float) -> None:
         """Puts each seed's evaluation that was due at the old budget's end where a run started
@@ -564,8 +550,8 @@ class _Loop:
                 q: float(np.median(episodes[f"duration_{q}"][late])) for q in ("p05", "p50", "p95")
             }
         if self.dir is not None:
-            self.agent.save(self.dir / "model.npz")
-            write_json(self.dir / "summary.json", summary)
+            self.agent.save(self.dir.model)
+            self.dir.write_summary(summary)
             if self.tb is not None:
                 self.tb.close()
             spec = self.agent.env_spec()
@@ -575,102 +561,9 @@ class _Loop:
         return summary
 
 
-STOP_SIGNAL = signal.SIGUSR1
-"""Asks a run to stop after this round and checkpoint, however often it arrives: unlike a
-second Ctrl-C it never aborts. A sweep's runs get it when the sweep's process dies (Linux
-sends the parent-death signal once per thread of the dead parent, so a Ctrl-C there would
-arrive twice and abort)."""
-
-_stop_signalled = threading.Event()
-
-
-def listen_for_stop_signal() -> None:
-    """Remembers `STOP_SIGNAL` from now on (its default action would end the process): a run
-    that gets it before its loop starts stops at the loop's first round."""
-    signal.signal(STOP_SIGNAL, lambda signum, frame: _stop_signalled.set())
-
-
-class StopOnInterrupt:
-    """Turns Ctrl-C, and `STOP_SIGNAL` however often, into ``owner.stop_requested = True``
-    (the owner stops at its next round and checkpoints); a second Ctrl-C raises
-    KeyboardInterrupt at once."""
-
-    def __init__(self, owner: Any, message: str = "stopping after this round") -> None:
-        self.owner = owner
-        self.message = message
-        self.previous: dict[int, Any] = {}
-
-    def __enter__(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for signum, handler in ((signal.SIGINT, self._interrupt), (STOP_SIGNAL, self._stop)):
-            self.previous[signum] = signal.getsignal(signum)
-            signal.signal(signum, handler)
-        if _stop_signalled.is_set():
-            self._stop(STOP_SIGNAL, None)
-
-    def _interrupt(self, signum: int, frame: Any) -> None:
-        if self.owner.stop_requested:  # a second Ctrl-C stops at once
-            raise KeyboardInterrupt
-        print(f"\nctco: {self.message} (Ctrl-C again to abort)...", file=sys.stderr)
-        self.owner.stop_requested = True
-
-    def _stop(self, signum: int, frame: Any) -> None:
-        _stop_signalled.set()
-        if not self.owner.stop_requested:
-            print(f"\nctco: asked to stop: {self.message}...", file=sys.stderr)
-        self.owner.stop_requested = True
-
-    def __exit__(self, *exc: object) -> None:
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
-
-
-class _ProgressBar:
-    def __init__(self, total: float, enabled: bool) -> None:
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=round(total, 3),
-                unit="task s",
-                dynamic_ncols=True,
-                mininterval=1.0 if sys.stderr.isatty() else 30.0,
-                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} task s "
-                "[{elapsed}<{remaining}] {postfix}",
-            )
-        self.last_postfix = 0.0
-
-    def update(self, done: float, postfix: str) -> None:
-        if self.bar is None:
-            return
-        now = time.perf_counter()
-        if now - self.last_postfix > 1.0:
-            self.bar.set_postfix_str(postfix, refresh=False)
-            self.last_postfix = now
-        self.bar.update(round(done, 3) - self.bar.n)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 def _on_schedule_after(t: float, every: float) -> float:
     """The first time on the evaluation schedule 0, E, 2E, ... after ``t``."""
     return float((np.floor(t / every + 1e-9) + 1) * every)
-
-
-def _read_json(path: pathlib.Path) -> dict[str, Any]:
-    return json.loads(path.read_text()) if path.exists() else {}
-
-
-def _padded(lists: list[list[float]]) -> np.ndarray:
-    """Lists of different lengths as one array, NaN-padded."""
-    out = np.full((len(lists), max([len(x) for x in lists] + [1])), np.nan)
-    for i, values in enumerate(lists):
-        out[i, : len(values)] = values
-    return out
 
 
 def _columns(rows: list[dict[str, Any]], columns: list[str]) -> dict[str, np.ndarray]:
@@ -684,68 +577,3 @@ def _rows(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
         return []
     n = len(next(iter(table.values())))
     return [{k: v[i] for k, v in table.items()} for i in range(n)]
-
-
-def _env_state_arrays(env: Any) -> dict[str, np.ndarray]:
-    """The env's state as arrays for the checkpoint (a `TimedEnv` gives arrays itself)."""
-    state = env.get_state()
-    if not isinstance(env, ControlTask):
-        return state
-    name, key, pos, has_gauss, cached = state["random"]
-    assert name == "MT19937"
-    return {
-        "physics": np.asarray(state["physics"]),
-        "random_key": np.asarray(key),
-        "random_pos": np.array(pos),
-        "random_has_gauss": np.array(has_gauss),
-        "random_cached": np.array(cached),
-        "steps": np.array(state["steps"]),
-        "needs_reset": np.array(state["needs_reset"]),
-    }
-
-
-def _env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
-    if not isinstance(env, ControlTask):
-        return a
-    random = (
-        "MT19937",
-        a["random_key"],
-        int(a["random_pos"]),
-        int(a["random_has_gauss"]),
-        float(a["random_cached"]),
-    )
-    return {
-        "physics": a["physics"],
-        "random": random,
-        "steps": int(a["steps"]),
-        "needs_reset": bool(a["needs_reset"]),
-    }
-
-
-def _check_same_settings(
-    run_dir: pathlib.Path, saved: dict[str, Any], mine: dict[str, Any], config: Any
-) -> None:
-    """Refuse to resume with settings other than the checkpoint's.
-
-    A setting the library gained after the checkpoint was written counts as its default, so
-    that upgrading ctco does not strand half-finished runs.
-    """
-    defaults = config_to_json(type(config)())
-    saved_config = {**defaults, **saved.get("config", {})}
-    flat_saved = {**{f"config.{k}": v for k, v in saved_config.items()}, **saved}
-    flat_mine = {**{f"config.{k}": v for k, v in mine["config"].items()}, **mine}
-    flat_saved.pop("config", None)
-    flat_mine.pop("config", None)
-    for k in sorted(flat_mine):
-        if _canonical(flat_mine[k]) != _canonical(flat_saved.get(k)):
-            longer = k == "task_seconds" and flat_mine[k] > flat_saved.get(k, np.inf)
-            hint = " (or extend it to the longer budget: extend=True, --extend)" if longer else ""
-            raise ValueError(
-                f"{run_dir} was started with {k}={flat_saved.get(k)!r}, not {flat_mine[k]!r}; "
-                f"resume with the same settings{hint}"
-            )
-
-
-def _canonical(value: Any) -> str:
-    """Settings as comparable text, the same whatever their key order."""
-    return json.dumps(value, sort_keys=True)

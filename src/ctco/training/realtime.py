@@ -32,7 +32,6 @@ has stored every finished decision and checkpointed; Ctrl-C does the same and re
 
 from __future__ import annotations
 
-import json
 import pathlib
 import queue
 import sys
@@ -48,14 +47,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from ctco.agents.base import OffPolicyAgent, read_saved, unflatten
-from ctco.decision import Decision
+from ctco.agents.learner import CHUNKS
+from ctco.core.decision import Decision
+from ctco.core.observations import ObservationLayout
+from ctco.core.timing import check_positive
 from ctco.envs.control_task import ControlTask
-from ctco.executor import Segment
-from ctco.learner import CHUNKS
-from ctco.loop import StopOnInterrupt
-from ctco.observations import ObservationLayout
-from ctco.run_log import EPISODE_COLUMNS, CsvTable, episode_row, write_json
-from ctco.timing import check_positive, gamma_step
+from ctco.envs.executor import Segment
+from ctco.training.episodes import EpisodeTally
+from ctco.training.interrupts import StopOnInterrupt
+from ctco.training.run_dir import RunDir, read_json, write_json
+from ctco.training.run_log import EPISODE_COLUMNS, CsvTable
 
 SWITCH_INTERVAL = 0.0005
 """Python's thread switch interval during a real-time run (s; 0.005 by default): how long the
@@ -255,7 +256,7 @@ class RealTimeRunner:
             )
         self.agent, self.task, self.seed = agent, task, seed
         self.dt = task.dt
-        self.gamma = gamma_step(self.dt, float(getattr(agent.config, "rho", 0.4)))
+        self.gamma = agent.gamma_step
         self.checkpoint_every = (  # None: only at the end (and on a failure)
             np.inf
             if checkpoint_every is None
@@ -265,19 +266,19 @@ class RealTimeRunner:
             raise ValueError(f"updates_per_call must be one of {CHUNKS}, got {updates_per_call!r}")
         self.updates_per_call = updates_per_call
         self.learner_fault = learner_fault
-        self.dir = None if run_dir is None else pathlib.Path(run_dir)
+        self.dir = None if run_dir is None else RunDir(run_dir)
         self.steps = 0
         self.episodes: list[dict[str, Any]] = []
         self.wall_before = 0.0
         self.log = CycleLog()
         self.stop_requested = False
         if self.dir is not None:
-            self.dir.mkdir(parents=True, exist_ok=True)
+            self.dir.path.mkdir(parents=True, exist_ok=True)
             if resume:
                 self._restore()
-            elif (self.dir / "checkpoint.npz").exists():
+            elif self.dir.holds_run():
                 raise ValueError(f"{self.dir} already holds a run; pass resume=True")
-            self.metrics: CsvTable | None = CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS)
+            self.metrics: CsvTable | None = CsvTable(self.dir.metrics, EPISODE_COLUMNS)
         else:
             self.metrics = None
 
@@ -316,17 +317,17 @@ class RealTimeRunner:
                 error = error or failed
         summary = self._summary(budget)
         if self.dir is not None:
-            write_json(self.dir / "summary.json", summary)
-            self.agent.save(self.dir / "model.npz")  # for `ctco eval` and `Agent.load`
+            self.dir.write_summary(summary)
+            self.agent.save(self.dir.model)  # for `ctco eval` and `Agent.load`
         if error is not None:
             raise error
-        return RealTimeResult(self.dir, summary, self.episodes)
+        return RealTimeResult(None if self.dir is None else self.dir.path, summary, self.episodes)
 
     def _act(self, budget: float) -> None:
         obs = self.task.reset(seed=self.seed + len(self.episodes))
         start_obs, decision, step = obs, None, 0
         rewards: list[float] = []
-        ep = _Episode()
+        ep = EpisodeTally()
         cycle_start = time.perf_counter()
         try:
             while self.steps * self.dt < budget and not self.stop_requested:
@@ -344,19 +345,21 @@ class RealTimeRunner:
                 cycle_start += self.dt
                 over = terminated or truncated
                 if over or step == decision.steps:
-                    segment = _segment(obs, rewards, self.gamma, terminated, truncated, info)
+                    segment = Segment.of_rewards(
+                        obs, rewards, self.gamma, terminated, truncated, info
+                    )
                     self.learner.rows.put((start_obs, decision, segment))
                     ep.add(segment, self.dt, self.gamma)
                     step, rewards = decision.steps, []
                 if over:
                     self._end_episode(ep)
-                    ep = _Episode()
+                    ep = EpisodeTally()
                     obs = self.task.reset(seed=self.seed + len(self.episodes))
                     decision = None
                     cycle_start = time.perf_counter()  # the reset takes its own time
         finally:
             if decision is not None and rewards:  # cut short: stored as truncated (it bootstraps)
-                segment = _segment(obs, rewards, self.gamma, False, True, {})
+                segment = Segment.of_rewards(obs, rewards, self.gamma, False, True, {})
                 self.learner.rows.put((start_obs, decision, segment))
 
     def _decide(self, obs: np.ndarray) -> Decision:
@@ -379,15 +382,12 @@ class RealTimeRunner:
         self.log.missed += missed
         return missed
 
-    def _end_episode(self, ep: _Episode) -> None:
-        row = episode_row(
+    def _end_episode(self, ep: EpisodeTally) -> None:
+        row = ep.row(
             seed=self.agent.seeds[0],
             episode=len(self.episodes),
             task_seconds=self.steps * self.dt,
-            discounted_return=ep.discounted,
-            integral_return=ep.integral,
-            durations=np.asarray(ep.durations),
-            episode_seconds=ep.steps * self.dt,
+            dt=self.dt,
             updates=int(self.agent.updates[0]),
             wall_seconds=self._wall(),
         )
@@ -440,9 +440,9 @@ class RealTimeRunner:
         ``realtime.json`` (called by the learner's thread, or once it has stopped)."""
         if self.dir is None:
             return
-        self.agent.save(self.dir / "checkpoint.npz", include_replay=True)
+        self.agent.save(self.dir.checkpoint, include_replay=True)
         write_json(
-            self.dir / "realtime.json",
+            self.dir.realtime_state,
             {
                 "steps": self.steps,
                 "dt": self.dt,
@@ -453,14 +453,19 @@ class RealTimeRunner:
 
     def _restore(self) -> None:
         assert self.dir is not None
-        path = self.dir / "checkpoint.npz"
+        path = self.dir.checkpoint
         if not path.exists():
             raise ValueError(f"nothing to resume: {path} does not exist")
         meta, arrays = read_saved(path)
         if meta["agent"] != self.agent.name:
             raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {self.agent.name!r}")
         self.agent.load_state_dict(unflatten(arrays))
-        where = json.loads((self.dir / "realtime.json").read_text())
+        if not self.dir.realtime_state.exists():
+            raise ValueError(
+                f"{self.dir} holds a run of the training loop, not a real-time one: resume it "
+                "without --realtime"
+            )
+        where = read_json(self.dir.realtime_state)
         if abs(float(where["dt"]) - self.dt) > 1e-12:
             raise ValueError(
                 f"{self.dir} was started at {1 / float(where['dt']):g} Hz, not "
@@ -469,45 +474,7 @@ class RealTimeRunner:
         self.steps = int(where["steps"])
         self.episodes = list(where["episodes"])
         self.wall_before = float(where["wall_seconds"])
-        CsvTable(self.dir / "metrics.csv", EPISODE_COLUMNS).truncate(len(self.episodes))
-
-
-@dataclass
-class _Episode:
-    """The running totals of the current episode."""
-
-    discounted: float = 0.0
-    integral: float = 0.0
-    steps: int = 0
-    durations: list[float] = field(default_factory=list)
-
-    def add(self, segment: Segment, dt: float, gamma: float) -> None:
-        """Adds one decision; its duration is the one executed, ``segment.steps * dt``."""
-        self.discounted += gamma**self.steps * segment.reward
-        self.integral += segment.reward_sum
-        self.steps += segment.steps
-        self.durations.append(segment.steps * dt)
-
-
-def _segment(
-    obs: np.ndarray,
-    rewards: list[float],
-    gamma: float,
-    terminated: bool,
-    truncated: bool,
-    info: dict[str, Any],
-) -> Segment:
-    """What a decision did (eq. 4.3: ``R = sum_j gamma_step^j r_j``), as the executor reports."""
-    r = np.asarray(rewards)
-    return Segment(
-        obs,
-        float(gamma ** np.arange(r.size) @ r),
-        float(r.sum()),
-        int(r.size),
-        terminated,
-        truncated,
-        info,
-    )
+        CsvTable(self.dir.metrics, EPISODE_COLUMNS).truncate(len(self.episodes))
 
 
 def _sleep_until(deadline: float) -> None:

@@ -6,7 +6,7 @@ float32 (14,)}``, the way other libraries' multi-input policies take images). Th
 learn from one vector per observation: `ObservationLayout.flatten` puts the image's pixel
 values first, row by row (0-255), then every other entry in the ``Dict``'s key order; the
 agent's networks run the pixels through an image encoder (`ctco.agents.networks`) and its
-replay stores them back as uint8 frames (`ctco.replay`).
+replay stores them back as uint8 frames (`ctco.agents.replay`).
 
 At most one image per observation: a ``Dict`` with two images (two cameras) is refused by name.
 """

@@ -1,0 +1,148 @@
+"""A sweep's runs as results: per configuration its seeds' training episodes, joined from
+its parts, with the thesis' final performance (last 10% of the budget) and the authors' moving
+average. Read by the tables, the plots and the report."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from dataclasses import field as dataclass_field
+
+import numpy as np
+
+from ctco.core.statistics import mean_and_interval
+from ctco.experiments.specs import RunSpec
+from ctco.training.run_dir import RunDir
+from ctco.training.run_log import (
+    final_performance,
+    moving_average_performance,
+    read_csv,
+)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run's final performance over its seeds."""
+
+    spec: RunSpec
+    per_seed: list[float]
+    mean: float
+    ci: float
+    minutes: float
+    """The budget the numbers are for: the run's own, or what a half-finished run reached."""
+    completed: bool
+    episodes: dict[str, np.ndarray]
+    wall_seconds: float = float("nan")
+    """Wall time of the configuration's runs, added up (one run: its population's)."""
+    folders: tuple[str, ...] = ()
+    """The run folders it joins (one, or a configuration's parts)."""
+    folder_seeds: tuple[tuple[int, ...], ...] = ()
+    """The seeds each of ``folders`` trains."""
+    moving_average: dict[int, float] = dataclass_field(default_factory=dict)
+    """Per seed, the authors' measure (`run_log.moving_average_performance`)."""
+    seeds_with_values: tuple[int, ...] = ()
+    """The seeds of ``per_seed``, in its order."""
+
+    @property
+    def seed_values(self) -> dict[int, float]:
+        """Per seed with episodes, the final performance (last 10% of the budget)."""
+        return dict(zip(self.seeds_with_values, self.per_seed, strict=True))
+
+
+def load_results(root: str | pathlib.Path) -> list[RunResult]:
+    """The runs of ``root/sweep.json`` that have episodes, in the sweep's order."""
+    root = pathlib.Path(root)
+    path = root / "sweep.json"
+    if not root.exists():
+        raise ValueError(f"there is no folder {root}")
+    if not path.exists():
+        raise ValueError(f"{root} is not a sweep folder (no sweep.json); see ctco sweep --help")
+    runs: dict[str, list[tuple[RunSpec, dict[str, np.ndarray], bool]]] = {}
+    for name, spec_dict in json.loads(path.read_text()).items():
+        spec = RunSpec.from_dict(spec_dict)
+        group = runs.setdefault(f"{spec.configuration} {spec.minutes:g}", [])
+        metrics = RunDir(root / name).metrics
+        episodes = read_csv(metrics) if metrics.exists() else {}
+        if not episodes or len(episodes["seed"]) == 0:
+            group.append((spec, {}, False))
+            continue
+        mine = np.isin(episodes["seed"], spec.seeds)
+        if not mine.any():
+            raise ValueError(
+                f"{metrics} has episodes of seeds {sorted({int(s) for s in episodes['seed']})}, "
+                f"none of the run's seeds {list(spec.seeds)}; is it another run's folder?"
+            )
+        episodes = {k: v[mine] for k, v in episodes.items()}  # curves and costs: its seeds only
+        group.append((spec, episodes, _summary_says_done(RunDir(root / name), spec.minutes)))
+    return [_joined(_started(group)) for group in runs.values() if any(e for _, e, _ in group)]
+
+
+def _started(
+    group: list[tuple[RunSpec, dict[str, np.ndarray], bool]],
+) -> list[tuple[RunSpec, dict[str, np.ndarray], bool]]:
+    """A configuration's runs, less a whole run never started where it is trained in parts."""
+    if not any(spec.part for spec, _, _ in group):
+        return group
+    return [(spec, e, done) for spec, e, done in group if spec.part or e]
+
+
+def _joined(group: Sequence[tuple[RunSpec, dict[str, np.ndarray], bool]]) -> RunResult:
+    """One configuration's result from its run, or from its parts (runs of some of its seeds
+    each, `ctco sweep --seeds-per-run`): their seeds and episodes together, finished when
+    every part is."""
+    seeds = [s for spec, _, _ in group for s in spec.seeds]
+    if len(set(seeds)) != len(seeds):
+        folders = ", ".join(spec.folder for spec, _, _ in group)
+        raise ValueError(f"runs {folders} train some seeds twice; keep one of them")
+    with_episodes = [(spec, e) for spec, e, _ in group if e]
+    episodes = {k: np.concatenate([e[k] for _, e in with_episodes]) for k in with_episodes[0][1]}
+    first = group[0][0]
+    spec = replace(first, seeds=tuple(sorted(seeds)), part=False) if first.part else first
+    result = _result(spec, episodes, all(done for _, _, done in group))
+    return replace(
+        result,
+        wall_seconds=sum(float(e["wall_seconds"].max()) for _, e in with_episodes),
+        folders=tuple(spec.folder for spec, _, _ in group),
+        folder_seeds=tuple(spec.seeds for spec, _, _ in group),
+    )
+
+
+def _summary_says_done(run: RunDir, minutes: float) -> bool:
+    """Whether the run's summary says it completed this budget (`RunDir.completed`; an
+    unreadable summary says nothing)."""
+    try:
+        return run.completed(60.0 * minutes)
+    except (OSError, ValueError, AttributeError, TypeError):
+        return False
+
+
+def _result(spec: RunSpec, episodes: dict[str, np.ndarray], finished: bool = False) -> RunResult:
+    """``finished``: the run's summary says it completed its budget (its last episode may have
+    been cut by the budget, so the episodes alone end before it)."""
+    budget = 60.0 * spec.minutes
+    reached = min(
+        float(episodes["task_seconds"][episodes["seed"] == s].max())
+        for s in spec.seeds
+        if (episodes["seed"] == s).any()
+    )
+    every_seed = all((episodes["seed"] == s).any() for s in spec.seeds)
+    completed = every_seed and (finished or reached >= budget - 1e-9)
+    reached = budget if completed else reached
+    final = final_performance(episodes, list(spec.seeds), min(budget, reached))
+    moving = moving_average_performance(episodes, list(spec.seeds), min(budget, reached))
+    known = {int(s): v for s, v in final["per_seed"].items() if v is not None}
+    values = list(known.values())
+    mean, ci = mean_and_interval(values) if values else (float("nan"), float("nan"))
+    return RunResult(
+        spec,
+        values,
+        mean,
+        ci,
+        min(budget, reached) / 60.0,
+        completed,
+        episodes,
+        moving_average={int(s): v for s, v in moving["per_seed"].items() if v is not None},
+        seeds_with_values=tuple(known),
+    )

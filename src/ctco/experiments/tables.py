@@ -1,0 +1,392 @@
+"""The report's tables: Tables 5.1-5.3 next to the thesis' numbers, final performance against
+the frequency, paired differences, costs, the interquartile mean (rliable), and seeds.csv."""
+
+from __future__ import annotations
+
+import csv
+import pathlib
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from ctco.core.statistics import mean_and_interval
+from ctco.experiments.results import RunResult
+from ctco.experiments.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
+from ctco.training.run_dir import RunDir
+from ctco.training.run_log import (
+    by_budget,
+    final_episodes,
+    final_window,
+    read_csv,
+)
+
+
+def means_agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether two ``mean +- 95% half-width`` estimates agree: their difference lies within
+    the difference's own 95% interval, sqrt(h_a^2 + h_b^2) (stricter than intervals that
+    merely overlap, whose half-widths add)."""
+    return abs(a[0] - b[0]) <= float(np.hypot(a[1], b[1]))
+
+
+def _not_finite(r: RunResult) -> int:
+    """How many of the run's seeds have a value that is not finite (a diverged learner)."""
+    return sum(not np.isfinite(v) for v in r.per_seed)
+
+
+def _cell(r: RunResult) -> str:
+    reached = f"{r.minutes:.0f}" if r.minutes >= 1 else f"{r.minutes:.2g}"
+    notes = []
+    if len(r.per_seed) < len(r.spec.seeds):  # a configuration trained in parts, some not yet
+        notes.append(f"{len(r.per_seed)} of {len(r.spec.seeds)} seeds")
+    not_finite = _not_finite(r)
+    if not_finite:  # a diverged seed: the mean is nan, and the cell says why
+        notes.append(f"{not_finite} {'seed' if not_finite == 1 else 'seeds'} not finite")
+    if not r.completed and (r.minutes < r.spec.minutes - 1e-9 or not notes):
+        notes.append(f"at {reached} min")
+    mark = f" ({', '.join(notes)})" if notes else ""
+    ci = "" if np.isnan(r.ci) else f" +- {r.ci:.2f}"
+    return f"{r.mean:.2f}{ci}{mark}"
+
+
+Cell = tuple[float, int, float]
+"""A cell of Tables 5.1-5.3: (beta_h, N_RBF, F in Hz)."""
+
+
+def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunResult]]:
+    """The CTCO runs of the thesis' table tasks, per task, by their cell."""
+    cells: dict[str, dict[Cell, RunResult]] = {}
+    for r in results:
+        if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS:
+            settings = {**_ctco_defaults(), **dict(r.spec.settings)}
+            cell = (settings["beta_h"], settings["n_rbf"], r.spec.hz)
+            cells.setdefault(r.spec.task, {})[cell] = r
+    return dict(sorted(cells.items()))
+
+
+def _ctco_defaults() -> dict[str, Any]:
+    """CTCO's default beta_h and N_RBF, for a run whose spec leaves them out."""
+    from ctco.agents.ctco import CTCOConfig
+
+    defaults = CTCOConfig()
+    return {"beta_h": defaults.beta_h, "n_rbf": defaults.n_rbf}
+
+
+def budget_note(cells: dict[Cell, RunResult]) -> str:
+    """The cells' planned seeds and budget; cells with seeds still to train are counted (each
+    cell says how many seeds it has)."""
+    seeds = sorted({len(r.spec.seeds) for r in cells.values()})
+    minutes = sorted({r.spec.minutes for r in cells.values()})
+    short = sum(len(r.per_seed) < len(r.spec.seeds) for r in cells.values())
+    waiting = f" ({short} {'cell' if short == 1 else 'cells'} with seeds to come)" if short else ""
+    return (
+        f"ours: {'/'.join(map(str, seeds))} seeds{waiting}, "
+        f"{'/'.join(f'{m:g}' for m in minutes)} task-minute"
+        f"{'' if minutes == [1.0] else 's'}; thesis: 30 seeds, 400"
+    )
+
+
+def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
+    """Tables 5.1-5.3: rows beta_h x N_RBF, columns F; each cell ours / the thesis'."""
+    tables = []
+    for task, mine in sensitivity_cells(results).items():
+        hz = sorted({k[2] for k in mine})
+        rows = sorted({k[:2] for k in mine})
+        lines = [
+            f"### Table {TABLE_NUMBERS[task]}: CTCO on {task} ({budget_note(mine)})",
+            "",
+            "| beta_h | N_RBF | " + " | ".join(f"F = {f:g} Hz: ours / thesis" for f in hz) + " |",
+            "|---:|---:|" + "---|" * len(hz),
+        ]
+        for beta_h, n_rbf in rows:
+            cells = []
+            for f in hz:
+                r = mine.get((beta_h, n_rbf, f))
+                thesis = SENSITIVITY_TABLES[task].get((beta_h, n_rbf, f))
+                if r is None:
+                    cells.append("")
+                    continue
+                text = _cell(r)
+                if thesis is not None:
+                    agree = means_agree((r.mean, 0.0 if np.isnan(r.ci) else r.ci), thesis)
+                    text += f" / {thesis[0]:.2f} +- {thesis[1]:.2f}{' (agree)' if agree else ''}"
+                cells.append(text)
+            lines.append(f"| {beta_h:g} | {n_rbf} | " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    return tables
+
+
+def _label(r: RunResult) -> str:
+    return r.spec.label or r.spec.agent
+
+
+def _frequency_tables(
+    results: Sequence[RunResult], heading: str, cell: Callable[[RunResult], str], seeds: bool
+) -> list[str]:
+    """Per task: a row per configuration (label), a column per frequency, ``cell(run)`` in
+    each (and the number of seeds at the end of the row if ``seeds``)."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        mine = [r for r in results if r.spec.task == task]
+        hz = sorted({r.spec.hz for r in mine})
+        tail = (" seeds |", "---:|") if seeds else ("", "")
+        lines = [
+            f"### {task}: {heading}",
+            "",
+            "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " |" + tail[0],
+            "|---|" + "---:|" * len(hz) + tail[1],
+        ]
+        for label in dict.fromkeys(_label(r) for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+            row = f"| {label} | " + " | ".join(cell(by_hz[f]) if f in by_hz else "" for f in hz)
+            count = f" | {max(len(r.per_seed) for r in by_hz.values())}" if seeds else ""
+            lines.append(row + count + " |")
+        tables.append("\n".join(lines))
+    return tables
+
+
+def comparison_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task: a row per configuration (label), a column per frequency; the final
+    performance (last 10% of the budget), then the same with the authors' measure."""
+    heading = "final performance (mean +- 95% over seeds)"
+    moving = (
+        "the thesis' code's measure: moving average of the last 2 one-minute bins "
+        "(mean +- 95% over seeds)"
+    )
+    return _frequency_tables(results, heading, _cell, True) + _frequency_tables(
+        results, moving, _moving_average_cell, False
+    )
+
+
+def _moving_average_cell(r: RunResult) -> str:
+    values = list(r.moving_average.values())
+    if not values:
+        return ""
+    mean, ci = mean_and_interval(values)
+    return f"{mean:.2f}" + ("" if np.isnan(ci) else f" +- {ci:.2f}")
+
+
+def paired_difference(low: RunResult, high: RunResult) -> tuple[float, float, float, int]:
+    """``high - low`` over the seeds both ran (the same seeds at two rates): mean, 95% t
+    half-width, the paired t test's p value, and the number of seeds."""
+    a, b = low.seed_values, high.seed_values
+    common = sorted(set(a) & set(b))
+    d = np.array([b[s] - a[s] for s in common], dtype=np.float64)
+    if d.size < 2:
+        return (float(d.mean()) if d.size else float("nan")), float("nan"), float("nan"), d.size
+    mean, half = mean_and_interval(d)
+    sd = float(d.std(ddof=1))
+    p = float(2 * stats.t.sf(abs(mean) / (sd / np.sqrt(d.size)), d.size - 1)) if sd > 0 else 0.0
+    return mean, half, p, int(d.size)
+
+
+def paired_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task with runs at two or more rates: for each configuration, the paired difference
+    of its final performance between the highest and the lowest rate (same seeds)."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        mine = [r for r in results if r.spec.task == task]
+        rows = []
+        for label in dict.fromkeys(_label(r) for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+            if len(by_hz) < 2:
+                continue
+            low, high = min(by_hz), max(by_hz)
+            mean, half, p, n = paired_difference(by_hz[low], by_hz[high])
+            ci = "" if np.isnan(half) else f" +- {half:.2f}"
+            rows.append(
+                f"| {label} | {high:g} - {low:g} Hz | {mean:+.2f}{ci} | "
+                f"{'' if np.isnan(p) else f'{p:.2f}'} | {n} |"
+            )
+        if rows:
+            tables.append(
+                "\n".join(
+                    [
+                        f"### {task}: the highest rate minus the lowest, seed by seed",
+                        "",
+                        "| configuration | difference | mean +- 95% | paired t test p | seeds |",
+                        "|---|---|---:|---:|---:|",
+                        *rows,
+                    ]
+                )
+            )
+    return tables
+
+
+def cost_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task: what each run cost and how often it decided. Wall seconds per task-minute are
+    the population's (all its seeds at once, as the sweep ran it; a configuration trained in
+    parts adds up its parts' wall times, as one core would spend them); decisions per task second
+    and the mean executed duration are over the episodes of the final 10% of the budget."""
+    tables = []
+    for task in sorted({r.spec.task for r in results}):
+        lines = [
+            f"### {task}: wall time and decisions",
+            "",
+            "| configuration | F | seeds | task-minutes | wall s per task-minute "
+            "| decisions per task second | mean duration (s) |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+        ]
+        mine = [r for r in results if r.spec.task == task]
+        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        mine.sort(key=lambda r: (labels.index(r.spec.label or r.spec.agent), r.spec.hz))
+        for r in mine:  # configurations as given, each from the lowest rate to the highest
+            e = r.episodes
+            late = final_window(e["task_seconds"], 60.0 * r.minutes)
+            late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
+            lines.append(
+                f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
+                f"| {r.minutes:.0f} | {r.wall_seconds / r.minutes:.1f} "
+                f"| {e['decisions_per_second'][late].mean():.2f} "
+                f"| {e['duration_mean'][late].mean():.3f} |"
+            )
+        tables.append("\n".join(lines))
+    return tables
+
+
+SEED_COLUMNS = (
+    "configuration",
+    "task",
+    "hz",
+    "seed",
+    "task_minutes",
+    "final_performance",
+    "final_performance_moving_average",
+    "best_training_episode",
+    "evaluation",
+    "evaluation_task_minutes",
+    "decisions_per_second",
+    "duration_mean",
+    "folder",
+)
+"""The columns of a sweep's ``seeds.csv``: one row per seed of every configuration."""
+
+
+def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str, Any]]:
+    """One row per seed: its final performance (eq. 5.1, the final 10% of the budget), its
+    best training episode by the budget, its deterministic evaluation latest by the budget
+    (``eval.csv``; nan where the run evaluated none), and its decisions per task second and mean
+    executed duration over the final 10%, for the numbers behind a cell's mean."""
+    rows = []
+    for r in results:
+        budget = 60.0 * r.minutes
+        evaluations = _evaluations(root, r.folders)
+        for seed in r.spec.seeds:
+            mine = by_budget(r.episodes, seed, budget)
+            if not mine.any():
+                continue
+            late = final_episodes(r.episodes, seed, budget)
+            evaluation, at = _latest_evaluation(evaluations, seed, budget)
+            rows.append(
+                {
+                    "configuration": r.spec.label or r.spec.agent,
+                    "task": r.spec.task,
+                    "hz": r.spec.hz,
+                    "seed": seed,
+                    "task_minutes": float(r.episodes["task_seconds"][mine].max()) / 60.0,
+                    "final_performance": float(r.episodes["discounted_return"][late].mean()),
+                    "final_performance_moving_average": r.moving_average.get(seed, float("nan")),
+                    "best_training_episode": float(r.episodes["discounted_return"][mine].max()),
+                    "evaluation": evaluation,
+                    "evaluation_task_minutes": at / 60.0,
+                    "decisions_per_second": float(r.episodes["decisions_per_second"][late].mean()),
+                    "duration_mean": float(r.episodes["duration_mean"][late].mean()),
+                    "folder": _folder_of(r, seed),
+                }
+            )
+    return rows
+
+
+def _evaluations(root: pathlib.Path, folders: Sequence[str]) -> dict[str, np.ndarray]:
+    paths = [RunDir(root / f).evaluations for f in folders]
+    tables = [read_csv(p) for p in paths if p.exists()]
+    tables = [t for t in tables if t]
+    if not tables:
+        return {}
+    return {
+        k: np.concatenate([t[k] for t in tables])
+        for k in ("seed", "task_seconds", "discounted_return_mean")
+    }
+
+
+def _latest_evaluation(
+    evaluations: dict[str, np.ndarray], seed: int, budget: float
+) -> tuple[float, float]:
+    """The seed's latest evaluation by the budget: (discounted return, task seconds)."""
+    if not evaluations:
+        return float("nan"), float("nan")
+    mine = by_budget(evaluations, seed, budget)
+    if not mine.any():
+        return float("nan"), float("nan")
+    last = np.flatnonzero(mine)[np.argmax(evaluations["task_seconds"][mine])]
+    return float(evaluations["discounted_return_mean"][last]), float(
+        evaluations["task_seconds"][last]
+    )
+
+
+def _folder_of(result: RunResult, seed: int) -> str:
+    """The run folder that trained ``seed`` (one of a configuration's parts, or its run)."""
+    for folder, seeds in zip(result.folders, result.folder_seeds, strict=True):
+        if seed in seeds:
+            return folder
+    return ""
+
+
+def _rounded(value: Any) -> Any:
+    return round(value, 4) + 0.0 if isinstance(value, float) else value  # + 0.0: no "-0.0"
+
+
+def write_seed_table(results: Sequence[RunResult], root: pathlib.Path) -> pathlib.Path:
+    """Writes `seed_rows` to ``root/seeds.csv`` (numbers rounded to 4 decimals)."""
+    path = root / "seeds.csv"
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, SEED_COLUMNS)
+        writer.writeheader()
+        for row in seed_rows(results, root):
+            writer.writerow({k: _rounded(v) for k, v in row.items()})
+    return path
+
+
+IQM_MIN_SEEDS = 5
+"""Interval estimates with rliable only where a run has at least this many seeds."""
+
+
+def iqm_tables(results: Sequence[RunResult], reps: int = 2000) -> list[str]:
+    """Per task: the interquartile mean over seeds with its 95% stratified-bootstrap interval
+    (rliable; Agarwal et al. 2021), for every run of at least ``IQM_MIN_SEEDS`` seeds."""
+    enough = [r for r in results if len(r.per_seed) >= IQM_MIN_SEEDS]
+    if not enough:
+        return []
+    try:
+        from rliable import library, metrics
+    except ImportError:
+        return ["Interval estimates with rliable: pip install 'ctco[stats]'."]
+
+    def cell(run: RunResult) -> str:
+        not_finite = _not_finite(run)
+        if not_finite:
+            return f"nan ({not_finite} of {len(run.per_seed)} seeds not finite)"
+        iqm, (low, high) = iqm_interval(run.per_seed, reps, library, metrics)
+        return f"{iqm:.2f} [{low:.2f}, {high:.2f}]"
+
+    heading = "IQM over seeds [95% stratified bootstrap interval] (rliable)"
+    return _frequency_tables(enough, heading, cell, False)
+
+
+def iqm_interval(
+    values: Sequence[float], reps: int, library: Any, metrics: Any
+) -> tuple[float, tuple[float, float]]:
+    """rliable's IQM of ``values`` (one task, one score per seed) and its 95% interval; the
+    bootstrap has a fixed seed, so a report says the same every time it is written."""
+    scores = {"run": np.asarray(values, dtype=float).reshape(-1, 1)}
+    # rliable 1.x resamples with numpy's global generator whatever its random_state says
+    saved = np.random.get_state()  # noqa: NPY002
+    np.random.seed(0)  # noqa: NPY002
+    try:
+        point, interval = library.get_interval_estimates(
+            scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps
+        )
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+    return float(point["run"][0]), (float(interval["run"][0, 0]), float(interval["run"][1, 0]))

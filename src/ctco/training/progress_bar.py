@@ -1,0 +1,36 @@
+"""The progress bar of a run in task seconds (tqdm), quiet where nobody watches."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+class ProgressBar:
+    def __init__(self, total: float, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=round(total, 3),
+                unit="task s",
+                dynamic_ncols=True,
+                mininterval=1.0 if sys.stderr.isatty() else 30.0,
+                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} task s "
+                "[{elapsed}<{remaining}] {postfix}",
+            )
+        self.last_postfix = 0.0
+
+    def update(self, done: float, postfix: str) -> None:
+        if self.bar is None:
+            return
+        now = time.perf_counter()
+        if now - self.last_postfix > 1.0:
+            self.bar.set_postfix_str(postfix, refresh=False)
+            self.last_postfix = now
+        self.bar.update(round(done, 3) - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

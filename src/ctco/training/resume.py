@@ -1,0 +1,87 @@
+"""What a checkpoint holds besides the agent, and the check that a resume keeps its settings:
+every seed's task state as arrays (the physics and the random generator, exactly), episode
+totals padded into arrays, and settings compared as canonical JSON."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from ctco.agents.base import config_to_json
+from ctco.envs.control_task import ControlTask
+
+
+def padded(lists: list[list[float]]) -> np.ndarray:
+    """Lists of different lengths as one array, NaN-padded."""
+    out = np.full((len(lists), max([len(x) for x in lists] + [1])), np.nan)
+    for i, values in enumerate(lists):
+        out[i, : len(values)] = values
+    return out
+
+
+def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
+    """The env's state as arrays for the checkpoint (a `TimedEnv` gives arrays itself)."""
+    state = env.get_state()
+    if not isinstance(env, ControlTask):
+        return state
+    name, key, pos, has_gauss, cached = state["random"]
+    assert name == "MT19937"
+    return {
+        "physics": np.asarray(state["physics"]),
+        "random_key": np.asarray(key),
+        "random_pos": np.array(pos),
+        "random_has_gauss": np.array(has_gauss),
+        "random_cached": np.array(cached),
+        "steps": np.array(state["steps"]),
+        "needs_reset": np.array(state["needs_reset"]),
+    }
+
+
+def env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
+    if not isinstance(env, ControlTask):
+        return a
+    random = (
+        "MT19937",
+        a["random_key"],
+        int(a["random_pos"]),
+        int(a["random_has_gauss"]),
+        float(a["random_cached"]),
+    )
+    return {
+        "physics": a["physics"],
+        "random": random,
+        "steps": int(a["steps"]),
+        "needs_reset": bool(a["needs_reset"]),
+    }
+
+
+def check_same_settings(
+    run_dir: pathlib.Path, saved: dict[str, Any], mine: dict[str, Any], config: Any
+) -> None:
+    """Refuse to resume with settings other than the checkpoint's.
+
+    A setting the library gained after the checkpoint was written counts as its default, so
+    that upgrading ctco does not strand half-finished runs.
+    """
+    defaults = config_to_json(type(config)())
+    saved_config = {**defaults, **saved.get("config", {})}
+    flat_saved = {**{f"config.{k}": v for k, v in saved_config.items()}, **saved}
+    flat_mine = {**{f"config.{k}": v for k, v in mine["config"].items()}, **mine}
+    flat_saved.pop("config", None)
+    flat_mine.pop("config", None)
+    for k in sorted(flat_mine):
+        if canonical(flat_mine[k]) != canonical(flat_saved.get(k)):
+            longer = k == "task_seconds" and flat_mine[k] > flat_saved.get(k, np.inf)
+            hint = " (or extend it to the longer budget: extend=True, --extend)" if longer else ""
+            raise ValueError(
+                f"{run_dir} was started with {k}={flat_saved.get(k)!r}, not {flat_mine[k]!r}; "
+                f"resume with the same settings{hint}"
+            )
+
+
+def canonical(value: Any) -> str:
+    """Settings as comparable text, the same whatever their key order."""
+    return json.dumps(value, sort_keys=True)

@@ -1,0 +1,167 @@
+"""A run's folder: the one place that names its files and says whether the run is done.
+
+config.json              agent, settings, task, seeds, budget (written at the start)
+metrics.csv              one row per training episode per seed
+eval.csv                 one row per evaluation (deterministic policy) per seed
+tb/seed_<s>/             TensorBoard events (episode metrics, losses, temperatures)
+checkpoint.npz           the latest checkpoint (its predecessor as checkpoint.previous.npz
+                         until the new one is verified; a damaged one kept aside as
+                         checkpoint.damaged.npz)
+realtime.json            where a real-time run stood at its checkpoint
+summary.json             final performance and wall time (written at the end)
+model.npz                the trained agent (`Agent.load`, `ctco eval`)
+learning_curve.png       the discounted return against task minutes
+error.txt                why a sweep's run failed
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import shutil
+from typing import Any
+
+import numpy as np
+
+ARCHIVED_FILES = ("config.json", "metrics.csv", "eval.csv", "summary.json")
+"""What `ctco archive` keeps of a finished run (with ``--models``, ``model.npz`` too)."""
+
+
+class RunDir:
+    """The folder of one run (one agent, one task, one rate, its seeds, one budget)."""
+
+    def __init__(self, path: str | pathlib.Path) -> None:
+        self.path = pathlib.Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    def __str__(self) -> str:
+        return str(self.path)
+
+    def __fspath__(self) -> str:
+        return str(self.path)
+
+    @property
+    def config(self) -> pathlib.Path:
+        return self.path / "config.json"
+
+    @property
+    def metrics(self) -> pathlib.Path:
+        return self.path / "metrics.csv"
+
+    @property
+    def evaluations(self) -> pathlib.Path:
+        return self.path / "eval.csv"
+
+    @property
+    def tensorboard(self) -> pathlib.Path:
+        return self.path / "tb"
+
+    @property
+    def checkpoint(self) -> pathlib.Path:
+        return self.path / "checkpoint.npz"
+
+    @property
+    def realtime_state(self) -> pathlib.Path:
+        return self.path / "realtime.json"
+
+    @property
+    def summary(self) -> pathlib.Path:
+        return self.path / "summary.json"
+
+    @property
+    def model(self) -> pathlib.Path:
+        return self.path / "model.npz"
+
+    @property
+    def learning_curve(self) -> pathlib.Path:
+        return self.path / "learning_curve.png"
+
+    @property
+    def error(self) -> pathlib.Path:
+        return self.path / "error.txt"
+
+    def own_files(self) -> list[pathlib.Path]:
+        """Every file a run writes here (the checkpoint's kept predecessors included)."""
+        kept = [self.path / f"checkpoint.{k}.npz" for k in ("previous", "damaged")]
+        return [
+            self.config,
+            self.metrics,
+            self.evaluations,
+            self.checkpoint,
+            *kept,
+            self.realtime_state,
+            self.summary,
+            self.model,
+            self.learning_curve,
+        ]
+
+    # ------------------------------------------------------------------------- reading
+    def holds_run(self) -> bool:
+        """Whether a run has checkpointed here (and may be resumed or extended)."""
+        return self.checkpoint.exists()
+
+    def read_config(self) -> dict[str, Any]:
+        """``config.json`` ({} before a run has started here); ValueError if it is cut short."""
+        return read_json(self.config)
+
+    def read_summary(self) -> dict[str, Any]:
+        """``summary.json`` ({} before the run has ended); ValueError if it is cut short."""
+        return read_json(self.summary)
+
+    def completed(self, budget_seconds: float) -> bool:
+        """The one rule of "done": the summary says the run completed, of this budget (a
+        summary that names no budget, as hand-made ones may, is taken to be of it). Raises
+        ValueError for a summary cut short."""
+        summary = self.read_summary()
+        budget = float(summary.get("task_seconds", budget_seconds))
+        return bool(summary.get("completed")) and abs(budget - budget_seconds) <= 1e-9 * max(
+            1.0, budget_seconds
+        )
+
+    def last_error(self) -> str | None:
+        """The last line of ``error.txt`` ("" when it is empty); None without one."""
+        if not self.error.exists():
+            return None
+        lines = self.error.read_text().strip().splitlines()
+        return lines[-1] if lines else ""
+
+    # ------------------------------------------------------------------------- writing
+    def write_config(self, config: dict[str, Any]) -> None:
+        write_json(self.config, config)
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        write_json(self.summary, summary)
+
+    def write_error(self, text: str) -> None:
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.error.write_text(text if text.endswith("\n") else text + "\n")
+
+    def remove_run(self) -> None:
+        """Deletes what a run wrote here (ctco's own files only)."""
+        for path in self.own_files():
+            path.unlink(missing_ok=True)
+        shutil.rmtree(self.tensorboard, ignore_errors=True)
+
+
+def read_json(path: pathlib.Path) -> dict[str, Any]:
+    """A JSON file's object ({} if there is no file)."""
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
+    """Writes ``data`` whole or not at all (a temporary file, then a rename)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    tmp.replace(path)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"not JSON serializable: {value!r}")
