@@ -68,17 +68,24 @@ KILL_INTERVALS = {"local": (3.0, 15.0), "ray": (15.0, 45.0)}
 def start_sweep(
     root: pathlib.Path, runs: int, run_minutes: float, backend: str
 ) -> subprocess.Popen:
+    """Starts the sweep in a session of its own; what it says goes to ``root``'s ``.log``."""
     script = (
         SCRIPT.replace("NUMBER_OF_RUNS", str(runs))
         .replace("RUN_MINUTES", repr(run_minutes))
         .replace("BACKEND", repr(backend))
     )
-    return subprocess.Popen(
-        [sys.executable, "-c", script, str(root)],
-        start_new_session=True,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    with root.with_suffix(".log").open("a") as log:
+        return subprocess.Popen(
+            [sys.executable, "-c", script, str(root)],
+            start_new_session=True,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+
+
+def last_words(root: pathlib.Path) -> str:
+    lines = [line for line in root.with_suffix(".log").read_text().splitlines() if line.strip()]
+    return lines[-1] if lines else "(nothing)"
 
 
 def processes() -> dict[int, tuple[int, int, str]]:
@@ -166,11 +173,15 @@ def soak(minutes: float, seed: int, runs: int, run_minutes: float, backend: str)
     wait_for_session(undisturbed_sweep.pid)
     undisturbed = time.perf_counter() - start
     kills = dict.fromkeys(KINDS, 0)
+    early: list[str] = []  # sweeps that ended by themselves without finishing
     deadline = time.monotonic() + 60.0 * minutes
     while time.monotonic() < deadline:
         sweep = start_sweep(soaked, runs, run_minutes, backend)
         time.sleep(rng.uniform(*KILL_INTERVALS[backend]))
         if sweep.poll() is not None:  # it finished everything: nothing left to kill
+            if sweep.returncode != 0:
+                early.append(f"exit code {sweep.returncode}: {last_words(soaked)}")
+            wait_for_session(sweep.pid)
             break
         kind = rng.choice(KINDS)
         if kill_one(sweep, kind, rng, backend):
@@ -187,7 +198,12 @@ def soak(minutes: float, seed: int, runs: int, run_minutes: float, backend: str)
     return {
         "kills": kills,
         "finished": code == 0,
-        "problems": compare(reference, soaked) if code == 0 else ["the last sweep failed"],
+        "problems": [f"a sweep ended by itself, {e}" for e in early]
+        + (
+            compare(reference, soaked)
+            if code == 0
+            else [f"the last sweep failed: {last_words(soaked)}"]
+        ),
         "undisturbed_seconds": undisturbed,
         "folder": str(work),
         "minutes": minutes,

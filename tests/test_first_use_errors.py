@@ -33,3 +33,25 @@ def test_the_real_time_reacher_without_pyzmq_says_what_to_install(monkeypatch, c
     args = ["train", "--task", "visual_reacher", "--realtime", "--minutes", "0.1"]
     assert main([*args, "--no-progress"]) == 2
     assert 'needs pyzmq: pip install "ctco[robot]"' in capsys.readouterr().err
+
+
+def test_a_sweep_script_without_a_main_guard_is_told_what_to_add(tmp_path):
+    """multiprocessing's spawn imports the main script in every run's process; a script that
+    calls run_sweep at its top level would start a sweep there. The run says why it died."""
+    import subprocess
+
+    script = tmp_path / "my_sweep.py"
+    script.write_text(
+        "from ctco.experiments import RunSpec\n"
+        "from ctco.experiments.sweep import run_sweep\n"
+        "run = RunSpec('ctco', 'point_mass_dense', 50.0, (0,), 0.05, (('hidden', (8, 8)),))\n"
+        f"result = run_sweep([run], {str(tmp_path / 'sweep')!r}, workers=1, say=print)\n"
+        "print('failed:', list(result.failed.values()))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=600, check=True
+    )
+    assert "run_sweep was called again in a run's process" in out.stderr
+    assert "put the script's call under `if __name__ == '__main__':`" in out.stderr
+    (failure,) = [line for line in out.stdout.splitlines() if line.startswith("failed:")]
+    assert "exit code 1; it printed why: a script that starts a sweep needs" in failure

@@ -11,10 +11,11 @@ enable_compilation_cache()
 
 # ruff: noqa: E402  (the cache is configured before JAX compiles anything)
 
-from ctco.agents.base import Agent, OffPolicyAgent
+from ctco.agents.base import Agent
 from ctco.agents.ctco import CTCO, CTCOConfig, Option
 from ctco.agents.dac import DAC, DACConfig
 from ctco.agents.figar import FiGAR, FiGARConfig
+from ctco.agents.off_policy import OffPolicyAgent
 from ctco.agents.random_options import RandomOptions
 from ctco.agents.sac import SAC, SACConfig
 

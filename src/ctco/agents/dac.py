@@ -531,7 +531,7 @@ class DAC(Agent):
         return out
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        from ctco.agents.base import restore_learner_state
+        from ctco.agents.saving import restore_learner_state
 
         self.state = restore_learner_state(self.state, state["learner"])
         self._act_keys = jnp.asarray(state["act_keys"])

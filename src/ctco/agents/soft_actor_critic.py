@@ -34,8 +34,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ctco.agents.base import OffPolicyAgent
 from ctco.agents.networks import polyak
+from ctco.agents.off_policy import OffPolicyAgent
 from ctco.agents.replay import Fields
 from ctco.core.config import (
     field,

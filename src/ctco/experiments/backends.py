@@ -182,7 +182,8 @@ def _outcome(process: BaseProcess, receiver: Connection, status: RunStatus) -> d
         return {"completed": False}
     how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
     memory = "; out of memory?" if code == -signal.SIGKILL else ""
-    error = f"the run's process died ({how}{memory}) before it returned"
+    script = "; it printed why: a script that starts a sweep needs `if __name__ == '__main__':`"
+    error = f"the run's process died ({how}{memory if code < 0 else script}) before it returned"
     RunDir(status.folder).write_error(error)
     return {"error": error}
 

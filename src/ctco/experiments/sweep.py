@@ -31,6 +31,7 @@ import json
 import os
 import pathlib
 import shutil
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
@@ -111,6 +112,7 @@ def run_sweep(
     ``extend``, runs the folder holds for a shorter budget are trained on to the sweep's. Each
     run checkpoints every ``checkpoint_every`` task seconds (None: at its end and when
     stopped)."""
+    _refuse_inside_a_run_process()
     root = pathlib.Path(root)
     check_own_folders(runs)
     if root.exists() and not root.is_dir():
@@ -128,6 +130,17 @@ def run_sweep(
             say,
             report_every,
             checkpoint_every,
+        )
+
+
+def _refuse_inside_a_run_process() -> None:
+    """A run's process starts by importing the script that started the sweep (multiprocessing's
+    spawn does); a script that calls `run_sweep` at its top level would start a sweep there."""
+    importing_main_script = sys.modules.get("__mp_main__")  # only while spawn imports it
+    if importing_main_script not in (None, sys.modules.get("__main__")):
+        raise RuntimeError(
+            "run_sweep was called again in a run's process, which imports the script that "
+            "started the sweep: put the script's call under `if __name__ == '__main__':`"
         )
 
 

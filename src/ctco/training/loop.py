@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ctco.agents.base import Agent, config_to_json, flatten, unflatten
+from ctco.agents.base import Agent
+from ctco.agents.saving import config_to_json, flatten, unflatten
 from ctco.core.decision import Decision
 from ctco.core.npz_files import read_checkpoint, write_npz
 from ctco.core.timing import check_positive

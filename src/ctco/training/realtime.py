@@ -46,8 +46,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.base import OffPolicyAgent, read_saved, unflatten
 from ctco.agents.learner import CHUNKS
+from ctco.agents.off_policy import OffPolicyAgent
+from ctco.agents.saving import read_saved, unflatten
 from ctco.core.decision import Decision
 from ctco.core.observations import ObservationLayout
 from ctco.core.timing import check_positive

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ctco.agents.base import config_to_json
+from ctco.agents.saving import config_to_json
 from ctco.envs.control_task import ControlTask
 
 

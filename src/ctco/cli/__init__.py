@@ -1,0 +1,43 @@
+"""The ``ctco`` command line. Frequencies are given in Hz here; everything inside is in seconds.
+
+The agents (JAX), the tasks' physics (dm_control) and SciPy load inside the commands that use
+them: `ctco --help`, `ctco report` and `ctco sweep --dry-run` start without them.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from ctco.cli.parser import build_parser, parse_seeds
+from ctco.cli.train import parse_task_options
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "realtime", False):
+        import os
+
+        from ctco.core.jax_cache import SINGLE_THREADED_XLA
+
+        os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
+    if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
+        from ctco.core.jax_cache import enable_compilation_cache
+
+        enable_compilation_cache()
+    try:
+        return int(args.func(args))
+    except ValueError as error:
+        print(f"ctco: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("ctco: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # whoever read the output left (`ctco sweep ... --dry-run | head`)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no error again at exit
+        return 1
+
+
+__all__ = ["build_parser", "main", "parse_seeds", "parse_task_options"]

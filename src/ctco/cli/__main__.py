@@ -1,0 +1,7 @@
+"""``python -m ctco.cli``."""
+
+import sys
+
+from ctco.cli import main
+
+sys.exit(main())
