@@ -177,8 +177,11 @@ def soak(minutes: float, seed: int, runs: int, run_minutes: float, backend: str)
     deadline = time.monotonic() + 60.0 * minutes
     while time.monotonic() < deadline:
         sweep = start_sweep(soaked, runs, run_minutes, backend)
-        time.sleep(rng.uniform(*KILL_INTERVALS[backend]))
-        if sweep.poll() is not None:  # it finished everything: nothing left to kill
+        wait = rng.uniform(*KILL_INTERVALS[backend])
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            sweep.wait(timeout=wait)
+        if sweep.poll() is not None:  # it ended before the kill
+            print(f"soak: the sweep ended by itself within {wait:.1f} s, code {sweep.returncode}")
             if sweep.returncode != 0:
                 early.append(f"exit code {sweep.returncode}: {last_words(soaked)}")
             wait_for_session(sweep.pid)
@@ -191,7 +194,7 @@ def soak(minutes: float, seed: int, runs: int, run_minutes: float, backend: str)
             sweep.kill()
         sweep.wait()
         wait_for_session(sweep.pid)
-        print(f"soak: {sum(kills.values())} kills so far {kills}", flush=True)
+        print(f"soak: {kind} after {wait:.1f} s; {sum(kills.values())} kills so far", flush=True)
     last = start_sweep(soaked, runs, run_minutes, backend)
     code = last.wait()
     wait_for_session(last.pid)

@@ -11,11 +11,16 @@ from ctco.training.run_log import EPISODE_COLUMNS, read_csv
 from tiny_sweeps import tiny
 
 
-def start_sweep_process(root, runs, workers, options=""):
-    """A sweep started as `ctco sweep` would start it, in a process group of its own."""
+def start_sweep_process(root, runs, workers, options="", in_the_background=False):
+    """A sweep started as `ctco sweep` would start it, in a process group of its own; in the
+    background, SIGINT ignored, as a shell starts ``nohup ctco sweep ... &``."""
+    import signal
     import subprocess
     import sys
     import textwrap
+
+    def ignore_ctrl_c():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     script = textwrap.dedent(
         f"""
@@ -31,6 +36,7 @@ def start_sweep_process(root, runs, workers, options=""):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        preexec_fn=ignore_ctrl_c if in_the_background else None,
     )
 
 
@@ -63,6 +69,25 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     for waiting in long[1:]:
         assert not (tmp_path / waiting.folder / "config.json").exists(), output
     assert status_of(long[0], tmp_path).state == "partial"
+
+
+def test_a_sweep_started_in_the_background_still_stops_on_sigint(tmp_path):
+    """`nohup ctco sweep ... &` starts with SIGINT ignored; `kill -INT` while its first run is
+    still starting (before its loop listens) must stop the sweep, not be lost (the soak test
+    found a sweep that went on to finish every run)."""
+    import dataclasses
+    import signal
+    import time
+
+    long = [dataclasses.replace(tiny(b, seeds=(0,)), minutes=5.0) for b in (0, 1)]
+    sweep = start_sweep_process(tmp_path, long, 1, in_the_background=True)
+    while not (tmp_path / long[0].folder).exists():
+        time.sleep(0.05)
+    os.killpg(sweep.pid, signal.SIGINT)  # its run is importing JAX, or compiling
+    output, _ = sweep.communicate(timeout=240)
+    assert sweep.returncode != 0, output
+    assert status_of(long[0], tmp_path).state in ("new", "partial"), output
+    assert not (tmp_path / long[1].folder).exists(), output
 
 
 def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):

@@ -31,7 +31,9 @@ import json
 import os
 import pathlib
 import shutil
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
@@ -113,6 +115,7 @@ def run_sweep(
     run checkpoints every ``checkpoint_every`` task seconds (None: at its end and when
     stopped)."""
     _refuse_inside_a_run_process()
+    _hear_ctrl_c()
     root = pathlib.Path(root)
     check_own_folders(runs)
     if root.exists() and not root.is_dir():
@@ -142,6 +145,15 @@ def _refuse_inside_a_run_process() -> None:
             "run_sweep was called again in a run's process, which imports the script that "
             "started the sweep: put the script's call under `if __name__ == '__main__':`"
         )
+
+
+def _hear_ctrl_c() -> None:
+    """A program a shell starts in the background (``nohup ctco sweep ... &``) ignores SIGINT,
+    and so would every run it starts; a sweep is stopped with SIGINT (Ctrl-C, ``kill -INT``),
+    so it hears it again, and its runs with it."""
+    is_main = threading.current_thread() is threading.main_thread()
+    if is_main and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @contextlib.contextmanager

@@ -25,7 +25,7 @@ from ctco.robot.boundary import ArmState, Robot, RobotError, SafetyLayer
 
 
 class RobotReacher:
-    """A `ctco.training.realtime.RealTimeTask`: `send` commands the arm, `receive` reads it a
+    """A `ctco.training.pacing.RealTimeTask`: `send` commands the arm, `receive` reads it a
     cycle later."""
 
     def __init__(

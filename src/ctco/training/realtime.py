@@ -33,187 +33,30 @@ has stored every finished decision and checkpointed; Ctrl-C does the same and re
 from __future__ import annotations
 
 import pathlib
-import queue
 import sys
-import threading
 import time
-import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ctco.agents.learner import CHUNKS
 from ctco.agents.off_policy import OffPolicyAgent
 from ctco.agents.saving import read_saved, unflatten
 from ctco.core.decision import Decision
-from ctco.core.observations import ObservationLayout
 from ctco.core.timing import check_positive
-from ctco.envs.control_task import ControlTask
 from ctco.envs.executor import Segment
 from ctco.training.episodes import EpisodeTally
 from ctco.training.interrupts import StopOnInterrupt
+from ctco.training.pacing import CycleLog, PacedTask, RealTimeTask
+from ctco.training.realtime_learner import Learner
 from ctco.training.run_dir import RunDir, read_json, write_json
 from ctco.training.run_log import EPISODE_COLUMNS, CsvTable
 
 SWITCH_INTERVAL = 0.0005
 """Python's thread switch interval during a real-time run (s; 0.005 by default): how long the
 learner's Python may hold the GIL before the actor gets it back."""
-
-
-class RealTimeTask(Protocol):
-    """A task that moves in real time: an action is sent, time passes, the result is read."""
-
-    dt: float
-
-    def reset(self, seed: int | None = None) -> np.ndarray: ...
-
-    def send(self, action: np.ndarray) -> None: ...
-
-    def receive(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]: ...
-
-    def stop(self) -> None: ...
-
-
-class PacedTask:
-    """An in-process task (`ControlTask`) run at the pace of the wall clock: `send` holds the
-    action, `receive` steps the simulation by one base step."""
-
-    def __init__(self, env: ControlTask) -> None:
-        self.env = env
-        self.dt = env.dt
-        self._flat = ObservationLayout.of(env.observation_space, env.name).flatten
-        self._action: np.ndarray | None = None
-
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        return self._flat(self.env.reset(seed=seed)[0])
-
-    def send(self, action: np.ndarray) -> None:
-        self._action = self.env.check_action(action)
-
-    def receive(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        assert self._action is not None, "send() comes before receive()"
-        obs, reward, terminated, truncated, info = self.env.step(self._action)
-        return self._flat(obs), float(reward), terminated, truncated, info
-
-    def stop(self) -> None:
-        self._action = None
-
-
-@dataclass
-class CycleLog:
-    """What the actor measured: per cycle the lateness of its action, per decision the time
-    inference took (s), and the missed deadlines."""
-
-    lateness: list[float] = field(default_factory=list)
-    inference: list[float] = field(default_factory=list)
-    missed: int = 0
-
-    def summary(self) -> dict[str, float]:
-        def ms(values: list[float], q: float) -> float:
-            return float(np.quantile(values, q) * 1000) if values else float("nan")
-
-        cycles = len(self.lateness)
-        return {
-            "cycles": cycles,
-            "missed_deadlines": self.missed,
-            "missed_per_1000_cycles": 1000.0 * self.missed / max(cycles, 1),
-            "lateness_p50_ms": ms(self.lateness, 0.5),
-            "lateness_p99_ms": ms(self.lateness, 0.99),
-            "lateness_max_ms": ms(self.lateness, 1.0),
-            "inference_p50_ms": ms(self.inference, 0.5),
-            "inference_p99_ms": ms(self.inference, 0.99),
-        }
-
-
-class Learner(threading.Thread):
-    """The learner thread: stores finished decisions, runs the owed updates, publishes weights.
-
-    ``fault(updates_done)`` (tests) runs before every update and may raise or sleep.
-    """
-
-    def __init__(
-        self,
-        agent: OffPolicyAgent,
-        task_seconds: Callable[[], float],
-        checkpoint: Callable[[], None],
-        checkpoint_every: float,
-        updates_per_call: int = 1,
-        fault: Callable[[int], None] | None = None,
-    ) -> None:
-        super().__init__(name="ctco-learner", daemon=True)
-        self.updates_per_call = updates_per_call
-        self.agent = agent
-        self.task_seconds = task_seconds
-        self.checkpoint = checkpoint
-        self.checkpoint_every = checkpoint_every
-        self.fault = fault
-        self.rows: queue.SimpleQueue[tuple[np.ndarray, Decision, Segment]] = queue.SimpleQueue()
-        self.published = _copy(agent.state)
-        self.stopping = threading.Event()
-        self.error: str | None = None
-        self.busy_seconds = 0.0
-
-    def store_pending(self) -> int:
-        """Moves the finished decisions into the replay (the learner's thread, or any thread
-        once the learner has stopped)."""
-        stored = 0
-        while True:
-            try:
-                obs, decision, segment = self.rows.get_nowait()
-            except queue.Empty:
-                return stored
-            self.agent.observe(0, obs, decision, segment)
-            stored += 1
-
-    def run(self) -> None:
-        next_checkpoint = time.perf_counter() + self.checkpoint_every
-        try:
-            while not self.stopping.is_set():
-                self.store_pending()
-                owed = self.agent.updates_owed(np.array([self.task_seconds()]))
-                if time.perf_counter() >= next_checkpoint:
-                    self.checkpoint()
-                    next_checkpoint = time.perf_counter() + self.checkpoint_every
-                if not owed.any():
-                    self.stopping.wait(0.002)
-                    continue
-                if self.fault is not None:
-                    self.fault(int(self.agent.updates[0]))
-                start = time.perf_counter()
-                self.agent.update(np.minimum(owed, self.updates_per_call))
-                self.published = _copy(self.agent.state)
-                self.busy_seconds += time.perf_counter() - start
-        except Exception as error:
-            self.error = f"{type(error).__name__}: {error}"
-            print(
-                f"ctco: the learner failed; acting goes on with the last weights\n"
-                f"{traceback.format_exc()}",
-                file=sys.stderr,
-            )
-            self.agent.state = _copy(self.published)  # an update that raised may have eaten it
-            self._store_and_checkpoint_only()
-
-    def _store_and_checkpoint_only(self) -> None:
-        """After a failure: no more updates, but the replay keeps every decision and the
-        checkpoints go on (a later hard kill loses at most ``checkpoint_every``)."""
-        next_checkpoint = time.perf_counter()
-        try:
-            while not self.stopping.wait(0.01):
-                self.store_pending()
-                if time.perf_counter() >= next_checkpoint:
-                    self.checkpoint()
-                    next_checkpoint = time.perf_counter() + self.checkpoint_every
-        except Exception:
-            print(f"ctco: storing decisions failed too\n{traceback.format_exc()}", file=sys.stderr)
-
-
-def _copy(state: Any) -> Any:
-    """A copy of a learner state that survives the next update (which donates its input)."""
-    return jax.tree.map(jnp.copy, state)
 
 
 @dataclass
@@ -482,3 +325,6 @@ def _sleep_until(deadline: float) -> None:
     remaining = deadline - time.perf_counter()
     if remaining > 0:
         time.sleep(remaining)
+
+
+__all__ = ["CycleLog", "Learner", "PacedTask", "RealTimeResult", "RealTimeRunner", "RealTimeTask"]
