@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ctco.experiments.specs import EXPERIMENTS, experiment, sweep
+from ctco.experiments import sweep
+from ctco.experiments.specs import EXPERIMENTS, experiment
 from ctco.experiments.sweep import plan_runs, run_sweep, status_of
 from ctco.training.run_log import read_csv
 from tiny_sweeps import COMPARED, SECONDS, episodes, tiny

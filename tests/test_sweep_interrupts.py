@@ -342,7 +342,8 @@ def test_every_running_run_checkpoints_when_the_sweeps_process_is_killed(tmp_pat
 def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
     import signal
 
-    from ctco.experiments.sweep import RunStatus, _outcome
+    from ctco.experiments.backends import _outcome
+    from ctco.experiments.sweep import RunStatus
 
     class Died:
         def __init__(self, code):
