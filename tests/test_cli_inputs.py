@@ -10,7 +10,7 @@ import argparse
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from ctco import cli  # noqa: E402
@@ -96,6 +96,7 @@ def no_work(monkeypatch, tmp_path):
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(argv=argument_lists())
+@example(argv=["archive", "--models", "--", "--models", "--"])  # argparse: dest=[]
 def test_no_argument_list_gives_a_traceback(no_work, argv, capsys):
     try:
         code = cli.main(argv)

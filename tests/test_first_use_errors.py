@@ -54,4 +54,4 @@ def test_a_sweep_script_without_a_main_guard_is_told_what_to_add(tmp_path):
     assert "run_sweep was called again in a run's process" in out.stderr
     assert "put the script's call under `if __name__ == '__main__':`" in out.stderr
     (failure,) = [line for line in out.stdout.splitlines() if line.startswith("failed:")]
-    assert "exit code 1; it printed why: a script that starts a sweep needs" in failure
+    assert "exit code 1; it printed why above (a script that starts a sweep needs" in failure

@@ -7,7 +7,7 @@ import os
 import pytest
 
 from ctco.experiments.sweep import run_sweep, status_of
-from ctco.training.run_log import EPISODE_COLUMNS, read_csv
+from ctco.training.run_log import EPISODE_COLUMNS, last_task_seconds, read_csv
 from tiny_sweeps import tiny
 
 
@@ -63,7 +63,11 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     runs = [tiny(b, seeds=(0,)) for b in (0, 1, 2)]
     long = [dataclasses.replace(r, minutes=5.0) for r in runs]
     first = tmp_path / long[0].folder
-    output = sweep_then_ctrl_c(tmp_path, long, 1, (first / "metrics.csv").exists)
+
+    def learning():  # its first episode is logged: the loop runs, and listens for Ctrl-C
+        return last_task_seconds(first / "metrics.csv") > 0
+
+    output = sweep_then_ctrl_c(tmp_path, long, 1, learning)
     assert (first / "checkpoint.npz").exists(), output
     assert json.loads((first / "summary.json").read_text())["completed"] is False
     for waiting in long[1:]:

@@ -12,9 +12,16 @@ from collections.abc import Sequence
 from ctco.cli.parser import build_parser, parse_seeds
 from ctco.cli.train import parse_task_options
 
+POSITIONALS = ("name", "sweep", "dest")
+"""The commands' positional arguments: one text each."""
+
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for name in POSITIONALS:  # argparse gives [] for a lone `--` where the argument should be
+        if getattr(args, name, None) == []:
+            parser.error(f"the argument {name.upper()} is missing (a `--` is not one)")
     if getattr(args, "realtime", False):
         import os
 

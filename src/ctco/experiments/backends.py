@@ -181,9 +181,12 @@ def _outcome(process: BaseProcess, receiver: Connection, status: RunStatus) -> d
     if code == -signal.SIGINT:  # a Ctrl-C before its loop was there to checkpoint: not failed
         return {"completed": False}
     how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
-    memory = "; out of memory?" if code == -signal.SIGKILL else ""
-    script = "; it printed why: a script that starts a sweep needs `if __name__ == '__main__':`"
-    error = f"the run's process died ({how}{memory if code < 0 else script}) before it returned"
+    hint = {
+        -signal.SIGKILL: "; out of memory?",
+        1: "; it printed why above (a script that starts a sweep needs `if __name__ == "
+        "'__main__':`)",
+    }.get(code, "")
+    error = f"the run's process died ({how}{hint}) before it returned"
     RunDir(status.folder).write_error(error)
     return {"error": error}
 
