@@ -14,13 +14,9 @@ from tiny_sweeps import tiny
 def start_sweep_process(root, runs, workers, options="", in_the_background=False):
     """A sweep started as `ctco sweep` would start it, in a process group of its own; in the
     background, SIGINT ignored, as a shell starts ``nohup ctco sweep ... &``."""
-    import signal
     import subprocess
     import sys
     import textwrap
-
-    def ignore_ctrl_c():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     script = textwrap.dedent(
         f"""
@@ -30,13 +26,11 @@ def start_sweep_process(root, runs, workers, options="", in_the_background=False
         run_sweep(runs, {str(root)!r}, workers={workers}{options})
         """
     )
+    command = [sys.executable, "-c", script]
+    if in_the_background:  # the shell ignores SIGINT, and exec keeps it ignored
+        command = ["sh", "-c", 'trap "" INT; exec "$0" "$@"', *command]
     return subprocess.Popen(
-        [sys.executable, "-c", script],
-        start_new_session=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        preexec_fn=ignore_ctrl_c if in_the_background else None,
+        command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
 
 
