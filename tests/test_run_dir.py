@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from ctco.training.run_dir import ARCHIVED_FILES, RunDir
+from ctco.training.run_dir import RunDir
 
 
 def write_summary(run, **summary):
@@ -46,8 +46,9 @@ def test_remove_run_deletes_only_ctco_files(tmp_path):
 
 def test_the_archive_keeps_what_the_report_reads(tmp_path):
     run = RunDir(tmp_path)
-    names = {p.name for p in (run.config, run.metrics, run.evaluations, run.summary)}
-    assert set(ARCHIVED_FILES) == names
+    kept = {p.name for p in run.archived_files()}
+    assert kept == {"config.json", "metrics.csv", "eval.csv", "summary.json"}  # no checkpoint
+    assert {p.name for p in run.archived_files(models=True)} == kept | {"model.npz"}
     assert run.last_error() is None
     run.write_error("Traceback ...\nValueError: bad")
     assert run.last_error() == "ValueError: bad"

@@ -33,6 +33,11 @@ def previous_of(path: pathlib.Path) -> pathlib.Path:
     return path.with_name(f"{path.stem}.previous{path.suffix}")
 
 
+def damaged_of(path: pathlib.Path) -> pathlib.Path:
+    """``checkpoint.npz`` -> ``checkpoint.damaged.npz``."""
+    return path.with_name(f"{path.stem}.damaged{path.suffix}")
+
+
 def write_npz(
     path: pathlib.Path, arrays: dict[str, np.ndarray], meta: dict[str, Any], keep_previous: bool
 ) -> pathlib.Path:
@@ -86,7 +91,7 @@ def read_checkpoint(path: pathlib.Path) -> tuple[dict[str, Any], dict[str, np.nd
             out = read_npz(previous)
         except DamagedFileError as also:
             raise DamagedFileError(f"{damaged}; and the previous one: {also}") from None
-        kept = path.with_name(f"{path.stem}.damaged{path.suffix}")
+        kept = damaged_of(path)
         path.replace(kept)  # never the next checkpoint's "previous"
         shutil.copyfile(previous, path)
         print(

@@ -21,7 +21,7 @@ from ctco.core.jax_cache import SINGLE_THREADED_XLA
 from ctco.experiments.progress import Progress
 from ctco.experiments.run_status import CHECKPOINT_EVERY, RunStatus, other_run, shorter_run
 from ctco.experiments.specs import RunSpec
-from ctco.training.interrupts import STOP_SIGNAL, listen_for_stop_signal
+from ctco.training.interrupts import STOP_SIGNAL, listen_for_stop_signal, remember_ctrl_c
 from ctco.training.run_dir import RunDir
 
 
@@ -135,7 +135,7 @@ def run_in_child(
     """A run's process: single-threaded XLA, `train_run`, its outcome sent back. If the sweep's
     process dies first (killed), the run is asked to stop (`interrupts.STOP_SIGNAL`): it checkpoints
     and ends, rather than training on beside the next sweep that resumes it."""
-    listen_for_stop_signal(ctrl_c_too=True)  # Ctrl-C while the run starts: it stops at once
+    remember_ctrl_c()  # Ctrl-C while the run starts: it stops at its loop's first round
     stop_when_parent_dies()
     _single_threaded_xla()
     try:

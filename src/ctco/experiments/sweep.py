@@ -54,16 +54,15 @@ from ctco.experiments.planning import (
 from ctco.experiments.progress import Progress
 from ctco.experiments.run_status import CHECKPOINT_EVERY, RunStatus, resumes, status_of
 from ctco.experiments.specs import RunSpec
-from ctco.training.run_dir import ARCHIVED_FILES, RunDir
+from ctco.training.run_dir import RunDir
 
 
 def archive_sweep(
     root: pathlib.Path | str, dest: pathlib.Path | str, *, models: bool = False
 ) -> list[str]:
     """Copies the finished runs of the sweep in ``root`` to ``dest`` without their checkpoints
-    (`ARCHIVED_FILES`: all that `ctco report` reads for its tables and curves; ``model.npz``
-    too with ``models``, for figures drawn from trained policies): kilobytes per run, to keep
-    under version control. ``dest`` is a sweep folder that `ctco
+    (`RunDir.archived_files`: what `ctco report` reads, and with ``models`` the trained agents):
+    kilobytes per run, to keep under version control. ``dest`` is a sweep folder that `ctco
     report` reads as it reads ``root``; copied back into a sweep folder, its runs count as done.
     Returns the runs copied."""
     root, dest = pathlib.Path(root), pathlib.Path(dest)
@@ -76,15 +75,14 @@ def archive_sweep(
     specs = [RunSpec.from_dict(d) for d in json.loads((root / "sweep.json").read_text()).values()]
     dest.mkdir(parents=True, exist_ok=True)
     check_same_sweep(dest, specs, suggest_extend=False)
-    names = ARCHIVED_FILES + ((RunDir(root).model.name,) if models else ())
     copied = []
     for spec in specs:
         if status_of(spec, root).state != "done":
             continue
         (dest / spec.folder).mkdir(exist_ok=True)
-        for name in names:
-            if (root / spec.folder / name).exists():
-                shutil.copyfile(root / spec.folder / name, dest / spec.folder / name)
+        for path in RunDir(root / spec.folder).archived_files(models):
+            if path.exists():
+                shutil.copyfile(path, dest / spec.folder / path.name)
         copied.append(spec.folder)
     return copied
 

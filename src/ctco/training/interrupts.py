@@ -17,14 +17,21 @@ arrive twice and abort)."""
 _stop_signalled = threading.Event()
 
 
-def listen_for_stop_signal(ctrl_c_too: bool = False) -> None:
+def _remember_stop(signum: int, frame: Any) -> None:
+    _stop_signalled.set()
+
+
+def listen_for_stop_signal() -> None:
     """Remembers `STOP_SIGNAL` from now on (its default action would end the process): a run
-    that gets it before its loop starts stops at the loop's first round. With ``ctrl_c_too``,
-    Ctrl-C the same way until the loop listens: a KeyboardInterrupt raised while JAX imports or
-    compiles can be lost (one that lands in a garbage-collection callback is ignored)."""
-    signals = (STOP_SIGNAL, signal.SIGINT) if ctrl_c_too else (STOP_SIGNAL,)
-    for signum in signals:
-        signal.signal(signum, lambda signum, frame: _stop_signalled.set())
+    that gets it before its loop starts stops at the loop's first round."""
+    signal.signal(STOP_SIGNAL, _remember_stop)
+
+
+def remember_ctrl_c() -> None:
+    """Ctrl-C, until a loop listens, becomes a stop request that the loop's first round obeys:
+    a KeyboardInterrupt raised while JAX imports or compiles can be lost (one that lands in a
+    garbage-collection callback is ignored)."""
+    signal.signal(signal.SIGINT, _remember_stop)
 
 
 class StopOnInterrupt:

@@ -268,7 +268,7 @@ class _Loop:
             "chosen_duration": float(decision.duration),
             "steps": int(segment.steps),
             "reward": float(segment.reward),
-            "updates": int(self._updates()[s]),
+            "updates": int(self.agent.updates[s]),
         }
 
     def _end_episode(self, s: int) -> None:
@@ -278,7 +278,7 @@ class _Loop:
             episode=int(self.episode[s]),
             task_seconds=float(self.base_steps[s] * self.dt),
             dt=self.dt,
-            updates=int(self._updates()[s]),
+            updates=int(self.agent.updates[s]),
             wall_seconds=self._wall(),
         )
         self.episode[s] += 1
@@ -316,9 +316,6 @@ class _Loop:
             sums[applied] += np.nan_to_num(values[applied])
         self.update_counts[applied] += 1
 
-    def _updates(self) -> np.ndarray:
-        return self.agent.updates
-
     def _evaluate_due(self, caught_up: np.ndarray) -> None:
         """Evaluates every caught-up seed whose next evaluation time has come.
 
@@ -352,7 +349,7 @@ class _Loop:
             "integral_return_mean": float(np.mean([r.integral_return for r in results])),
             "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
             "duration_mean": float(np.mean([r.durations.mean() for r in results])),
-            "updates": int(self._updates()[s]),
+            "updates": int(self.agent.updates[s]),
             "wall_seconds": self._wall(),
         }
         self.eval_rows.append(row)
@@ -387,7 +384,7 @@ class _Loop:
         last = self.rows[-1]
         return (
             f"J={last['discounted_return']:.3f} {last['decisions_per_second']:.1f} dec/s "
-            f"d={last['duration_mean']:.2f}s upd={int(self._updates().sum())}"
+            f"d={last['duration_mean']:.2f}s upd={int(self.agent.updates.sum())}"
             + (f" ({waiting})" if waiting else "")
         )
 
@@ -539,7 +536,7 @@ class _Loop:
                 episodes, self.agent.seeds, self.budget
             ),
             "episodes": len(self.rows),
-            "updates": self._updates().tolist(),
+            "updates": self.agent.updates.tolist(),
             "wall_seconds": self._wall(),
         }
         if self.rows:

@@ -23,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-ARCHIVED_FILES = ("config.json", "metrics.csv", "eval.csv", "summary.json")
-"""What `ctco archive` keeps of a finished run (with ``--models``, ``model.npz`` too)."""
+from ctco.core.npz_files import damaged_of, previous_of
 
 
 class RunDir:
@@ -32,6 +31,16 @@ class RunDir:
 
     def __init__(self, path: str | pathlib.Path) -> None:
         self.path = pathlib.Path(path)
+        self.config = self.path / "config.json"
+        self.metrics = self.path / "metrics.csv"
+        self.evaluations = self.path / "eval.csv"
+        self.tensorboard = self.path / "tb"
+        self.checkpoint = self.path / "checkpoint.npz"
+        self.realtime_state = self.path / "realtime.json"
+        self.summary = self.path / "summary.json"
+        self.model = self.path / "model.npz"
+        self.learning_curve = self.path / "learning_curve.png"
+        self.error = self.path / "error.txt"
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.path)!r})"
@@ -39,63 +48,26 @@ class RunDir:
     def __str__(self) -> str:
         return str(self.path)
 
-    def __fspath__(self) -> str:
-        return str(self.path)
-
-    @property
-    def config(self) -> pathlib.Path:
-        return self.path / "config.json"
-
-    @property
-    def metrics(self) -> pathlib.Path:
-        return self.path / "metrics.csv"
-
-    @property
-    def evaluations(self) -> pathlib.Path:
-        return self.path / "eval.csv"
-
-    @property
-    def tensorboard(self) -> pathlib.Path:
-        return self.path / "tb"
-
-    @property
-    def checkpoint(self) -> pathlib.Path:
-        return self.path / "checkpoint.npz"
-
-    @property
-    def realtime_state(self) -> pathlib.Path:
-        return self.path / "realtime.json"
-
-    @property
-    def summary(self) -> pathlib.Path:
-        return self.path / "summary.json"
-
-    @property
-    def model(self) -> pathlib.Path:
-        return self.path / "model.npz"
-
-    @property
-    def learning_curve(self) -> pathlib.Path:
-        return self.path / "learning_curve.png"
-
-    @property
-    def error(self) -> pathlib.Path:
-        return self.path / "error.txt"
-
     def own_files(self) -> list[pathlib.Path]:
         """Every file a run writes here (the checkpoint's kept predecessors included)."""
-        kept = [self.path / f"checkpoint.{k}.npz" for k in ("previous", "damaged")]
         return [
             self.config,
             self.metrics,
             self.evaluations,
             self.checkpoint,
-            *kept,
+            previous_of(self.checkpoint),
+            damaged_of(self.checkpoint),
             self.realtime_state,
             self.summary,
             self.model,
             self.learning_curve,
         ]
+
+    def archived_files(self, models: bool = False) -> list[pathlib.Path]:
+        """What `ctco archive` keeps of a finished run: all that `ctco report` reads for its
+        tables and curves, and with ``models`` the trained agent (figures drawn from policies)."""
+        kept = [self.config, self.metrics, self.evaluations, self.summary]
+        return [*kept, self.model] if models else kept
 
     # ------------------------------------------------------------------------- reading
     def holds_run(self) -> bool:
