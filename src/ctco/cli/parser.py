@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,34 +27,28 @@ if TYPE_CHECKING:
     pass
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
+def _checked(
+    convert: Callable[[str], Any], what: str, allowed: str, ok: Callable[[Any], bool]
+) -> Callable[[str], Any]:
+    """An argparse type: ``convert`` the text, then require ``ok``, naming the bad text."""
+
+    def parse(text: str) -> Any:
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {allowed}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
-def _task_seconds_or_zero(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected task seconds, got {text!r}") from None
-    if not (value >= 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected task seconds >= 0 (0: never), got {text!r}")
-    return value
+_positive_float = _checked(float, "a number", "a number > 0", lambda v: np.isfinite(v) and v > 0)
+_positive_int = _checked(int, "an integer", "an integer >= 1", lambda v: v >= 1)
+_task_seconds_or_zero = _checked(
+    float, "task seconds", "task seconds >= 0 (0: never)", lambda v: np.isfinite(v) and v >= 0
+)
 
 
 def parse_seeds(text: str) -> list[int]:
