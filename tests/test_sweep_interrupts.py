@@ -44,8 +44,7 @@ def sweep_then_ctrl_c(root, runs, workers, ready):
     sweep = start_sweep_process(root, runs, workers)
     deadline = time.monotonic() + 300
     while not ready() and time.monotonic() < deadline:
-        time.sleep(0.5)
-    time.sleep(5.0)  # it is learning
+        time.sleep(0.2)
     os.killpg(sweep.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
     output, _ = sweep.communicate(timeout=300)
     return output
@@ -55,7 +54,7 @@ def test_ctrl_c_checkpoints_the_running_run_and_starts_no_waiting_one(tmp_path):
     import dataclasses
 
     runs = [tiny(b, seeds=(0,)) for b in (0, 1, 2)]
-    long = [dataclasses.replace(r, minutes=5.0) for r in runs]
+    long = [dataclasses.replace(r, minutes=20.0) for r in runs]  # never done before the Ctrl-C
     first = tmp_path / long[0].folder
 
     def learning():  # its first episode is logged: the loop runs, and listens for Ctrl-C
@@ -91,7 +90,7 @@ def test_a_sweep_started_in_the_background_still_stops_on_sigint(tmp_path):
 def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
     import dataclasses
 
-    long = dataclasses.replace(tiny(0, seeds=(0,)), minutes=5.0)
+    long = dataclasses.replace(tiny(0, seeds=(0,)), minutes=20.0)
     short = dataclasses.replace(tiny(1, seeds=(0,)), minutes=0.1)
     ended = tmp_path / short.folder / "summary.json"
     output = sweep_then_ctrl_c(tmp_path, [long, short], 2, ended.exists)
