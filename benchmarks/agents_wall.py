@@ -23,7 +23,7 @@ os.environ.setdefault(
 from _docs import publish
 
 from ctco.core.jax_cache import enable_compilation_cache
-from ctco.experiments.bench import ctco_wall_per_task_minute
+from ctco.experiments.speed import ctco_wall_per_task_minute
 
 AGENTS = ("ctco", "sac", "figar", "dac")
 

@@ -22,7 +22,7 @@ import platform
 import jax
 from _docs import replace_block
 
-from ctco.experiments.bench import (
+from ctco.experiments.speed import (
     ctco_updates_per_second,
     filled_agent,
     flops_per_update,

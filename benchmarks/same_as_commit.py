@@ -18,6 +18,7 @@ means "the same computation".
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import os
 import platform
@@ -25,10 +26,20 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def with_fields(state: Any, **fields: Any) -> Any:
+    """The learner state with ``fields`` replaced: a dict before 2026-12-18, a typed state after."""
+    return {**state, **fields} if isinstance(state, dict) else dataclasses.replace(state, **fields)
+
+
+def field_of(state: Any, name: str) -> Any:
+    return state[name] if isinstance(state, dict) else getattr(state, name)
 
 
 def train_and_dump(out: str, task_seconds: float, old_key_split: bool, seeds: list[int]) -> None:
@@ -42,13 +53,14 @@ def train_and_dump(out: str, task_seconds: float, old_key_split: bool, seeds: li
     if old_key_split:
         new_init_state = CTCO.init_state
 
-        def init_state(self: CTCO, key: jax.Array) -> dict:
+        def init_state(self: CTCO, key: jax.Array) -> Any:
             state = new_init_state(self, key)
             k_actor, k_critic, k_run = jax.random.split(key, 3)
             obs = jnp.zeros((1, self.obs_dim))
             actor = self.actor_net.init(k_actor, obs)
             critic = self.critic_net.init(k_critic, obs, jnp.zeros((1, self.omega_dim + 1)))
-            state.update(
+            return with_fields(
+                state,
                 actor=actor,
                 critic=critic,
                 target=jax.tree.map(jnp.copy, critic),
@@ -56,7 +68,6 @@ def train_and_dump(out: str, task_seconds: float, old_key_split: bool, seeds: li
                 critic_opt=self._critic_opt().init(critic),
                 key=k_run,
             )
-            return state
 
         CTCO.init_state = init_state  # type: ignore[method-assign]
 
@@ -64,7 +75,8 @@ def train_and_dump(out: str, task_seconds: float, old_key_split: bool, seeds: li
     train(agent, task_seconds, None, eval_every=None, progress=False)
     rows = int(agent.replay.size.min())
     critic = [
-        np.asarray(leaf).reshape(len(seeds), -1) for leaf in jax.tree.leaves(agent.state["critic"])
+        np.asarray(leaf).reshape(len(seeds), -1)
+        for leaf in jax.tree.leaves(field_of(agent.state, "critic"))
     ]
     np.savez(
         out,

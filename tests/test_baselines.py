@@ -39,16 +39,16 @@ def test_critic_loss_is_eq_4_11_with_each_agents_soft_value(cls):
     batch["terminal"] = batch["terminal"].at[:3].set(1.0)
     state = first_seed(agent.state)
     key = jax.random.PRNGKey(5)
-    loss, _ = agent.critic_loss(state["critic"], state, batch, key)
-    temps = agent.temperatures(state["log_alpha"])
-    following = agent.soft_value(state["actor"], state["target"], temps, batch["next_obs"], key)
+    loss, _ = agent.critic_loss(state.critic, state, batch, key)
+    temps = agent.temperatures(state.log_alpha)
+    following = agent.soft_value(state.actor, state.target, temps, batch["next_obs"], key)
     discount = gamma_step(0.01) ** np.asarray(batch["steps"])
     y = (
         np.asarray(batch["reward"])
         - agent.penalty
         + (1 - np.asarray(batch["terminal"])) * discount * np.asarray(following.value)
     )
-    q = np.asarray(agent.q_stored(state["critic"], batch))
+    q = np.asarray(agent.q_stored(state.critic, batch))
     assert q.shape == (2, 16)
     assert float(loss) == pytest.approx(0.5 * ((q - y) ** 2).mean(axis=1).sum(), rel=1e-5)
 
@@ -58,15 +58,15 @@ def test_sac_soft_value_by_hand():
     state = first_seed(agent.state)
     obs = jnp.asarray(np.random.default_rng(1).normal(size=(6, 4)), jnp.float32)
     key = jax.random.PRNGKey(2)
-    soft = agent.soft_value(state["actor"], state["critic"], jnp.array([0.2]), obs, key)
-    mean, log_std = (np.asarray(x) for x in agent.heads(state["actor"], obs))
+    soft = agent.soft_value(state.actor, state.critic, jnp.array([0.2]), obs, key)
+    mean, log_std = (np.asarray(x) for x in agent.heads(state.actor, obs))
     u = mean + np.exp(log_std) * np.asarray(jax.random.normal(key, mean.shape))
     action = np.tanh(u)  # the box is [-1, 1]
     log_p = (
         -0.5 * ((u - mean) / np.exp(log_std)) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
     ).sum(1)
     log_p -= np.log(1 - np.tanh(u) ** 2).sum(1)
-    q = np.asarray(agent.q_values(state["critic"], obs, jnp.asarray(action, jnp.float32))).min(0)
+    q = np.asarray(agent.q_values(state.critic, obs, jnp.asarray(action, jnp.float32))).min(0)
     np.testing.assert_allclose(np.asarray(soft.value), q - 0.2 * log_p, rtol=1e-4, atol=1e-4)
     assert agent.target_entropies().tolist() == [-2.0]
 
@@ -103,8 +103,8 @@ def test_figar_critic_reads_the_stored_repetition():
     fill(agent)
     batch = {k: jnp.asarray(v[0, :16]) for k, v in agent.replay.data.items()}
     state = first_seed(agent.state)
-    every = np.asarray(agent.q_values(state["critic"], batch["obs"], batch["action"]))
-    stored = np.asarray(agent.q_stored(state["critic"], batch))
+    every = np.asarray(agent.q_values(state.critic, batch["obs"], batch["action"]))
+    stored = np.asarray(agent.q_stored(state.critic, batch))
     k = np.asarray(batch["repeats"]) - 1
     np.testing.assert_allclose(stored, every[:, np.arange(16), k], rtol=1e-6)
     assert set(np.unique(np.asarray(batch["repeats"]))) <= set(range(1, 11))
@@ -179,7 +179,7 @@ def test_dac_regresses_each_mdp_on_its_own_value():
         agent.observe(0, obs, decision, segment)
         obs = segment.observation
     batch = {k: jnp.asarray(v[0]) for k, v in agent.rollout_batch().items() if k != "index"}
-    params = first_seed(agent.state["params"])
+    params = first_seed(agent.state.params)
     out = agent._forward(
         params, agent._normalize(batch["obs"], batch["norm_mean"], batch["norm_var"])
     )

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from ctco.experiments.bench import _limit_text, _peak_rss_bytes, extrapolate_peak
+from ctco.experiments.bench import _limit_text
+from ctco.experiments.speed import _peak_rss_bytes, extrapolate_peak
 
 
 def probe(rows, capacity):

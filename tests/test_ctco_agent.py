@@ -113,12 +113,12 @@ def test_soft_value_is_min_q_minus_both_entropy_terms():
     obs = jnp.asarray(np.random.default_rng(0).normal(size=(8, 4)), jnp.float32)
     temps = jnp.array([0.3, 0.07])
     key = jax.random.PRNGKey(1)
-    soft = agent.soft_value(state["actor"], state["critic"], temps, obs, key)
-    s = agent.sample_option(state["actor"], obs, key)
-    q = np.asarray(agent.q_values(state["critic"], obs, s.omega, s.d)).min(axis=0)
+    soft = agent.soft_value(state.actor, state.critic, temps, obs, key)
+    s = agent.sample_option(state.actor, obs, key)
+    q = np.asarray(agent.q_values(state.critic, obs, s.omega, s.d)).min(axis=0)
     expected = q - 0.3 * np.asarray(s.log_p_omega) - 0.07 * np.asarray(s.log_p_d)
     np.testing.assert_allclose(np.asarray(soft.value), expected, rtol=1e-5, atol=1e-6)
-    lp_omega, lp_d = agent.log_prob(state["actor"], obs, s.omega, s.d)
+    lp_omega, lp_d = agent.log_prob(state.actor, obs, s.omega, s.d)
     np.testing.assert_allclose(
         np.asarray(lp_omega), np.asarray(s.log_p_omega), rtol=1e-3, atol=1e-3
     )
@@ -149,11 +149,11 @@ def test_critic_loss_uses_the_replay_rows_as_eq_4_11_says():
     batch["terminal"] = batch["terminal"].at[:4].set(1.0)
     state = jax.tree.map(lambda x: x[0], agent.state)
     key = jax.random.PRNGKey(3)
-    loss, _ = agent.critic_loss(state["critic"], state, batch, key)
+    loss, _ = agent.critic_loss(state.critic, state, batch, key)
     # the same by hand from the agent's parts
-    nxt = agent.sample_option(state["actor"], batch["next_obs"], key)
-    q_next = agent.q_values(state["target"], batch["next_obs"], nxt.omega, nxt.d).min(axis=0)
-    temps = np.exp(np.asarray(state["log_alpha"]))
+    nxt = agent.sample_option(state.actor, batch["next_obs"], key)
+    q_next = agent.q_values(state.target, batch["next_obs"], nxt.omega, nxt.d).min(axis=0)
+    temps = np.exp(np.asarray(state.log_alpha))
     y = (
         np.asarray(batch["reward"])
         - 0.01
@@ -165,7 +165,7 @@ def test_critic_loss_uses_the_replay_rows_as_eq_4_11_says():
             - temps[1] * np.asarray(nxt.log_p_d)
         )
     )
-    q = np.asarray(agent.q_values(state["critic"], batch["obs"], batch["omega"], batch["d"]))
+    q = np.asarray(agent.q_values(state.critic, batch["obs"], batch["omega"], batch["d"]))
     assert float(loss) == pytest.approx(0.5 * ((q - y) ** 2).mean(axis=1).sum(), rel=1e-5)
 
 

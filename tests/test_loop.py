@@ -224,8 +224,8 @@ def test_a_population_decides_and_updates_like_single_seed_runs():
     for i, agent in enumerate(singles):
         assert population.updates[i] == agent.updates[0] == 10 * (i + 1)
         for name in ("actor", "critic", "target", "log_alpha"):
-            mine = jax.tree.leaves(agent.state[name])
-            theirs = jax.tree.leaves(population.state[name])
+            mine = jax.tree.leaves(getattr(agent.state, name))
+            theirs = jax.tree.leaves(getattr(population.state, name))
             for m, t in zip(mine, theirs, strict=True):
                 np.testing.assert_allclose(np.asarray(t[i]), np.asarray(m[0]), rtol=1e-4, atol=1e-6)
 

@@ -67,7 +67,7 @@ def reported_entropy(agent, samples: int = SAMPLES, seed: int = 0) -> float:
     state = first_seed(agent.state)
     obs = jnp.zeros((samples, agent.obs_dim), jnp.float32)
     temps = jnp.zeros(len(agent.temperature_names), jnp.float32)
-    soft = agent.soft_value(state["actor"], state["critic"], temps, obs, jax.random.PRNGKey(seed))
+    soft = agent.soft_value(state.actor, state.critic, temps, obs, jax.random.PRNGKey(seed))
     return float(-soft.log_probs[0].mean())
 
 
@@ -109,7 +109,7 @@ def test_the_duration_entropy_is_that_of_d_scaled_to_the_unit_interval():
     with_fixed_heads(agent, np.array([0.0, 0.0, 0.3]), np.log([0.5, 0.5, 0.7]))
     state = first_seed(agent.state)
     obs = jnp.zeros((SAMPLES, agent.obs_dim), jnp.float32)
-    s = agent.sample_option(state["actor"], obs, jax.random.PRNGKey(3))
+    s = agent.sample_option(state.actor, obs, jax.random.PRNGKey(3))
     reported = float(-s.log_p_d.mean())
 
     def logistic_entropy_seconds() -> float:

@@ -1,5 +1,6 @@
 """The real-time runner: pacing, the learner beside the actor, and the faults it must survive."""
 
+import json
 import os
 import time
 
@@ -89,6 +90,26 @@ def test_a_crashed_learner_leaves_the_actor_acting_and_the_run_checkpointed(tmp_
     assert resumed.summary["learner_error"] is None
     assert resumed_agent.updates[0] > s["updates"]
     assert resumed_agent.replay.size[0] == 5 * HZ
+
+
+def test_a_checkpoint_holds_where_the_run_stands_and_older_real_time_runs_still_resume(tmp_path):
+    from ctco.core.npz_files import read_npz
+
+    run = tmp_path / "run"
+    RealTimeRunner(make_agent(), paced(), run).run(1.0)
+    meta, _ = read_npz(run / "checkpoint.npz")
+    assert meta["realtime"]["steps"] == HZ and meta["realtime"]["dt"] == pytest.approx(1 / HZ)
+    assert not (run / "realtime.json").exists()  # one file: agent and step count together
+
+    old = tmp_path / "old"  # how ctco wrote a real-time checkpoint before: two files
+    trained = ctco.SAC.load(run / "checkpoint.npz")
+    trained.save(old / "checkpoint.npz", include_replay=True)
+    where = {"steps": HZ, "dt": 1 / HZ, "episodes": [], "wall_seconds": 1.0}
+    (old / "realtime.json").write_text(json.dumps(where))
+    agent = make_agent()
+    resumed = RealTimeRunner(agent, paced(), old, resume=True)
+    assert resumed.steps == HZ and agent.replay.size[0] == trained.replay.size[0] == HZ
+    assert resumed.run(2.0).summary["task_seconds"] == pytest.approx(2.0)
 
 
 def test_a_slow_learner_never_delays_the_actor():

@@ -339,14 +339,17 @@ class Agent(ABC):
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
         path.parent.mkdir(parents=True, exist_ok=True)
-        meta = {
+        arrays = flatten(self.state_dict(include_replay=include_replay))
+        return write_npz(path, arrays, self.identity(), keep_previous=False)
+
+    def identity(self) -> dict[str, Any]:
+        """What a saved file says of the agent: its name, config, task and seeds."""
+        return {
             "agent": self.name,
             "config": config_to_json(self.config),
             "env": self.env_spec(),
             "seeds": self.seeds,
         }
-        arrays = flatten(self.state_dict(include_replay=include_replay))
-        return write_npz(path, arrays, meta, keep_previous=False)
 
     @classmethod
     def load(

@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from flax import struct
 
 from ctco.agents import networks
 from ctco.agents.base import Agent, EnvLike, population_keys
@@ -84,6 +85,16 @@ class DACConfig:
 def MLP(hidden: Sequence[int], out: int) -> networks.MLP:  # noqa: N802  (a module factory)
     """DAC's networks use tanh hidden layers, as in the paper's continuous-control setting."""
     return networks.MLP(hidden, out, activation=nn.tanh)
+
+
+@struct.dataclass
+class PPOState:
+    """The learner's state of one seed (stacked over a population): the network's parameters
+    and their optimizer's state (fields in the alphabetical order of the dict it once was, so
+    that the leaves' order is unchanged)."""
+
+    opt: Any
+    params: Any
 
 
 class DACNetwork(nn.Module):
@@ -205,9 +216,9 @@ class DAC(Agent):
         self._update = jax.jit(jax.vmap(self._update_one), donate_argnums=0)
 
     # ------------------------------------------------------------------------------ networks
-    def _init_state(self, key: jax.Array) -> dict[str, Any]:
+    def _init_state(self, key: jax.Array) -> PPOState:
         params = self.net.init(key, jnp.zeros((1, self.obs_dim)))
-        return {"params": params, "opt": self.optimizer.init(params)}
+        return PPOState(opt=self.optimizer.init(params), params=params)
 
     @staticmethod
     def _normalize(obs: jax.Array, mean: jax.Array, var: jax.Array) -> jax.Array:
@@ -263,7 +274,7 @@ class DAC(Agent):
         """(S, N) values of observations (S, N, obs_dim) that follow the given options."""
         return np.asarray(
             self._value(
-                self.state["params"],
+                self.state.params,
                 jnp.asarray(self.norm_mean, jnp.float32),
                 jnp.asarray(self.norm_var, jnp.float32),
                 jnp.asarray(obs, jnp.float32),
@@ -283,7 +294,7 @@ class DAC(Agent):
         counts: np.ndarray | None = None,
     ) -> np.ndarray:
         out = self._act(
-            self.state["params"],
+            self.state.params,
             jnp.asarray(self.norm_mean, jnp.float32),
             jnp.asarray(self.norm_var, jnp.float32),
             jnp.asarray(observations, jnp.float32),
@@ -474,8 +485,8 @@ class DAC(Agent):
         return policy + value_loss, {f"policy_loss_{mdp}": policy, f"value_loss_{mdp}": value_loss}
 
     def _update_one(
-        self, state: dict[str, Any], batch: dict[str, jax.Array], ready: jax.Array
-    ) -> tuple[dict[str, Any], dict[str, jax.Array]]:
+        self, state: PPOState, batch: dict[str, jax.Array], ready: jax.Array
+    ) -> tuple[PPOState, dict[str, jax.Array]]:
         """``epochs x minibatches`` PPO steps on the high MDP, then as many on the low MDP."""
         per_step = (
             "obs",
@@ -496,13 +507,13 @@ class DAC(Agent):
         for mdp in ("hat", "bar"):
 
             def step(
-                carry: dict[str, Any], rows: jax.Array, mdp: str = mdp
-            ) -> tuple[dict[str, Any], dict[str, jax.Array]]:
+                carry: PPOState, rows: jax.Array, mdp: str = mdp
+            ) -> tuple[PPOState, dict[str, jax.Array]]:
                 mini = {k: batch[k][rows] for k in per_step}
                 mini["norm_mean"], mini["norm_var"] = batch["norm_mean"], batch["norm_var"]
-                grads, info = jax.grad(self.loss, has_aux=True)(carry["params"], mini, mdp)
-                updates, opt = self.optimizer.update(grads, carry["opt"], carry["params"])
-                return {"params": optax.apply_updates(carry["params"], updates), "opt": opt}, info
+                grads, info = jax.grad(self.loss, has_aux=True)(carry.params, mini, mdp)
+                updates, opt = self.optimizer.update(grads, carry.opt, carry.params)
+                return PPOState(opt=opt, params=optax.apply_updates(carry.params, updates)), info
 
             new, info = jax.lax.scan(step, new, index)
             metrics.update({k: v.mean() for k, v in info.items()})

@@ -135,7 +135,7 @@ class FiGAR(SoftActorCritic):
         return {"action": decision.params[:-1], "repeats": int(decision.params[-1])}
 
     def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
-        mean, log_std, logits = self.heads(state["actor"], obs)
+        mean, log_std, logits = self.heads(state.actor, obs)
         if deterministic:
             action = tanh_box(mean, *self._bounds())[0]
             k = jnp.argmax(logits)

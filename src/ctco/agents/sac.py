@@ -87,7 +87,7 @@ class SAC(SoftActorCritic):
         return {"action": decision.params}
 
     def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
-        mean, log_std = self.heads(state["actor"], obs)
+        mean, log_std = self.heads(state.actor, obs)
         if deterministic:
             return tanh_box(mean, *self._bounds())[0]
         return tanh_gaussian(mean, log_std, key, *self._bounds())[0]

@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import math
 from abc import abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from flax import struct
 
 from ctco.agents.networks import polyak
 from ctco.agents.off_policy import OffPolicyAgent
@@ -48,6 +49,29 @@ from ctco.core.config import (
 )
 from ctco.core.decision import Decision
 from ctco.envs.executor import Segment
+
+
+@struct.dataclass
+class SoftActorCriticState:
+    """The learner's state of one seed (a population's: every leaf stacked over seeds).
+
+    The fields are in alphabetical order, the order in which JAX flattened the dict this state
+    was before it had a type: the leaves' order, and so every compiled program, is unchanged.
+    """
+
+    actor: Any
+    actor_opt: Any
+    alpha_opt: Any
+    critic: Any
+    """The twin critics' parameters."""
+    critic_opt: Any
+    key: jax.Array
+    """The run's random key; update ``n`` uses ``fold_in(key, n)``."""
+    log_alpha: jax.Array
+    """One log-temperature per part of the decision that has its own entropy target."""
+    target: Any
+    """The target critics' parameters (Polyak averages of ``critic``)."""
+    updates: jax.Array
 
 
 @dataclass(frozen=True)
@@ -200,23 +224,23 @@ class SoftActorCritic(OffPolicyAgent):
         return 0.0
 
     # ------------------------------------------------------------------------------ learner
-    def init_state(self, key: jax.Array) -> dict[str, Any]:
+    def init_state(self, key: jax.Array) -> SoftActorCriticState:
         k_networks, k_run = jax.random.split(key)
         actor, critic = self.init_networks(k_networks)
         log_alpha = jnp.full(
             self.target_entropies().shape, jnp.log(self.config.init_temperature), jnp.float32
         )
-        return {
-            "actor": actor,
-            "critic": critic,
-            "target": jax.tree.map(jnp.copy, critic),
-            "log_alpha": log_alpha,
-            "actor_opt": self._actor_opt().init(actor),
-            "critic_opt": self._critic_opt().init(critic),
-            "alpha_opt": self._alpha_opt().init(log_alpha),
-            "key": k_run,
-            "updates": jnp.zeros((), jnp.int32),
-        }
+        return SoftActorCriticState(
+            actor=actor,
+            actor_opt=self._actor_opt().init(actor),
+            alpha_opt=self._alpha_opt().init(log_alpha),
+            critic=critic,
+            critic_opt=self._critic_opt().init(critic),
+            key=k_run,
+            log_alpha=log_alpha,
+            target=jax.tree.map(jnp.copy, critic),
+            updates=jnp.zeros((), jnp.int32),
+        )
 
     def _actor_opt(self) -> optax.GradientTransformation:
         return optax.adam(self.config.actor_lr)
@@ -233,12 +257,12 @@ class SoftActorCritic(OffPolicyAgent):
         return jnp.exp(log_alpha)
 
     def critic_loss(
-        self, critic: Any, state: dict[str, Any], batch: dict[str, jax.Array], key: jax.Array
+        self, critic: Any, state: SoftActorCriticState, batch: dict[str, jax.Array], key: jax.Array
     ) -> tuple[jax.Array, dict[str, jax.Array]]:
         """``0.5 * sum_i mean (Q_i(s, x) - y)^2`` with the target of eq. 4.11."""
         cfg = self.config
-        temps = self.temperatures(state["log_alpha"])
-        following = self.soft_value(state["actor"], state["target"], temps, batch["next_obs"], key)
+        temps = self.temperatures(state.log_alpha)
+        following = self.soft_value(state.actor, state.target, temps, batch["next_obs"], key)
         y = critic_target(
             batch["reward"],
             batch["steps"],
@@ -253,11 +277,11 @@ class SoftActorCritic(OffPolicyAgent):
         return loss, {"critic_loss": loss, "q": q.mean(), "target": y.mean()}
 
     def actor_loss(
-        self, actor: Any, state: dict[str, Any], obs: jax.Array, key: jax.Array
+        self, actor: Any, state: SoftActorCriticState, obs: jax.Array, key: jax.Array
     ) -> tuple[jax.Array, SoftValue]:
         """``-mean V(s)`` under the current critics (eq. 4.18)."""
-        temps = jax.lax.stop_gradient(self.temperatures(state["log_alpha"]))
-        soft = self.soft_value(actor, state["critic"], temps, obs, key)
+        temps = jax.lax.stop_gradient(self.temperatures(state.log_alpha))
+        soft = self.soft_value(actor, state.critic, temps, obs, key)
         return -jnp.mean(soft.value), soft
 
     def temperature_loss(self, log_alpha: jax.Array, log_probs: jax.Array) -> jax.Array:
@@ -266,25 +290,25 @@ class SoftActorCritic(OffPolicyAgent):
         return -jnp.mean(jnp.sum(log_alpha[:, None] * gap, axis=0))
 
     def update_step(
-        self, state: dict[str, Any], batch: dict[str, jax.Array]
-    ) -> tuple[dict[str, Any], dict[str, jax.Array]]:
+        self, state: SoftActorCriticState, batch: dict[str, jax.Array]
+    ) -> tuple[SoftActorCriticState, dict[str, jax.Array]]:
         """One gradient update: critics, then actor and temperatures, then the targets."""
-        key = jax.random.fold_in(state["key"], state["updates"])
+        key = jax.random.fold_in(state.key, state.updates)
         k_critic, k_actor = jax.random.split(key)
         (_, critic_info), grads = jax.value_and_grad(self.critic_loss, has_aux=True)(
-            state["critic"], state, batch, k_critic
+            state.critic, state, batch, k_critic
         )
-        updates, critic_opt = self._critic_opt().update(grads, state["critic_opt"])
-        critic = optax.apply_updates(state["critic"], updates)
-        state = {**state, "critic": critic, "critic_opt": critic_opt}
+        updates, critic_opt = self._critic_opt().update(grads, state.critic_opt)
+        critic = optax.apply_updates(state.critic, updates)
+        state = replace(state, critic=critic, critic_opt=critic_opt)
 
         (actor_loss, soft), grads = jax.value_and_grad(self.actor_loss, has_aux=True)(
-            state["actor"], state, batch["obs"], k_actor
+            state.actor, state, batch["obs"], k_actor
         )
-        updates, actor_opt = self._actor_opt().update(grads, state["actor_opt"])
-        actor = optax.apply_updates(state["actor"], updates)
+        updates, actor_opt = self._actor_opt().update(grads, state.actor_opt)
+        actor = optax.apply_updates(state.actor, updates)
 
-        log_alpha, alpha_opt = state["log_alpha"], state["alpha_opt"]
+        log_alpha, alpha_opt = state.log_alpha, state.alpha_opt
         if self.config.fixed_temperature is None:
             grads = jax.grad(self.temperature_loss)(log_alpha, soft.log_probs)
             updates, alpha_opt = self._alpha_opt().update(grads, alpha_opt)
@@ -294,13 +318,13 @@ class SoftActorCritic(OffPolicyAgent):
         for j, name in enumerate(self.temperature_names):
             info[f"temperature_{name}"] = temps[j]
             info[f"entropy_{name}"] = -soft.log_probs[j].mean()
-        new_state = {
-            **state,
-            "actor": actor,
-            "actor_opt": actor_opt,
-            "log_alpha": log_alpha,
-            "alpha_opt": alpha_opt,
-            "target": polyak(state["target"], critic, self.config.tau),
-            "updates": state["updates"] + 1,
-        }
+        new_state = replace(
+            state,
+            actor=actor,
+            actor_opt=actor_opt,
+            log_alpha=log_alpha,
+            alpha_opt=alpha_opt,
+            target=polyak(state.target, critic, self.config.tau),
+            updates=state.updates + 1,
+        )
         return new_state, info

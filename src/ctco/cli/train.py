@@ -18,6 +18,7 @@ from ctco.training.run_dir import RunDir
 
 if TYPE_CHECKING:
     from ctco.envs import ControlTask
+    from ctco.training.run_log import FinalPerformance
 
 DEFAULT_MINUTES = 20.0
 
@@ -25,9 +26,10 @@ DEFAULT_MINUTES = 20.0
 def cmd_train(args: argparse.Namespace) -> int:
     """Trains an agent on a task for a budget of task minutes and writes the run folder."""
     from ctco.agents import AGENTS
+    from ctco.experiments.specs import RunSpec
+    from ctco.experiments.train_spec import agent_for, train_spec
 
-    cls = AGENTS[args.agent]
-    settings = parse_settings(cls.config_class, args.set or [])
+    settings = parse_settings(AGENTS[args.agent].config_class, args.set or [])
     _check_extend_arguments(args)
     _check_run_folder(args)
     args.minutes = DEFAULT_MINUTES if args.minutes is None else args.minutes
@@ -44,16 +46,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.overwrite and not args.resume:
         RunDir(args.out).remove_run()
     options = parse_task_options(args.task, args.option or [])
-    env: Any = args.task
+    env: Any = None
     if options:
 
         def env(seed: int) -> ControlTask:
             return make(args.task, hz=args.hz, seed=seed, **options)
 
-    agent = cls(env, seeds=args.seeds, hz=args.hz, **settings)
+    spec = RunSpec(
+        args.agent, args.task, args.hz, tuple(args.seeds), args.minutes, tuple(settings.items())
+    )
     if args.realtime:
-        return train_realtime(args, agent, options)
-    episode = agent.envs[0].episode_seconds
+        return train_realtime(args, agent_for(spec, env), options)
+    episode = task_spec(args.task).episode_seconds
     if episode is not None and args.minutes * 60.0 < episode:
         print(
             f"ctco: a budget of {args.minutes * 60.0:g} task seconds ends before the first "
@@ -61,9 +65,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"(it needs --minutes {episode / 60.0:.2g} or more)",
             file=sys.stderr,
         )
-    result = agent.learn(
-        args.minutes * 60.0,
-        run_dir=args.out,
+    result = train_spec(
+        spec,
+        args.out,
+        env=env,
         eval_every=None if args.eval_every == 0 else args.eval_every,
         eval_episodes=args.eval_episodes,
         checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,
@@ -101,7 +106,7 @@ def _number(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.4f}"
 
 
-def _mean_text(final: dict[str, Any]) -> str:
+def _mean_text(final: FinalPerformance) -> str:
     """``mean +- half-width (95% over seeds)`` of a final-performance dict."""
     ci = "" if final["ci95"] is None else f" +- {final['ci95']:.4f} (95% over seeds)"
     return f"{_number(final['mean'])}{ci}"

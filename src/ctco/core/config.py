@@ -93,6 +93,39 @@ def parse_settings(cls: type, pairs: list[str]) -> dict[str, Any]:
     return out
 
 
+def typed_settings(cls: type, values: Mapping[str, Any]) -> dict[str, Any]:
+    """Settings given as values (``{"beta_h": 0, "hidden": [64, 64]}``) in the types the
+    fields of ``cls`` declare (``0.0``, ``(64, 64)``), exactly as given: no text form in
+    between, so no digits are lost. Text values are read as `parse_settings` reads them."""
+    hints = typing.get_type_hints(cls)
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in hints:
+            raise ValueError(
+                f"{cls.__name__} has no setting {key!r}; settings: {', '.join(sorted(hints))}"
+            )
+        out[key] = (
+            _parse(hints[key], value.strip(), key)
+            if isinstance(value, str)
+            else _coerce(hints[key], value)
+        )
+    return out
+
+
+def _coerce(hint: Any, value: Any) -> Any:
+    """An int where the field is a float becomes the float, a list where it is a tuple the
+    tuple; any other value stays as it is (the config's checks judge it)."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        if value is None:
+            return None
+        hint = next(o for o in typing.get_args(hint) if o is not type(None))
+    if typing.get_origin(hint) is tuple and isinstance(value, list | tuple):
+        return tuple(value)
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
 def _parse(hint: Any, text: str, key: str) -> Any:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):

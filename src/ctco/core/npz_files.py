@@ -44,7 +44,8 @@ def write_npz(
     """Writes ``arrays`` and ``meta`` to ``path`` whole: nothing is replaced until the new file
     has been read back intact."""
     tmp = path.with_name(f"{path.stem}.tmp{path.suffix}")
-    np.savez(tmp, **arrays, **{META: np.array(json.dumps(meta))})  # type: ignore[arg-type]
+    text = json.dumps(meta, default=json_default)
+    np.savez(tmp, **arrays, **{META: np.array(text)})  # type: ignore[arg-type]
     _check_intact(tmp)
     if keep_previous and path.exists():  # a second name for it: `path` never goes missing
         previous = previous_of(path)
@@ -55,6 +56,17 @@ def write_npz(
             shutil.copyfile(path, previous)
     tmp.replace(path)
     return path
+
+
+def json_default(value: Any) -> Any:
+    """NumPy scalars and arrays (and tuples) as JSON takes them: ``json.dumps(default=...)``."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"not JSON serializable: {value!r}")
 
 
 def read_npz(path: pathlib.Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

@@ -35,9 +35,8 @@ def train_run(
     run of the same seeds and a shorter budget is trained on to the spec's), checkpointing
     every ``checkpoint_every`` task seconds; never raises:
     an exception is written to ``folder/error.txt`` and returned as ``{"error": ...}``."""
-    from ctco.agents import AGENTS
-    from ctco.core.config import parse_settings
     from ctco.core.jax_cache import enable_compilation_cache
+    from ctco.experiments.train_spec import train_spec
 
     path = pathlib.Path(folder)
     spec = RunSpec.from_dict(spec_dict)
@@ -49,17 +48,13 @@ def train_run(
     run.error.unlink(missing_ok=True)  # retried
     try:
         enable_compilation_cache()
-        cls = AGENTS[spec.agent]
-        settings = parse_settings(cls.config_class, spec.setting_strings())
-        agent = cls(spec.task, hz=spec.hz, seeds=list(spec.seeds), **settings)
         has_checkpoint = run.holds_run()
-        result = agent.learn(
-            spec.minutes * 60.0,
-            run_dir=path,
+        result = train_spec(
+            spec,
+            path,
             resume=has_checkpoint,
             extend=extend and has_checkpoint,
             checkpoint_every=checkpoint_every,
-            progress=False,
         )
         return {"completed": bool(result.summary["completed"])}
     except Exception as error:  # reported in error.txt, never fatal to the sweep

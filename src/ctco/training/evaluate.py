@@ -54,6 +54,23 @@ def run_episode(
     return EpisodeResult(tally.discounted, tally.integral, seconds, np.asarray(tally.durations))
 
 
+def evaluate_policy(
+    env: ControlTask, policy: Policy, rho: float, seeds: list[int]
+) -> dict[str, float | int]:
+    """One episode of ``policy`` per start seed: the columns of an ``eval.csv`` row that
+    describe them (mean and spread of the discounted return, mean decision statistics)."""
+    results = [run_episode(env, policy, rho, seed=seed) for seed in seeds]
+    returns = [r.discounted_return for r in results]
+    return {
+        "episodes": len(results),
+        "discounted_return_mean": float(np.mean(returns)),
+        "discounted_return_std": float(np.std(returns)),
+        "integral_return_mean": float(np.mean([r.integral_return for r in results])),
+        "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
+        "duration_mean": float(np.mean([r.durations.mean() for r in results])),
+    }
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """One episode base step by base step: what a figure of action trajectories shows."""

@@ -28,33 +28,28 @@ from typing import Any
 import numpy as np
 
 from ctco.agents.base import Agent
-from ctco.agents.saving import config_to_json, flatten, unflatten
+from ctco.agents.saving import flatten, unflatten
 from ctco.core.decision import Decision
 from ctco.core.npz_files import read_checkpoint, write_npz
 from ctco.core.timing import check_positive
 from ctco.envs.executor import execute
 from ctco.training.episodes import EpisodeTally
-from ctco.training.evaluate import run_episode
+from ctco.training.eval_schedule import EvalSchedule
+from ctco.training.evaluate import evaluate_policy
 from ctco.training.interrupts import StopOnInterrupt
+from ctco.training.logger import RunLogger
 from ctco.training.progress_bar import ProgressBar
 from ctco.training.resume import (
+    budget_to_extend,
     check_same_settings,
     env_state_arrays,
     env_state_from_arrays,
-    padded,
+    tallies_from_arrays,
+    tally_arrays,
 )
 from ctco.training.run_dir import RunDir
-from ctco.training.run_log import (
-    EPISODE_COLUMNS,
-    EVAL_COLUMNS,
-    CsvTable,
-    TensorBoard,
-    final_performance,
-    final_window,
-    moving_average_performance,
-    plot_learning_curve,
-    read_csv,
-)
+from ctco.training.run_log import plot_learning_curve
+from ctco.training.summary import RunSummary, summarize
 
 EVAL_SEED_OFFSET = 1_000_003
 """Evaluation episode j of seed s starts from reset(seed=s + EVAL_SEED_OFFSET + j)."""
@@ -67,7 +62,7 @@ class TrainResult:
     """What `train` returns: the run folder (if any), the summary and the episode table."""
 
     run_dir: pathlib.Path | None
-    summary: dict[str, Any]
+    summary: RunSummary
     episodes: dict[str, np.ndarray]
     evaluations: dict[str, np.ndarray]
 
@@ -146,14 +141,10 @@ class _Loop:
         self.obs = np.zeros((S, agent.obs_dim))
         self.tallies = [EpisodeTally() for _ in range(S)]
         self.episode = np.zeros(S, dtype=np.int64)
-        self.next_eval = np.zeros(S) if self.eval_every is not None else np.full(S, np.inf)
-        self.next_on_schedule = self.next_eval.copy()  # the same, not capped at the budget
+        self.schedule = EvalSchedule(self.eval_every, self.budget, S)
         self.next_checkpoint = self.checkpoint_every or np.inf
         self.wall_before = 0.0
-        self.update_sums: dict[str, np.ndarray] = {}
-        self.update_counts = np.zeros(S)
-        self.rows: list[dict[str, Any]] = []
-        self.eval_rows: list[dict[str, Any]] = []
+        self.log = RunLogger(self.dir, agent.seeds)
         self.stop_requested = False
         self.completed = False
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
@@ -164,10 +155,7 @@ class _Loop:
 
     def _meta(self) -> dict[str, Any]:
         return {
-            "agent": self.agent.name,
-            "config": config_to_json(self.agent.config),
-            "env": self.agent.env_spec(),
-            "seeds": self.agent.seeds,
+            **self.agent.identity(),
             "task_seconds": self.budget,
             "eval_every": self.eval_every,
             "eval_episodes": self.eval_episodes,
@@ -187,16 +175,7 @@ class _Loop:
             for stale in (self.dir.metrics, self.dir.evaluations):
                 stale.unlink(missing_ok=True)
             self.dir.write_config(self._meta())
-        self._open_logs(purge_ms=None)
-
-    def _open_logs(self, purge_ms: np.ndarray | None) -> None:
-        if self.dir is None:
-            self.metrics = self.evals = None
-            self.tb = None
-            return
-        self.metrics = CsvTable(self.dir.metrics, EPISODE_COLUMNS)
-        self.evals = CsvTable(self.dir.evaluations, EVAL_COLUMNS)
-        self.tb = TensorBoard(self.dir.tensorboard, self.agent.seeds, purge_ms)
+        self.log.open()
 
     # -------------------------------------------------------------------------- the loop
     def run(self, progress: bool) -> TrainResult:
@@ -209,11 +188,9 @@ class _Loop:
                 bar.close()
         self._checkpoint()
         summary = self._finish()
+        episodes, evaluations = self.log.tables()
         return TrainResult(
-            None if self.dir is None else self.dir.path,
-            summary,
-            _columns(self.rows, EPISODE_COLUMNS),
-            _columns(self.eval_rows, EVAL_COLUMNS),
+            None if self.dir is None else self.dir.path, summary, episodes, evaluations
         )
 
     def _rounds(self, bar: ProgressBar) -> None:
@@ -237,7 +214,7 @@ class _Loop:
                 seconds = self.base_steps * self.dt
                 owed = agent.updates_owed(seconds, self.budget)
             if owed.any():
-                self._record_updates(agent.update(owed), owed > 0)
+                self.log.updates(agent.update(owed), owed > 0)
             bar.update(
                 float(np.minimum(self.base_steps * self.dt, self.budget).mean()), self._postfix()
             )
@@ -272,7 +249,6 @@ class _Loop:
         }
 
     def _end_episode(self, s: int) -> None:
-        durations = np.asarray(self.tallies[s].durations)
         row = self.tallies[s].row(
             seed=self.agent.seeds[s],
             episode=int(self.episode[s]),
@@ -281,90 +257,32 @@ class _Loop:
             updates=int(self.agent.updates[s]),
             wall_seconds=self._wall(),
         )
+        self.log.episode(s, row, np.asarray(self.tallies[s].durations))
         self.episode[s] += 1
         self.tallies[s] = EpisodeTally()
-        self.rows.append(row)
-        if self.metrics is not None:
-            self.metrics.append(row)
-        if self.tb is not None:
-            metrics = {
-                k: row[k]
-                for k in (
-                    "discounted_return",
-                    "integral_return",
-                    "decisions_per_second",
-                    "duration_mean",
-                    "duration_std",
-                )
-            }
-            self.tb.scalars(row["seed"], row["task_seconds"], metrics, "episode")
-            self.tb.histogram(row["seed"], row["task_seconds"], durations, "episode/durations")
-            if self.update_counts[s] > 0:
-                means = {k: v[s] / self.update_counts[s] for k, v in self.update_sums.items()}
-                self.tb.scalars(row["seed"], row["task_seconds"], means, "train")
-                self.tb.scalars(
-                    row["seed"], row["task_seconds"], {"updates": row["updates"]}, "train"
-                )
-        for v in self.update_sums.values():
-            v[s] = 0.0
-        self.update_counts[s] = 0
         self._notify("episode", row)
 
-    def _record_updates(self, metrics: dict[str, np.ndarray], applied: np.ndarray) -> None:
-        for name, values in metrics.items():
-            sums = self.update_sums.setdefault(name, np.zeros(self.agent.population))
-            sums[applied] += np.nan_to_num(values[applied])
-        self.update_counts[applied] += 1
-
     def _evaluate_due(self, caught_up: np.ndarray) -> None:
-        """Evaluates every caught-up seed whose next evaluation time has come.
-
-        Evaluations are due at 0, E, 2E, ... seconds of task time and at the end of the budget.
-        """
+        """Evaluates every caught-up seed whose next evaluation time (`EvalSchedule`) has come."""
         reached = self.base_steps * self.dt
-        seconds = np.minimum(reached, self.budget)
-        for s in np.flatnonzero(caught_up & (seconds >= self.next_eval)):
-            t = float(seconds[s])
-            self._evaluate(int(s), t)
-            assert self.eval_every is not None
-            following = _on_schedule_after(t, self.eval_every)
-            self.next_eval[s] = np.inf if t >= self.budget else min(following, self.budget)
-            if reached[s] <= t + 1e-9:  # not a closing evaluation capped at the budget
-                self.next_on_schedule[s] = following
+        for s, t in self.schedule.due(reached, caught_up):
+            self._evaluate(s, t)
+            self.schedule.evaluated(s, t, float(reached[s]))
 
     def _evaluate(self, s: int, seconds: float) -> None:
-        policy = self.agent.deterministic_policy(s)
-        seed = self.agent.seeds[s] + EVAL_SEED_OFFSET
-        results = [
-            run_episode(self.eval_envs[s], policy, self.agent.rho, seed=seed + j)
-            for j in range(self.eval_episodes)
-        ]
-        returns = [r.discounted_return for r in results]
+        first = self.agent.seeds[s] + EVAL_SEED_OFFSET
+        starts = [first + j for j in range(self.eval_episodes)]
+        measured = evaluate_policy(
+            self.eval_envs[s], self.agent.deterministic_policy(s), self.agent.rho, starts
+        )
         row = {
             "seed": self.agent.seeds[s],
             "task_seconds": seconds,
-            "episodes": self.eval_episodes,
-            "discounted_return_mean": float(np.mean(returns)),
-            "discounted_return_std": float(np.std(returns)),
-            "integral_return_mean": float(np.mean([r.integral_return for r in results])),
-            "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
-            "duration_mean": float(np.mean([r.durations.mean() for r in results])),
+            **measured,
             "updates": int(self.agent.updates[s]),
             "wall_seconds": self._wall(),
         }
-        self.eval_rows.append(row)
-        if self.evals is not None:
-            self.evals.append(row)
-        if self.tb is not None:
-            self.tb.scalars(
-                row["seed"],
-                seconds,
-                {
-                    "discounted_return": row["discounted_return_mean"],
-                    "decisions_per_second": row["decisions_per_second"],
-                },
-                "eval",
-            )
+        self.log.evaluation(row)
         self._notify("eval", row)
 
     def _notify(self, kind: str, row: dict[str, Any]) -> None:
@@ -379,9 +297,9 @@ class _Loop:
 
     def _postfix(self) -> str:
         waiting = self.agent.waiting_to_learn()
-        if not self.rows:
+        if not self.log.episodes:
             return waiting
-        last = self.rows[-1]
+        last = self.log.episodes[-1]
         return (
             f"J={last['discounted_return']:.3f} {last['decisions_per_second']:.1f} dec/s "
             f"d={last['duration_mean']:.2f}s upd={int(self.agent.updates.sum())}"
@@ -393,28 +311,24 @@ class _Loop:
         if self.dir is None:
             return
         arrays = flatten({"agent": self.agent.state_dict(include_replay=True)})
+        metric_rows, eval_rows = self.log.rows_written()
         loop = {
             "base_steps": self.base_steps,
             "obs": self.obs,
-            "ep_discounted": np.array([t.discounted for t in self.tallies]),
-            "ep_integral": np.array([t.integral for t in self.tallies]),
-            "ep_steps": np.array([t.steps for t in self.tallies], dtype=np.int64),
-            "ep_durations": padded([t.durations for t in self.tallies]),
+            **tally_arrays(self.tallies),
             "episode": self.episode,
-            "next_eval": self.next_eval,
-            "next_on_schedule": self.next_on_schedule,
+            "next_eval": self.schedule.next_eval,
+            "next_on_schedule": self.schedule.next_on_schedule,
             "next_checkpoint": np.array(self.next_checkpoint),
             "wall_seconds": np.array(self._wall()),
-            "metric_rows": np.array(self.metrics.rows if self.metrics else 0),
-            "eval_rows": np.array(self.evals.rows if self.evals else 0),
+            "metric_rows": np.array(metric_rows),
+            "eval_rows": np.array(eval_rows),
         }
         arrays.update(flatten({"loop": loop}))
         for i, env in enumerate(self.envs):
             arrays.update(flatten({"env": {str(i): env_state_arrays(env)}}))
         write_npz(self.dir.checkpoint, arrays, self._meta(), keep_previous=True)
-        if self.tb is not None:
-            for w in self.tb.writers.values():
-                w.flush()
+        self.log.flush()
 
     def restore(self, extend: bool = False) -> None:
         if self.dir is None:
@@ -424,58 +338,32 @@ class _Loop:
             raise ValueError(f"nothing to resume: {path} does not exist")
         meta, arrays = read_checkpoint(path)
         tree = unflatten(arrays)
-        started_with = self._budget_to_extend(meta) if extend else self.budget
+        started_with = budget_to_extend(self.dir.path, meta, self.budget) if extend else self.budget
         if extend:
             meta = {**meta, "task_seconds": self.budget}
         check_same_settings(self.dir.path, meta, self._meta(), self.agent.config)
         self.agent.load_state_dict(tree["agent"])
         loop = tree["loop"]
-        for name in ("base_steps", "obs", "episode", "next_eval"):
+        for name in ("base_steps", "obs", "episode"):
             getattr(self, name)[...] = loop[name]
-        self.tallies = [
-            EpisodeTally(float(d), float(i), int(k), [float(x) for x in row if np.isfinite(x)])
-            for d, i, k, row in zip(
-                loop["ep_discounted"],
-                loop["ep_integral"],
-                loop["ep_steps"],
-                loop["ep_durations"],
-                strict=True,
-            )
-        ]
+        self.schedule.next_eval[...] = loop["next_eval"]
+        self.tallies = tallies_from_arrays(loop)
         self.next_checkpoint = float(loop["next_checkpoint"])
         self.wall_before = float(loop["wall_seconds"])
         for i, env in enumerate(self.envs):
             env.set_state(env_state_from_arrays(env, tree["env"][str(i)]))
         purge_ms = np.round(self.base_steps * self.dt * 1000).astype(np.int64)
-        self._open_logs(purge_ms=purge_ms)
-        assert self.metrics is not None and self.evals is not None
-        self.metrics.truncate(int(loop["metric_rows"]))
-        self.evals.truncate(int(loop["eval_rows"]))
-        self.rows = _rows(read_csv(self.metrics.path))
-        self.eval_rows = _rows(read_csv(self.evals.path))
+        self.log.restore(int(loop["metric_rows"]), int(loop["eval_rows"]), purge_ms)
         if "next_on_schedule" in loop:
-            self.next_on_schedule[...] = loop["next_on_schedule"]
+            self.schedule.next_on_schedule[...] = loop["next_on_schedule"]
         else:  # a checkpoint written before ctco recorded it
-            self.next_on_schedule[...] = self._next_on_schedule_from_evaluations(started_with)
+            self.schedule.next_on_schedule[...] = self.schedule.on_schedule_from_evaluations(
+                started_with, self.base_steps * self.dt, self.agent.seeds, self.log.evaluations
+            )
         if extend:
             self._extend(started_with)
         elif self.dir.read_config().get("task_seconds") != self.budget:
             self.dir.write_config(self._meta())  # killed while extending
-
-    def _budget_to_extend(self, meta: dict[str, Any]) -> float:
-        """The budget the checkpoint was written for, which extending may only lengthen."""
-        started_with = meta.get("task_seconds")
-        if started_with is None:
-            raise ValueError(
-                f"{self.dir} holds a real-time run, which has no budget to extend; "
-                "resume it with --realtime --resume"
-            )
-        if self.budget < float(started_with):
-            raise ValueError(
-                f"{self.dir} was started with task_seconds={float(started_with):g}; extending "
-                f"it needs a budget of at least that, not {self.budget:g}"
-            )
-        return float(started_with)
 
     def _extend(self, old_budget: float) -> None:
         """Makes the restored run one of the longer budget: first in its checkpoint, then in
@@ -483,95 +371,33 @@ class _Loop:
         run; the shorter run's ``summary.json`` goes (the run's end writes the new one)."""
         assert self.dir is not None
         if self.budget > old_budget:
-            self._extend_eval_schedule(old_budget)
+            self.schedule.extend(old_budget)
             self.clock = time.perf_counter()
             self._checkpoint()
         self.dir.write_config(self._meta())
         if self.dir.read_summary().get("task_seconds", self.budget) != self.budget:
             self.dir.summary.unlink()
 
-    def _extend_eval_schedule(self, old_budget: float) -> None:
-        """Puts each seed's evaluation that was due at the old budget's end where a run started
-        with the longer budget has it: at its next time on the schedule 0, E, 2E, ... That is
-        not the capped closing evaluation's when the seed's last option ran past the old end,
-        so that one stays in ``eval.csv`` as an extra row."""
-        pending = self.next_eval >= old_budget - 1e-9
-        self.next_eval[pending] = np.minimum(self.next_on_schedule[pending], self.budget)
-
-    def _next_on_schedule_from_evaluations(self, budget: float) -> np.ndarray:
-        """``next_on_schedule`` worked out from ``eval.csv`` and the seeds' task times (right
-        unless the run was extended before)."""
-        out = self.next_eval.copy()
-        if self.eval_every is None:
-            return out
-        every = self.eval_every
-        done = self.base_steps * self.dt
-        for s, seed in enumerate(self.agent.seeds):
-            if np.isinf(self.next_eval[s]):  # evaluated at the end, capped there
-                earlier = [
-                    float(r["task_seconds"])
-                    for r in self.eval_rows
-                    if r["seed"] == seed and r["task_seconds"] < budget - 1e-9
-                ]
-                due = _on_schedule_after(max(earlier), every) if earlier else 0.0
-                ended_there = done[s] <= budget + 1e-9
-                out[s] = _on_schedule_after(budget, every) if ended_there else due
-            elif self.next_eval[s] >= budget - 1e-9:  # due at the end, not reached
-                out[s] = np.ceil(budget / every - 1e-9) * every
-        return out
-
     # ----------------------------------------------------------------------------- finish
-    def _finish(self) -> dict[str, Any]:
-        episodes = _columns(self.rows, EPISODE_COLUMNS)
-        summary: dict[str, Any] = {
-            "agent": self.agent.name,
-            "task": self.agent.env_spec()["task"],
-            "hz": self.agent.env_spec()["hz"],
-            "seeds": self.agent.seeds,
-            "task_seconds": self.budget,
-            "completed": self.completed,
-            "task_seconds_done": (self.base_steps * self.dt).tolist(),
-            "final_performance": final_performance(episodes, self.agent.seeds, self.budget),
-            "final_performance_moving_average": moving_average_performance(
-                episodes, self.agent.seeds, self.budget
-            ),
-            "episodes": len(self.rows),
-            "updates": self.agent.updates.tolist(),
-            "wall_seconds": self._wall(),
-        }
-        if self.rows:
-            late = final_window(episodes["task_seconds"], self.budget)
-            late = late if late.any() else np.ones_like(late, dtype=bool)
-            summary["decisions_per_second"] = float(episodes["decisions_per_second"][late].mean())
-            summary["duration_mean"] = float(episodes["duration_mean"][late].mean())
-            summary["duration_quantiles"] = {
-                q: float(np.median(episodes[f"duration_{q}"][late])) for q in ("p05", "p50", "p95")
-            }
+    def _finish(self) -> RunSummary:
+        episodes, _ = self.log.tables()
+        summary = summarize(
+            agent=self.agent.name,
+            env_spec=self.agent.env_spec(),
+            seeds=self.agent.seeds,
+            budget=self.budget,
+            completed=self.completed,
+            seconds_done=self.base_steps * self.dt,
+            episodes=episodes,
+            updates=self.agent.updates,
+            wall_seconds=self._wall(),
+        )
         if self.dir is not None:
             self.agent.save(self.dir.model)
-            self.dir.write_summary(summary)
-            if self.tb is not None:
-                self.tb.close()
+            self.dir.write_summary(dict(summary))
+            self.log.close()
             spec = self.agent.env_spec()
             title = f"{self.agent.name} on {spec['task']} at {spec['hz']:g} Hz"
             plot = plot_learning_curve(self.dir, title)
             summary["plot"] = None if plot is None else str(plot)
         return summary
-
-
-def _on_schedule_after(t: float, every: float) -> float:
-    """The first time on the evaluation schedule 0, E, 2E, ... after ``t``."""
-    return float((np.floor(t / every + 1e-9) + 1) * every)
-
-
-def _columns(rows: list[dict[str, Any]], columns: list[str]) -> dict[str, np.ndarray]:
-    if not rows:
-        return {}
-    return {c: np.array([r[c] for r in rows], dtype=np.float64) for c in columns}
-
-
-def _rows(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
-    if not table:
-        return []
-    n = len(next(iter(table.values())))
-    return [{k: v[i] for k, v in table.items()} for i in range(n)]

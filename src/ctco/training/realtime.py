@@ -43,15 +43,16 @@ import numpy as np
 
 from ctco.agents.learner import CHUNKS
 from ctco.agents.off_policy import OffPolicyAgent
-from ctco.agents.saving import read_saved, unflatten
+from ctco.agents.saving import flatten, unflatten
 from ctco.core.decision import Decision
+from ctco.core.npz_files import read_checkpoint, write_npz
 from ctco.core.timing import check_positive
 from ctco.envs.executor import Segment
 from ctco.training.episodes import EpisodeTally
 from ctco.training.interrupts import StopOnInterrupt
 from ctco.training.pacing import CycleLog, PacedTask, RealTimeTask
 from ctco.training.realtime_learner import Learner
-from ctco.training.run_dir import RunDir, read_json, write_json
+from ctco.training.run_dir import RunDir, read_json
 from ctco.training.run_log import EPISODE_COLUMNS, CsvTable
 
 SWITCH_INTERVAL = 0.0005
@@ -71,9 +72,9 @@ class RealTimeRunner:
 
     The agent is built as usual (on the task's in-process twin, which gives it the
     observation and action spaces); `run(seconds)` then acts on ``task``. With ``run_dir`` the
-    run writes ``metrics.csv`` (one row per episode), ``checkpoint.npz`` (agent, replay) with
-    ``realtime.json`` (where the run stands) and ``summary.json``; ``resume=True`` continues
-    from the checkpoint with a new episode.
+    run writes ``metrics.csv`` (one row per episode), ``checkpoint.npz`` (agent, replay and
+    where the run stands) and ``summary.json``; ``resume=True`` continues from the checkpoint
+    with a new episode.
     """
 
     def __init__(
@@ -280,36 +281,40 @@ class RealTimeRunner:
 
     # ------------------------------------------------------------------------ checkpoints
     def checkpoint(self) -> None:
-        """Agent and replay to ``checkpoint.npz``, then where the run stands to
-        ``realtime.json`` (called by the learner's thread, or once it has stopped)."""
+        """Agent, replay and where the run stands to ``checkpoint.npz``, the file format of
+        the training loop's checkpoints (called by the learner's thread, or once it has
+        stopped): one file, so that a kill can never leave the agent of one moment beside the
+        step count of another; the one before it is kept."""
         if self.dir is None:
             return
-        self.agent.save(self.dir.checkpoint, include_replay=True)
-        write_json(
-            self.dir.realtime_state,
-            {
-                "steps": self.steps,
-                "dt": self.dt,
-                "episodes": self.episodes,
-                "wall_seconds": self._wall(),
-            },
-        )
+        arrays = flatten({"agent": self.agent.state_dict(include_replay=True)})
+        where = {
+            "steps": self.steps,
+            "dt": self.dt,
+            "episodes": self.episodes,
+            "wall_seconds": self._wall(),
+        }
+        meta = {**self.agent.identity(), "realtime": where}
+        write_npz(self.dir.checkpoint, arrays, meta, keep_previous=True)
 
     def _restore(self) -> None:
         assert self.dir is not None
         path = self.dir.checkpoint
         if not path.exists():
             raise ValueError(f"nothing to resume: {path} does not exist")
-        meta, arrays = read_saved(path)
+        meta, arrays = read_checkpoint(path)
         if meta["agent"] != self.agent.name:
             raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {self.agent.name!r}")
-        self.agent.load_state_dict(unflatten(arrays))
-        if not self.dir.realtime_state.exists():
+        if "realtime" in meta:
+            where, state = meta["realtime"], unflatten(arrays)["agent"]
+        elif self.dir.realtime_state.exists():  # written before ctco kept it in the checkpoint
+            where, state = read_json(self.dir.realtime_state), unflatten(arrays)
+        else:
             raise ValueError(
                 f"{self.dir} holds a run of the training loop, not a real-time one: resume it "
                 "without --realtime"
             )
-        where = read_json(self.dir.realtime_state)
+        self.agent.load_state_dict(state)
         if abs(float(where["dt"]) - self.dt) > 1e-12:
             raise ValueError(
                 f"{self.dir} was started at {1 / float(where['dt']):g} Hz, not "

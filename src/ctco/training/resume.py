@@ -1,6 +1,6 @@
 """What a checkpoint holds besides the agent, and the check that a resume keeps its settings:
-every seed's task state as arrays (the physics and the random generator, exactly), episode
-totals padded into arrays, and settings compared as canonical JSON."""
+every seed's task state as arrays (the physics and the random generator, exactly), the running
+episodes' totals padded into arrays, and settings compared as canonical JSON."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import numpy as np
 
 from ctco.agents.saving import config_to_json
 from ctco.envs.control_task import ControlTask
+from ctco.training.episodes import EpisodeTally
 
 
 def padded(lists: list[list[float]]) -> np.ndarray:
@@ -20,6 +21,26 @@ def padded(lists: list[list[float]]) -> np.ndarray:
     for i, values in enumerate(lists):
         out[i, : len(values)] = values
     return out
+
+
+def tally_arrays(tallies: list[EpisodeTally]) -> dict[str, np.ndarray]:
+    """The seeds' running episodes as arrays for the checkpoint."""
+    return {
+        "ep_discounted": np.array([t.discounted for t in tallies]),
+        "ep_integral": np.array([t.integral for t in tallies]),
+        "ep_steps": np.array([t.steps for t in tallies], dtype=np.int64),
+        "ep_durations": padded([t.durations for t in tallies]),
+    }
+
+
+def tallies_from_arrays(a: dict[str, np.ndarray]) -> list[EpisodeTally]:
+    """The seeds' running episodes from a checkpoint's `tally_arrays`."""
+    return [
+        EpisodeTally(float(d), float(i), int(k), [float(x) for x in row if np.isfinite(x)])
+        for d, i, k, row in zip(
+            a["ep_discounted"], a["ep_integral"], a["ep_steps"], a["ep_durations"], strict=True
+        )
+    ]
 
 
 def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
@@ -56,6 +77,23 @@ def env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
         "steps": int(a["steps"]),
         "needs_reset": bool(a["needs_reset"]),
     }
+
+
+def budget_to_extend(run_dir: pathlib.Path, saved: dict[str, Any], budget: float) -> float:
+    """The budget a checkpoint (its settings ``saved``) was written for, which extending the
+    run to ``budget`` may only lengthen."""
+    started_with = saved.get("task_seconds")
+    if started_with is None:
+        raise ValueError(
+            f"{run_dir} holds a real-time run, which has no budget to extend; "
+            "resume it with --realtime --resume"
+        )
+    if budget < float(started_with):
+        raise ValueError(
+            f"{run_dir} was started with task_seconds={float(started_with):g}; extending "
+            f"it needs a budget of at least that, not {budget:g}"
+        )
+    return float(started_with)
 
 
 def check_same_settings(

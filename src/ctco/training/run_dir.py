@@ -7,7 +7,8 @@ tb/seed_<s>/             TensorBoard events (episode metrics, losses, temperatur
 checkpoint.npz           the latest checkpoint (its predecessor as checkpoint.previous.npz
                          until the new one is verified; a damaged one kept aside as
                          checkpoint.damaged.npz)
-realtime.json            where a real-time run stood at its checkpoint
+realtime.json            where a real-time run stood at its checkpoint (runs of ctco before
+                         the real-time runner kept it in checkpoint.npz)
 summary.json             final performance and wall time (written at the end)
 model.npz                the trained agent (`Agent.load`, `ctco eval`)
 learning_curve.png       the discounted return against task minutes
@@ -21,9 +22,7 @@ import pathlib
 import shutil
 from typing import Any
 
-import numpy as np
-
-from ctco.core.npz_files import damaged_of, previous_of
+from ctco.core.npz_files import damaged_of, json_default, previous_of
 
 
 class RunDir:
@@ -125,15 +124,5 @@ def read_json(path: pathlib.Path) -> dict[str, Any]:
 def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
     """Writes ``data`` whole or not at all (a temporary file, then a rename)."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    tmp.write_text(json.dumps(data, indent=2, default=json_default) + "\n")
     tmp.replace(path)
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    raise TypeError(f"not JSON serializable: {value!r}")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import csv
 import pathlib
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -189,6 +189,16 @@ class TensorBoard:
             w.close()
 
 
+class FinalPerformance(TypedDict):
+    """A final-performance measure per seed (keys are the seeds as text) and over seeds."""
+
+    per_seed: dict[str, float | None]
+    mean: float | None
+    ci95: float | None
+    """Half-width of the 95% t interval of the mean over seeds (None with fewer than 2)."""
+    window_seconds: float
+
+
 FINAL_FRACTION = 0.1
 """Final performance is over the training episodes of the last 10% of the budget."""
 
@@ -226,7 +236,7 @@ def final_performance(
     seeds: Sequence[int],
     budget: float,
     fraction: float = FINAL_FRACTION,
-) -> dict[str, Any]:
+) -> FinalPerformance:
     """Mean discounted return of the training episodes ending in the final ``fraction`` of the
     budget (`final_window`; at least each seed's last episode by the budget, for budgets of a
     few episodes), per seed and over seeds (mean and 95% t interval across seeds)."""
@@ -240,7 +250,7 @@ def final_performance(
     return _over_seeds(per_seed, fraction * budget)
 
 
-def _over_seeds(per_seed: dict[str, float | None], window_seconds: float) -> dict[str, Any]:
+def _over_seeds(per_seed: dict[str, float | None], window_seconds: float) -> FinalPerformance:
     """The per-seed values, their mean and its 95% t half-width (None where undefined)."""
     finite = np.array([v for v in per_seed.values() if v is not None])
     mean = float(finite.mean()) if finite.size else None
@@ -257,7 +267,7 @@ def moving_average_performance(
     seeds: Sequence[int],
     budget: float,
     minutes: int = MOVING_AVERAGE_MINUTES,
-) -> dict[str, Any]:
+) -> FinalPerformance:
     """The final performance as the thesis' original code reads it: per seed, the training
     episodes' discounted returns binned by the task time at their end into one-minute bins
     ending at the budget (``(budget - 60 (j + 1), budget - 60 j]``), the mean of each bin, and
