@@ -136,3 +136,18 @@ def test_old_flat_import_paths_still_work():
     assert ctco.timing.gamma_step(0.02) == ctco.core.timing.gamma_step(0.02)
     for old, new in _moved.MOVED.items():
         assert new in MODULES, f"{old} points at {new}, which does not exist"
+
+
+def test_the_agents_and_the_loop_import_no_physics_engine():
+    """A machine without MuJoCo (the GPU check's) can train the agents on a gymnasium env:
+    MuJoCo and dm_control load only when one of their tasks is asked for."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gymnasium, ctco, ctco.agents, ctco.training.loop, ctco.training.realtime; "
+        "from ctco.envs import executor, timed_env; "
+        "print(sorted(m for m in ('mujoco', 'dm_control') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -20,7 +20,7 @@ import pathlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeAlias
 
 import gymnasium
 import jax
@@ -41,12 +41,14 @@ from ctco.core.decision import Decision, Policy
 from ctco.core.npz_files import write_npz
 from ctco.core.observations import ObservationLayout
 from ctco.core.timing import gamma_step
-from ctco.envs import TASKS, make
-from ctco.envs.control_task import ControlTask
+from ctco.envs import TASKS, is_control_task, make
 from ctco.envs.executor import Segment
 from ctco.envs.timed_env import as_timed, env_name
 
-EnvLike = ControlTask | gymnasium.Env | str | Callable[[int], Any]
+if TYPE_CHECKING:
+    from ctco.envs.control_task import ControlTask
+
+EnvLike: TypeAlias = "ControlTask | gymnasium.Env | str | Callable[[int], Any]"
 """A task name (``ctco tasks``), one env (a `ControlTask` or any gymnasium env with a known
 time step, see `TimedEnv`), or a function ``seed -> env`` (one env per seed of a population)."""
 
@@ -60,7 +62,7 @@ def population_envs(env: EnvLike, seeds: Sequence[int], hz: float | None) -> lis
                 f"a population of {len(seeds)} seeds needs one env per seed: pass the task "
                 "name (e.g. 'point_mass') or a function seed -> env instead of an env"
             )
-        if hz is not None and not isinstance(env, ControlTask):
+        if hz is not None and not is_control_task(env):
             raise ValueError(
                 f"hz={hz:g} cannot change an env that is already made ({env_name(env)}); "
                 "its rate comes from its dt (wrap it as ctco.TimedEnv(env, dt=...))"
@@ -313,7 +315,7 @@ class Agent(ABC):
         if self._env_factory is not None:
             return as_timed(self._env_factory(seed), seed)
         first = self.envs[0]
-        if (isinstance(first, ControlTask) and first.name in TASKS) or getattr(
+        if (is_control_task(first) and first.name in TASKS) or getattr(
             first, "from_registry", False
         ):
             spec = self.env_spec()

@@ -14,6 +14,7 @@ import ctypes.util
 import importlib
 import logging
 import os
+import sys
 
 
 def _choose_gl_backend() -> None:
@@ -29,7 +30,7 @@ _choose_gl_backend()
 # ruff: noqa: E402  (dm_control reads MUJOCO_GL when it is first imported)
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 
@@ -230,6 +231,14 @@ def __getattr__(name: str) -> Any:
 
         return ControlTask
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def is_control_task(env: Any) -> TypeGuard[ControlTask]:
+    """Whether ``env`` is a `ControlTask`, without importing dm_control to find out (an env
+    can only be one if its module was imported): so that the agents and the loop run on a
+    machine without MuJoCo, on gymnasium envs of their own (a GPU machine's learner check)."""
+    module = sys.modules.get("ctco.envs.control_task")
+    return module is not None and isinstance(env, module.ControlTask)
 
 
 def _register_with_gymnasium() -> None:

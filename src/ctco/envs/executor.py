@@ -16,13 +16,16 @@ the same segment (see tests/test_fast_path.py).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
 
 from ctco.core.decision import Decision
-from ctco.envs.control_task import ControlTask
+from ctco.envs import is_control_task
+
+if TYPE_CHECKING:
+    from ctco.envs.control_task import ControlTask
 
 FAST_PATH_MIN_STEPS = 2
 """Shorter decisions go through ``env.step``: for one base step its fixed cost is lower
@@ -90,7 +93,7 @@ def execute(env: gymnasium.Env, decision: Decision, gamma: float, fast: bool = T
     if (
         fast
         and decision.steps >= FAST_PATH_MIN_STEPS
-        and isinstance(env, ControlTask)
+        and is_control_task(env)
         and env.has_fast_path
     ):
         return _execute_open_loop(env, decision, gamma)

@@ -245,9 +245,9 @@ def checked_action(name: str, action: Any, space: gymnasium.spaces.Box) -> NDArr
 def as_timed(env: Any, seed: int | None = None) -> Any:
     """A ctco task as it is (`ControlTask`, `TimedEnv`), any other gymnasium env wrapped in a
     `TimedEnv` (which finds its dt or refuses); ``seed`` for the first reset if it has none."""
-    from ctco.envs.control_task import ControlTask
+    from ctco.envs import is_control_task
 
-    if isinstance(env, ControlTask):
+    if is_control_task(env):
         return env
     if not isinstance(env, TimedEnv):
         if not isinstance(env, gymnasium.Env):

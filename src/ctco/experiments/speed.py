@@ -53,14 +53,23 @@ def matmul_rate(n: int = 256, batch: int = 256, repeats: int = 256) -> float:
 
 
 # ------------------------------------------------------------------------------- ctco learner
-def filled_agent(agent: str, task: str, hz: float, seeds: int, rows: int = 600) -> Any:
-    """An off-policy ctco agent whose replay holds ``rows`` random decisions per seed."""
+def filled_agent(
+    agent: str,
+    task: Any,
+    hz: float,
+    seeds: int,
+    rows: int = 600,
+    batch: int = BATCH,
+    hidden: tuple[int, ...] = HIDDEN,
+) -> Any:
+    """An off-policy ctco agent whose replay holds ``rows`` random decisions per seed
+    (``task``: a task name or a function of the seed, as the agents take it)."""
     from ctco.agents import AGENTS
     from ctco.core.timing import gamma_step
     from ctco.envs.executor import execute
 
     model: Any = AGENTS[agent](
-        task, hz=hz, seeds=list(range(seeds)), batch_size=BATCH, hidden=HIDDEN
+        task, hz=hz, seeds=list(range(seeds)), batch_size=batch, hidden=hidden
     )
     gamma = gamma_step(model.dt)
     for s, env in enumerate(model.envs):

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ctco.core.decision import Policy
 from ctco.core.observations import ObservationLayout
 from ctco.core.timing import RHO, gamma_step
-from ctco.envs.control_task import ControlTask
 from ctco.envs.executor import execute
 from ctco.training.episodes import EpisodeTally
+
+if TYPE_CHECKING:
+    from ctco.envs.control_task import ControlTask
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,14 @@ the world did), `PacedTask` for a simulated task, and the log of every cycle's l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from ctco.core.observations import ObservationLayout
-from ctco.envs.control_task import ControlTask
+
+if TYPE_CHECKING:
+    from ctco.envs.control_task import ControlTask
 
 
 class RealTimeTask(Protocol):

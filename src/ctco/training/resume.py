@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ctco.agents.saving import config_to_json
-from ctco.envs.control_task import ControlTask
+from ctco.envs import is_control_task
 from ctco.training.episodes import EpisodeTally
 
 
@@ -46,7 +46,7 @@ def tallies_from_arrays(a: dict[str, np.ndarray]) -> list[EpisodeTally]:
 def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
     """The env's state as arrays for the checkpoint (a `TimedEnv` gives arrays itself)."""
     state = env.get_state()
-    if not isinstance(env, ControlTask):
+    if not is_control_task(env):
         return state
     name, key, pos, has_gauss, cached = state["random"]
     assert name == "MT19937"
@@ -62,7 +62,7 @@ def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
 
 
 def env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
-    if not isinstance(env, ControlTask):
+    if not is_control_task(env):
         return a
     random = (
         "MT19937",
