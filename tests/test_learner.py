@@ -3,7 +3,7 @@
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size, lanes
 
 
 def counting_step(state, batch):
@@ -48,3 +48,26 @@ def test_chunks_are_the_largest_allowed_length_not_above_the_debt():
         64,
     ]
     assert tuple(sorted(CHUNKS, reverse=True)) == CHUNKS
+
+
+def test_a_call_for_some_seeds_runs_a_power_of_two_lanes_and_leaves_the_rest_untouched():
+    assert [lanes(m, 30) for m in (1, 2, 3, 5, 8, 9, 16, 17, 29)] == [1, 2, 4, 8, 8, 16, 16, 30, 30]
+    assert [lanes(m, 6) for m in (1, 3, 4, 5)] == [1, 4, 4, 6]
+    learner = PopulationLearner(counting_step)
+    x = np.random.default_rng(1).normal(size=(4, 3, 5)).astype(np.float32)
+    state, metrics = learner.update(population(7), {"x": x}, np.array([0, 4, 6]), 7)  # 4 lanes
+    np.testing.assert_array_equal(np.asarray(state["n"]), [4, 0, 0, 0, 4, 0, 4])
+    expected = np.arange(7, dtype=np.float32)
+    expected[[0, 4, 6]] += x.mean(axis=2).sum(axis=0)
+    np.testing.assert_allclose(np.asarray(state["w"]), expected, rtol=1e-6)
+    assert np.isnan(metrics["w"][[1, 2, 3, 5]]).all() and np.isfinite(metrics["w"][[0, 4, 6]]).all()
+
+
+def test_member_counts_of_one_bucket_share_one_program():
+    learner = PopulationLearner(counting_step)
+    x = np.ones((1, 8, 2), np.float32)
+    for members in ([0, 1, 2], [3, 4, 5, 6], [1, 3, 5], [9, 10, 11, 12]):  # 3 and 4: 4 lanes
+        learner.update(population(16), {"x": x[:, : len(members)]}, np.array(members), 16)
+    assert learner.programs() == 1
+    learner.update(population(16), {"x": x[:, :5]}, np.arange(5), 16)  # 8 lanes
+    assert learner.programs() == 2

@@ -5,10 +5,13 @@ module turns it into one jit-compiled call that runs ``L`` consecutive updates f
 a population that owe them (``members``), leaving the others untouched. Only those seeds are
 computed: seeds of one population owe updates at different moments (FiGAR-SAC's repetitions end
 at different base steps), and computing every seed with masks wasted up to half the learner's
-work. ``L`` is always one of ``CHUNKS``, so a population of ``S`` seeds compiles at most
-``len(CHUNKS) * S`` programs (only the pairs that occur), and each seed's result does not depend
-on how its updates were chunked or on which other seeds shared a call (up to float rounding:
-XLA may choose other kernels for another number of seeds).
+work. ``L`` is always one of ``CHUNKS``, and a call for ``M`` of the ``S`` seeds runs ``M``
+rounded up to a power of two (or ``S``; the extra lanes repeat the first member's state and
+batch, so they compute what it computes, and are dropped), so a population compiles at most
+``len(CHUNKS) * (log2(S) + 2)`` programs (only the pairs that occur: 28 for S = 30, where one
+program per member count could be 120). Each seed's result does not depend on how its updates
+were chunked or on which other seeds shared a call (up to float rounding: XLA may choose other
+kernels for another number of lanes).
 """
 
 from __future__ import annotations
@@ -25,6 +28,13 @@ UpdateStep = Callable[[State, Batch], tuple[State, dict[str, jax.Array]]]
 
 CHUNKS = (64, 16, 4, 1)
 """Updates per compiled call, largest first."""
+
+
+def lanes(members: int, population: int) -> int:
+    """How many seeds a call for ``members`` of ``population`` computes: the next power of two,
+    or the whole population when that is no larger."""
+    padded = 1 << max(members - 1, 0).bit_length()
+    return population if padded >= population else padded
 
 
 def chunk_size(owed: int) -> int:
@@ -57,12 +67,23 @@ class PopulationLearner:
         a seed not in ``members``).
         """
         members = np.asarray(members, dtype=np.int64)
-        if len(members) == population:
+        count = len(members)
+        if count == population:
             state, metrics = self._run_all(state, batches)
         else:
+            width = lanes(count, population)
+            if width > count:  # repeat the first member in the extra lanes
+                repeat = np.concatenate([np.arange(count), np.zeros(width - count, np.int64)])
+                members = members[repeat]
+                batches = {k: np.asarray(v)[:, repeat] for k, v in batches.items()}
             state, metrics = self._run_some(state, batches, members)
         summary = {}
         for name, values in metrics.items():
             summary[name] = np.full(population, np.nan)
-            summary[name][members] = np.asarray(values).mean(axis=0)
+            summary[name][members[:count]] = np.asarray(values)[:, :count].mean(axis=0)
         return state, summary
+
+    def programs(self) -> int:
+        """How many programs the learner has compiled so far."""
+        compiled: list[Any] = [self._run_all, self._run_some]
+        return sum(int(f._cache_size()) for f in compiled)
