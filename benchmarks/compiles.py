@@ -38,9 +38,8 @@ def child(agent: str, hz: float, seeds: int, seconds: float) -> None:
 
     class Count(logging.Handler):
         def emit(self, record: logging.LogRecord) -> None:
-            found = re.search(
-                r"Finished XLA compilation of (.*) in ([0-9.e-]+) sec", record.getMessage()
-            )
+            text = record.getMessage()
+            found = re.search(r"Finished XLA compilation of .* in ([0-9.e-]+) sec", text)
             if found:
                 compiles.append(float(found.group(1)))
 
@@ -48,8 +47,8 @@ def child(agent: str, hz: float, seeds: int, seconds: float) -> None:
     logging.getLogger("jax").setLevel(logging.DEBUG)
     from ctco.agents import AGENTS
 
+    start = time.perf_counter()  # the agent's construction compiles too
     model = AGENTS[agent]("point_mass", hz=hz, seeds=list(range(seeds)))
-    start = time.perf_counter()
     model.learn(seconds, eval_every=None, checkpoint_every=None, progress=False)
     wall = time.perf_counter() - start
     print(json.dumps({"programs": len(compiles), "compile_s": sum(compiles), "wall_s": wall}))
@@ -59,7 +58,9 @@ def run(src: Path, config: tuple[str, float, int, float]) -> dict[str, float]:
     env = {**os.environ, "PYTHONPATH": str(src), "CTCO_JAX_CACHE": "0"}
     env.pop("XLA_FLAGS", None)
     args = [sys.executable, __file__, "--child", json.dumps(config)]
-    out = subprocess.run(args, env=env, capture_output=True, text=True, check=True, cwd="/")
+    out = subprocess.run(args, env=env, capture_output=True, text=True, cwd="/")
+    if out.returncode != 0:
+        raise RuntimeError(f"{config} with {src} failed:\n{out.stderr[-3000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

@@ -47,9 +47,12 @@ def test_extending_moves_a_pending_closing_evaluation_onto_the_schedule():
     assert schedule.next_eval[0] == 30.0
 
 
-def test_no_evaluation_without_a_period():
+def test_no_evaluation_without_a_period_even_after_extending():
     schedule = EvalSchedule(every=None, budget=10.0, population=3)
     assert schedule.due(np.full(3, 5.0), np.ones(3, bool)) == []
+    schedule.budget = 20.0
+    schedule.extend(old_budget=10.0)  # an extension of a run without evaluations had one
+    assert schedule.due(np.full(3, 20.0), np.ones(3, bool)) == []
 
 
 def _episode_row(seed, t):

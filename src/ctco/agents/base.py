@@ -181,6 +181,11 @@ class Agent(ABC):
     ) -> None:
         """Learns what ``decision`` did on seed ``seed``'s task."""
 
+    def episode_extras(self, s: int) -> dict[str, float]:
+        """Columns of seed index ``s``'s rows in ``metrics.csv`` beyond the loop's own, at the
+        end of an episode (CTCO with a learned beta_h: ``beta_h``); none by default."""
+        return {}
+
     @abstractmethod
     def updates_owed(self, task_seconds: np.ndarray, until: float = np.inf) -> np.ndarray:
         """Gradient updates each seed owes at these task times, none for task time past

@@ -32,6 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ctco.agents.decision_cost import decision_rate, dual_step
 from ctco.agents.networks import (
     GaussianHeads,
     TwinQ,
@@ -56,12 +57,46 @@ class CTCOConfig(SoftActorCriticConfig):
     """
 
     n_rbf: int = field(3, positive_int, "an integer >= 1", "RBFs per action dimension (N_RBF)")
-    beta_h: float = field(0.005, non_negative, "a number >= 0", "penalty per decision (eq. 4.9)")
+    beta_h: float | str = field(
+        0.005,
+        lambda x: x == "auto" or non_negative(x),
+        "a number >= 0 or 'auto'",
+        "penalty per decision (eq. 4.9); 'auto': learned towards target_decision_rate",
+    )
+    target_decision_rate: float | None = field(
+        None,
+        lambda x: x is None or positive(x),
+        "None or a number > 0 (decisions per task second)",
+        "with beta_h='auto': the decision rate beta_h is tuned to",
+    )
+    beta_h_lr: float = field(
+        1e-5, positive, "a number > 0", "with beta_h='auto': beta_h's step per update"
+    )
+    beta_h_init: float = field(
+        0.005, non_negative, "a number >= 0", "with beta_h='auto': beta_h at the start"
+    )
     d_min: float = field(0.0, non_negative, "a number >= 0 (seconds)", "shortest duration")
     d_max: float = field(1.0, positive, "a number > 0 (seconds)", "longest duration")
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.beta_h == "auto" and self.target_decision_rate is None:
+            raise ValueError(
+                "beta_h='auto' learns beta_h towards a decision rate: give target_decision_rate "
+                "(decisions per task second, e.g. target_decision_rate=2)"
+            )
+        if self.beta_h != "auto" and self.target_decision_rate is not None:
+            raise ValueError(
+                f"target_decision_rate={self.target_decision_rate:g} is the target of a learned "
+                f"beta_h: set beta_h='auto' (beta_h is fixed at {self.beta_h:g})"
+            )
+        target = self.target_decision_rate
+        if target is not None and target * self.d_max <= 1.0 + 1e-9:
+            raise ValueError(
+                f"target_decision_rate={target:g} is not above 1 / d_max = {1 / self.d_max:g} "
+                "decisions per second, the rate of the longest options: no policy could meet "
+                "it, and beta_h would grow without end"
+            )
         if self.d_min >= self.d_max:
             raise ValueError(f"d_min must be < d_max, got d_min={self.d_min}, d_max={self.d_max}")
 
@@ -132,9 +167,47 @@ class CTCO(SoftActorCritic):
     def omega_dim(self) -> int:
         return self.action_dim * self.config.n_rbf
 
+    def __init__(self, env: Any, seed: int = 0, **kwargs: Any) -> None:
+        super().__init__(env, seed, **kwargs)
+        target = self.config.target_decision_rate
+        if target is not None and target > 1.0 / self.dt * (1 + 1e-9):
+            raise ValueError(
+                f"target_decision_rate={target:g} is above the base rate of {1.0 / self.dt:g} Hz: "
+                "an agent decides at most once per base step"
+            )
+
+    def episode_extras(self, s: int) -> dict[str, float]:
+        if not self.learns_beta_h:
+            return {}
+        return {"beta_h": float(np.asarray(self.state.beta_h)[s])}
+
+    @property
+    def learns_beta_h(self) -> bool:
+        return self.config.beta_h == "auto"
+
     @property
     def penalty(self) -> float:
-        return self.config.beta_h
+        return 0.0 if self.learns_beta_h else float(self.config.beta_h)
+
+    def penalty_of(self, state: Any) -> float | jax.Array:
+        return state.beta_h if self.learns_beta_h else self.penalty
+
+    def initial_beta_h(self) -> float:
+        return self.config.beta_h_init if self.learns_beta_h else self.penalty
+
+    def next_beta_h(
+        self, beta_h: jax.Array, soft: SoftValue
+    ) -> tuple[jax.Array, dict[str, jax.Array]]:
+        """The dual step of `ctco.agents.decision_cost` on the rate of the actor's sampled
+        durations (``soft.info["durations"]``, dropped from the logged metrics)."""
+        durations = soft.info.pop("durations")
+        if not self.learns_beta_h:
+            return beta_h, {}
+        cfg = self.config
+        assert cfg.target_decision_rate is not None
+        rate = decision_rate(durations, self.dt)
+        new = dual_step(beta_h, rate, cfg.target_decision_rate, cfg.beta_h_lr)
+        return new, {"beta_h": new, "decision_rate": rate}
 
     def target_entropies(self) -> jax.Array:
         return jnp.array([-float(self.omega_dim), -1.0], jnp.float32)
@@ -197,7 +270,7 @@ class CTCO(SoftActorCritic):
         q = self.q_values(critic, obs, s.omega, s.d).min(axis=0)
         log_probs = jnp.stack([s.log_p_omega, s.log_p_d])
         value = q - temperatures @ log_probs
-        return SoftValue(value, log_probs, {"d": s.d.mean()})
+        return SoftValue(value, log_probs, {"d": s.d.mean(), "durations": s.d})
 
     def q_stored(self, critic: Any, batch: dict[str, jax.Array]) -> jax.Array:
         return self.q_values(critic, batch["obs"], batch["omega"], batch["d"])

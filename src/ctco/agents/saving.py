@@ -38,9 +38,19 @@ def unflatten(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     return root
 
 
+ADDED_LEAVES = ("beta_h",)
+"""Learner-state entries ctco gained after files were written: a file without one keeps the
+new state's initial value (for CTCO with a fixed beta_h, that value)."""
+
+
 def restore_learner_state(current: Any, saved: Any) -> Any:
     """``saved`` (nested arrays as ``state_dict`` wrote them) in the structure of ``current``."""
-    loaded = fill_like(serialization.to_state_dict(current), flatten(saved))
+    template = serialization.to_state_dict(current)
+    arrays = flatten(saved)
+    for name in ADDED_LEAVES:
+        if name in template and name not in arrays:
+            arrays[name] = np.asarray(template[name])
+    loaded = fill_like(template, arrays)
     return jax.tree.map(jnp.asarray, serialization.from_state_dict(current, loaded))
 
 

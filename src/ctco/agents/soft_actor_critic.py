@@ -62,6 +62,10 @@ class SoftActorCriticState:
     actor: Any
     actor_opt: Any
     alpha_opt: Any
+    beta_h: jax.Array
+    """CTCO's cost per decision when it is learned (``beta_h="auto"``,
+    `ctco.agents.decision_cost`); otherwise the fixed value, or 0 for SAC and FiGAR-SAC, and
+    unused."""
     critic: Any
     """The twin critics' parameters."""
     critic_opt: Any
@@ -151,7 +155,7 @@ def critic_target(
     steps: jax.Array,
     terminal: jax.Array,
     next_value: jax.Array,
-    penalty: float,
+    penalty: float | jax.Array,
     rho: float,
     dt: float,
 ) -> jax.Array:
@@ -223,6 +227,20 @@ class SoftActorCritic(OffPolicyAgent):
         """Subtracted from every decision's reward in the critic target (CTCO's beta_h)."""
         return 0.0
 
+    def penalty_of(self, state: SoftActorCriticState) -> float | jax.Array:
+        """The penalty of this update: `penalty`, or the learned one in ``state``."""
+        return self.penalty
+
+    def initial_beta_h(self) -> float:
+        """``state.beta_h`` at the start (see `SoftActorCriticState`)."""
+        return 0.0
+
+    def next_beta_h(
+        self, beta_h: jax.Array, soft: SoftValue
+    ) -> tuple[jax.Array, dict[str, jax.Array]]:
+        """``state.beta_h`` after an update, and what to log of it: unchanged by default."""
+        return beta_h, {}
+
     # ------------------------------------------------------------------------------ learner
     def init_state(self, key: jax.Array) -> SoftActorCriticState:
         k_networks, k_run = jax.random.split(key)
@@ -234,6 +252,7 @@ class SoftActorCritic(OffPolicyAgent):
             actor=actor,
             actor_opt=self._actor_opt().init(actor),
             alpha_opt=self._alpha_opt().init(log_alpha),
+            beta_h=jnp.asarray(self.initial_beta_h(), jnp.float32),
             critic=critic,
             critic_opt=self._critic_opt().init(critic),
             key=k_run,
@@ -268,7 +287,7 @@ class SoftActorCritic(OffPolicyAgent):
             batch["steps"],
             batch["terminal"],
             following.value,
-            self.penalty,
+            self.penalty_of(state),
             cfg.rho,
             self.dt,
         )
@@ -313,8 +332,9 @@ class SoftActorCritic(OffPolicyAgent):
             grads = jax.grad(self.temperature_loss)(log_alpha, soft.log_probs)
             updates, alpha_opt = self._alpha_opt().update(grads, alpha_opt)
             log_alpha = optax.apply_updates(log_alpha, updates)
+        beta_h, cost_info = self.next_beta_h(state.beta_h, soft)
         temps = self.temperatures(log_alpha)
-        info = {**critic_info, **soft.info, "actor_loss": actor_loss}
+        info = {**critic_info, **soft.info, **cost_info, "actor_loss": actor_loss}
         for j, name in enumerate(self.temperature_names):
             info[f"temperature_{name}"] = temps[j]
             info[f"entropy_{name}"] = -soft.log_probs[j].mean()
@@ -324,6 +344,7 @@ class SoftActorCritic(OffPolicyAgent):
             actor_opt=actor_opt,
             log_alpha=log_alpha,
             alpha_opt=alpha_opt,
+            beta_h=beta_h,
             target=polyak(state.target, critic, self.config.tau),
             updates=state.updates + 1,
         )

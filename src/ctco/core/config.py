@@ -129,10 +129,15 @@ def _coerce(hint: Any, value: Any) -> Any:
 def _parse(hint: Any, text: str, key: str) -> Any:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(hint)
-        if type(None) in options and text.lower() in ("none", "null", ""):
+        options = [o for o in typing.get_args(hint) if o is not type(None)]
+        if len(options) < len(typing.get_args(hint)) and text.lower() in ("none", "null", ""):
             return None
-        hint = next(o for o in options if o is not type(None))
+        for option in options[:-1]:  # e.g. ``float | str``: a number if it reads as one
+            try:
+                return _parse(option, text, key)
+            except ValueError:
+                pass
+        hint = options[-1]
         origin = typing.get_origin(hint)
     try:
         if origin is tuple:

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 RHO: float = 0.4
 """Default discount rate per second (thesis 5.1.1: rho = 0.4 for every task)."""
 
-_STEP_TOLERANCE = 1e-9
+STEP_TOLERANCE = 1e-9
 """Relative slack when a duration is compared with a whole number of steps: 0.06 / 0.02 is
 2.9999999999999996 in floating point and must count as 3 steps, not be rounded up to 4."""
 
@@ -65,7 +65,7 @@ def option_steps(duration: ArrayLike, dt: float) -> NDArray[np.int64]:
     d = np.asarray(duration, dtype=np.float64)
     if not np.all(np.isfinite(d)) or np.any(d < 0.0):
         raise ValueError(f"option durations must be finite and >= 0 seconds, got {duration!r}")
-    steps = np.ceil(d / dt * (1.0 - _STEP_TOLERANCE))
+    steps = np.ceil(d / dt * (1.0 - STEP_TOLERANCE))
     return np.maximum(steps, 1).astype(np.int64)
 
 
@@ -75,7 +75,7 @@ def whole_steps(seconds: float, dt: float, what: str = "duration") -> int:
     check_positive("dt", dt)
     steps = seconds / dt
     rounded = round(steps)
-    if rounded < 1 or abs(steps - rounded) > _STEP_TOLERANCE * max(1.0, steps):
+    if rounded < 1 or abs(steps - rounded) > STEP_TOLERANCE * max(1.0, steps):
         raise ValueError(
             f"{what} of {seconds!r} s is not a whole number of base steps of {dt!r} s "
             f"({steps:.6g} steps)"

@@ -43,6 +43,8 @@ class EvalSchedule:
         with the longer budget has it: at its next time on the schedule 0, E, 2E, ... That is
         not the capped closing evaluation's when the seed's last option ran past the old end,
         so that one stays in ``eval.csv`` as an extra row."""
+        if self.every is None:  # no evaluations, before or after
+            return
         pending = self.next_eval >= old_budget - 1e-9
         self.next_eval[pending] = np.minimum(self.next_on_schedule[pending], self.budget)
 

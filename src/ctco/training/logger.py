@@ -30,9 +30,13 @@ EPISODE_SCALARS = (
 class RunLogger:
     """The episodes and evaluations of a run, in memory and in its folder (if any)."""
 
-    def __init__(self, run_dir: RunDir | None, seeds: Sequence[int]) -> None:
+    def __init__(
+        self, run_dir: RunDir | None, seeds: Sequence[int], extra_columns: Sequence[str] = ()
+    ) -> None:
         self.dir = run_dir
         self.seeds = list(seeds)
+        self.columns = EPISODE_COLUMNS + list(extra_columns)
+        """metrics.csv's columns: the loop's, then the agent's extras (shown in TensorBoard)."""
         self.episodes: list[dict[str, Any]] = []
         self.evaluations: list[dict[str, Any]] = []
         self.update_sums: dict[str, np.ndarray] = {}
@@ -46,7 +50,7 @@ class RunLogger:
         events written after the checkpoint."""
         if self.dir is None:
             return
-        self.metrics = CsvTable(self.dir.metrics, EPISODE_COLUMNS)
+        self.metrics = CsvTable(self.dir.metrics, self.columns)
         self.evals = CsvTable(self.dir.evaluations, EVAL_COLUMNS)
         self.tb = TensorBoard(self.dir.tensorboard, self.seeds, purge_ms)
 
@@ -81,7 +85,8 @@ class RunLogger:
             self.metrics.append(row)
         if self.tb is not None:
             seed, t = row["seed"], row["task_seconds"]
-            self.tb.scalars(seed, t, {k: row[k] for k in EPISODE_SCALARS}, "episode")
+            shown = [*EPISODE_SCALARS, *self.columns[len(EPISODE_COLUMNS) :]]
+            self.tb.scalars(seed, t, {k: row[k] for k in shown}, "episode")
             self.tb.histogram(seed, t, durations, "episode/durations")
             if self.update_counts[s] > 0:
                 means = {k: v[s] / self.update_counts[s] for k, v in self.update_sums.items()}
@@ -104,7 +109,7 @@ class RunLogger:
 
     def tables(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The episode and evaluation rows as columns (empty dicts when there are none)."""
-        return _columns(self.episodes, EPISODE_COLUMNS), _columns(self.evaluations, EVAL_COLUMNS)
+        return _columns(self.episodes, self.columns), _columns(self.evaluations, EVAL_COLUMNS)
 
     def flush(self) -> None:
         if self.tb is not None:

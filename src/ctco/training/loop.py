@@ -144,7 +144,8 @@ class _Loop:
         self.schedule = EvalSchedule(self.eval_every, self.budget, S)
         self.next_checkpoint = self.checkpoint_every or np.inf
         self.wall_before = 0.0
-        self.log = RunLogger(self.dir, agent.seeds)
+        extras = list(agent.episode_extras(0))
+        self.log = RunLogger(self.dir, agent.seeds, extras)
         self.stop_requested = False
         self.completed = False
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
@@ -257,6 +258,7 @@ class _Loop:
             updates=int(self.agent.updates[s]),
             wall_seconds=self._wall(),
         )
+        row.update(self.agent.episode_extras(s))
         self.log.episode(s, row, np.asarray(self.tallies[s].durations))
         self.episode[s] += 1
         self.tallies[s] = EpisodeTally()
@@ -392,6 +394,9 @@ class _Loop:
             updates=self.agent.updates,
             wall_seconds=self._wall(),
         )
+        learned = [self.agent.episode_extras(s) for s in range(self.agent.population)]
+        if "beta_h" in learned[0]:
+            summary["beta_h"] = [row["beta_h"] for row in learned]
         if self.dir is not None:
             self.agent.save(self.dir.model)
             self.dir.write_summary(dict(summary))

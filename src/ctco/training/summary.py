@@ -51,6 +51,8 @@ class RunSummary(_RunSummaryRequired, total=False):
     duration_mean: float
     duration_quantiles: DurationQuantiles
     plot: str | None
+    beta_h: list[float]
+    """CTCO's learned cost per decision at the end, per seed (``beta_h="auto"``)."""
 
 
 def summarize(
