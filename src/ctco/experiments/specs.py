@@ -15,6 +15,7 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 | fig4_2 | no runs: the RBF basis and sampled options, drawn by ``ctco report`` |
 | fig5_6 | visual_reacher at 25, 50, 100 Hz: CTCO (beta_h 0.02, N_RBF 2) and SAC, 5 seeds, 100 min |
 | halfcheetah | not in the thesis: CTCO and SAC on gymnasium's HalfCheetah-v5 at 50 and 500 Hz |
+| decision_cost | not in the thesis: CTCO with a learned beta_h towards 4 decisions per second |
 """
 
 from __future__ import annotations
@@ -202,8 +203,8 @@ class Experiment:
         return [r for r in runs if getattr(r, field_name) in wanted]
 
 
-def ctco_label(beta_h: float, n_rbf: int) -> str:
-    return f"ctco beta_h={beta_h:g} N_RBF={n_rbf}"
+def ctco_label(beta_h: float | str, n_rbf: int) -> str:
+    return f"ctco beta_h={setting_text(beta_h)} N_RBF={n_rbf}"
 
 
 def sensitivity_grid(task: str) -> Grid:
@@ -297,6 +298,27 @@ halfcheetah_grid = ctco_and_sac("HalfCheetah-v5", 0.005, 3)
 (the tables' beta_h 0.005, N_RBF 3) and SAC."""
 
 
+DECISION_RATE_TARGET = 4.0
+"""The learned beta_h's target in the ``decision_cost`` experiment, chosen before its runs: the
+rate the fixed beta_h 0.005, N_RBF 3 runs reached at 30 task-minutes on point_mass (4.05 and
+4.77 decisions per second at 50 and 500 Hz, Table 5.1's grid) and on cheetah (4.02 and 5.33,
+Figure 5.3's seed 0)."""
+
+
+def decision_cost_grid(
+    hz: Sequence[float], seeds: tuple[int, ...], minutes: float
+) -> list[RunSpec]:
+    """CTCO (N_RBF 3) with a learned beta_h towards `DECISION_RATE_TARGET`, on point_mass and
+    cheetah, against the fixed-beta_h cells of table5_1 and fig5_3."""
+    settings = (("beta_h", "auto"), ("target_decision_rate", DECISION_RATE_TARGET), ("n_rbf", 3))
+    label = f"ctco beta_h=auto N_RBF=3 target={DECISION_RATE_TARGET:g}/s"
+    return [
+        RunSpec("ctco", task, f, seeds, minutes, settings, label)
+        for task in ("point_mass", "cheetah")
+        for f in hz
+    ]
+
+
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
     return []
 
@@ -344,6 +366,14 @@ EXPERIMENTS: dict[str, Experiment] = {
         halfcheetah_grid,
         frequencies=(50.0, 500.0),
         seeds=3,
+        minutes=30.0,
+    ),
+    "decision_cost": Experiment(
+        "decision_cost",
+        "A learned beta_h (not in the thesis: its future work 6.1): one target decision rate",
+        decision_cost_grid,
+        frequencies=(50.0, 500.0),
+        seeds=5,
         minutes=30.0,
     ),
     "fig5_6": Experiment(
