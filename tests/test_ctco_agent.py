@@ -225,7 +225,7 @@ def test_predict_option_returns_the_option_and_its_actions():
     [
         ({"batch_size": 0}, "batch_size must be an integer >= 1, got 0"),
         ({"n_rbf": 1.5}, "n_rbf must be an integer >= 1, got 1.5"),
-        ({"beta_h": -0.1}, "beta_h must be a number >= 0, got -0.1"),
+        ({"beta_h": -0.1}, "beta_h must be a number >= 0 or 'auto', got -0.1"),
         ({"d_max": 0}, r"d_max must be a number > 0 \(seconds\), got 0"),
         ({"d_min": 1.0, "d_max": 0.5}, "d_min must be < d_max"),
         ({"tau": 1.5}, r"tau must be a number in \(0, 1\], got 1.5"),

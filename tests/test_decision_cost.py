@@ -6,7 +6,7 @@ import pytest
 
 from ctco.agents import CTCO
 from ctco.agents.ctco import CTCOConfig
-from ctco.agents.decision_cost import decision_rate, dual_step, executed_seconds
+from ctco.agents.decision_cost import RateMeter, dual_step
 from ctco.cli import main
 from ctco.core.config import parse_settings
 from ctco.training.run_log import read_csv
@@ -15,24 +15,27 @@ SMALL = {"hidden": (32, 32), "batch_size": 16}
 AUTO = {"beta_h": "auto", "target_decision_rate": 1.5, "beta_h_lr": 1e-3, **SMALL}
 
 
-def test_the_rate_counts_the_base_steps_an_option_really_runs():
-    dt = 0.02
-    np.testing.assert_allclose(
-        executed_seconds(jnp.array([0.0, 0.01, 0.02, 0.021, 0.5]), dt),
-        [0.02, 0.02, 0.02, 0.04, 0.5],
-        rtol=1e-6,
-    )
-    # options of 0.25 s (13 base steps: 0.26 s) and 0.5 s: 2 decisions in 0.76 s
-    assert float(decision_rate(jnp.array([0.25, 0.5]), dt)) == pytest.approx(2 / 0.76, rel=1e-6)
+def test_the_measured_rate_counts_executed_decisions_over_recent_task_time():
+    meter = RateMeter(2, seconds=30.0)
+    for _ in range(400):  # 4 decisions per second for 100 s on seed 0, none on seed 1
+        meter.add(0, 0.25)
+    assert meter.rate()[0] == pytest.approx(4.0) and meter.rate()[1] == 0.0
+    for _ in range(60):  # then 1 per second for 60 s: two time constants later, near 1
+        meter.add(0, 1.0)
+    rate = meter.rate()[0]
+    assert 1.0 < rate < 1.5  # about 1.39: what came before weighs exp(-2)
+    again = RateMeter(2)
+    again.load_state(meter.state())
+    assert again.rate()[0] == rate
 
 
 def test_the_dual_step_follows_the_rate_against_the_target_and_stays_non_negative():
     lr, target = 1e-3, 2.0
     beta = jnp.float32(0.01)
-    durations = [np.full(64, d) for d in (0.25, 0.25, 1.0, 1.0, 1.0)]  # 4/s twice, then 1/s
+    durations = [np.full(1, d) for d in (0.25, 0.25, 1.0, 1.0, 1.0)]  # 4/s twice, then 1/s
     path = []
     for d in durations:
-        beta = dual_step(beta, decision_rate(jnp.asarray(d), 0.05), target, lr)
+        beta = dual_step(beta, jnp.float32(1.0 / d[0]), target, lr)
         path.append(float(beta))
     # deciding twice as often as the target: + lr * (4 - 2) / 2 = + lr each time
     assert path[0] == pytest.approx(0.011) and path[1] == pytest.approx(0.012)
@@ -70,22 +73,22 @@ def test_the_command_line_names_a_bad_target(capsys):
 
 def test_a_fixed_beta_h_is_not_learned_and_adds_no_column(tmp_path):
     agent = CTCO("point_mass_dense", hz=50, seed=0, beta_h=0.01, **SMALL)
-    agent.learn(40.0, run_dir=tmp_path / "run", eval_every=None, progress=False)
+    agent.learn(30.0, run_dir=tmp_path / "run", eval_every=None, progress=False)
     np.testing.assert_array_equal(np.asarray(agent.state.beta_h), [np.float32(0.01)])
     assert "beta_h" not in read_csv(tmp_path / "run" / "metrics.csv")
 
 
 def test_a_learned_beta_h_moves_is_logged_and_resumes_exactly(tmp_path):
     whole = CTCO("point_mass_dense", hz=50, seed=0, **AUTO)
-    result = whole.learn(60.0, run_dir=tmp_path / "whole", eval_every=None, progress=False)
+    result = whole.learn(50.0, run_dir=tmp_path / "whole", eval_every=None, progress=False)
     logged = read_csv(tmp_path / "whole" / "metrics.csv")["beta_h"]
     assert result.summary["beta_h"][0] == float(np.asarray(whole.state.beta_h)[0])
     assert len(set(logged)) > 1 and result.summary["beta_h"][0] != 0.005  # it moved
 
     first = CTCO("point_mass_dense", hz=50, seed=0, **AUTO)
-    first.learn(40.0, run_dir=tmp_path / "part", eval_every=None, progress=False)
+    first.learn(30.0, run_dir=tmp_path / "part", eval_every=None, progress=False)
     rest = CTCO("point_mass_dense", hz=50, seed=0, **AUTO)
-    rest.learn(60.0, run_dir=tmp_path / "part", eval_every=None, progress=False, extend=True)
+    rest.learn(50.0, run_dir=tmp_path / "part", eval_every=None, progress=False, extend=True)
     np.testing.assert_array_equal(np.asarray(rest.state.beta_h), np.asarray(whole.state.beta_h))
     resumed = read_csv(tmp_path / "part" / "metrics.csv")
     np.testing.assert_array_equal(resumed["beta_h"], logged)
@@ -93,9 +96,9 @@ def test_a_learned_beta_h_moves_is_logged_and_resumes_exactly(tmp_path):
 
 def test_each_seed_of_a_population_learns_its_own_beta_h_as_it_would_alone():
     population = CTCO("point_mass_dense", hz=50, seeds=[0, 1], **AUTO)
-    population.learn(50.0, eval_every=None, progress=False)
+    population.learn(40.0, eval_every=None, progress=False)
     alone = CTCO("point_mass_dense", hz=50, seeds=[1], **AUTO)
-    alone.learn(50.0, eval_every=None, progress=False)
+    alone.learn(40.0, eval_every=None, progress=False)
     betas = np.asarray(population.state.beta_h)
     assert betas[0] != betas[1]
     np.testing.assert_allclose(betas[1], np.asarray(alone.state.beta_h)[0], rtol=1e-3, atol=1e-6)

@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.decision_cost import decision_rate, dual_step
+from ctco.agents.decision_cost import RateMeter, dual_step
 from ctco.agents.networks import (
     GaussianHeads,
     TwinQ,
@@ -169,6 +169,7 @@ class CTCO(SoftActorCritic):
 
     def __init__(self, env: Any, seed: int = 0, **kwargs: Any) -> None:
         super().__init__(env, seed, **kwargs)
+        self.rate_meter = RateMeter(self.population)
         target = self.config.target_decision_rate
         if target is not None and target > 1.0 / self.dt * (1 + 1e-9):
             raise ValueError(
@@ -196,18 +197,35 @@ class CTCO(SoftActorCritic):
         return self.config.beta_h_init if self.learns_beta_h else self.penalty
 
     def next_beta_h(
-        self, beta_h: jax.Array, soft: SoftValue
+        self, beta_h: jax.Array, soft: SoftValue, batch: dict[str, jax.Array]
     ) -> tuple[jax.Array, dict[str, jax.Array]]:
-        """The dual step of `ctco.agents.decision_cost` on the rate of the actor's sampled
-        durations (``soft.info["durations"]``, dropped from the logged metrics)."""
-        durations = soft.info.pop("durations")
+        """The dual step of `ctco.agents.decision_cost` on the seed's measured decision rate
+        (``batch["decision_rate"]``, `batch_extras`)."""
         if not self.learns_beta_h:
             return beta_h, {}
         cfg = self.config
         assert cfg.target_decision_rate is not None
-        rate = decision_rate(durations, self.dt)
+        rate = batch["decision_rate"]
         new = dual_step(beta_h, rate, cfg.target_decision_rate, cfg.beta_h_lr)
         return new, {"beta_h": new, "decision_rate": rate}
+
+    def observe(self, seed: int, observation: Any, decision: Decision, segment: Any) -> None:
+        super().observe(seed, observation, decision, segment)
+        self.rate_meter.add(seed, segment.steps * self.dt)
+
+    def batch_extras(self, members: np.ndarray, length: int) -> dict[str, np.ndarray]:
+        if not self.learns_beta_h:
+            return {}
+        rate = self.rate_meter.rate()[members].astype(np.float32)
+        return {"decision_rate": np.broadcast_to(rate, (length, len(members))).copy()}
+
+    def state_dict(self, include_replay: bool = True) -> dict[str, Any]:
+        return {**super().state_dict(include_replay), "rate_meter": self.rate_meter.state()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        if "rate_meter" in state:  # files written before ctco measured it have none
+            self.rate_meter.load_state(state["rate_meter"])
 
     def target_entropies(self) -> jax.Array:
         return jnp.array([-float(self.omega_dim), -1.0], jnp.float32)
@@ -270,7 +288,7 @@ class CTCO(SoftActorCritic):
         q = self.q_values(critic, obs, s.omega, s.d).min(axis=0)
         log_probs = jnp.stack([s.log_p_omega, s.log_p_d])
         value = q - temperatures @ log_probs
-        return SoftValue(value, log_probs, {"d": s.d.mean(), "durations": s.d})
+        return SoftValue(value, log_probs, {"d": s.d.mean()})
 
     def q_stored(self, critic: Any, batch: dict[str, jax.Array]) -> jax.Array:
         return self.q_values(critic, batch["obs"], batch["omega"], batch["d"])

@@ -223,9 +223,15 @@ class OffPolicyAgent(Agent):
         batches = self.replay.sample(
             members, self.seeds, self.updates, length, self.config.batch_size
         )
+        batches.update(self.batch_extras(members, length))
         self.state, metrics = self.learner.update(self.state, batches, members, self.population)
         self.updates[members] += length
         return metrics
+
+    def batch_extras(self, members: np.ndarray, length: int) -> dict[str, np.ndarray]:
+        """Per-seed inputs of ``length`` updates beside the replay's batch, shaped
+        ``(length, len(members))`` (CTCO with a learned beta_h: its measured decision rate)."""
+        return {}
 
     def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
         """Compiles the acting function and the learner's whole-population programs (one
@@ -240,6 +246,7 @@ class OffPolicyAgent(Agent):
             }
             for name in self.replay.frame_fields:
                 batches[name] = np.zeros((length, *shape, *self.replay.frames.shape[2:]), np.uint8)
+            batches.update(self.batch_extras(np.arange(self.population), length))
             copy = jax.tree.map(jnp.copy, self.state)
             self.learner.update(copy, batches, np.arange(self.population), self.population)
 
