@@ -37,15 +37,28 @@ def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds
 
     agent = AGENTS[agent_name](task, hz=hz, seed=0)
     result = train(agent, task_seconds, None, eval_every=None, progress=False)
-    leaves = [np.asarray(leaf) for leaf in jax.tree.leaves(agent.state)]
+    named = jax.tree_util.tree_flatten_with_path(agent.state)[0]
+    leaves = {f"leaf:{leaf_name(path)}": np.asarray(leaf) for path, leaf in named}
     returns = np.asarray(result.episodes["discounted_return"], dtype=np.float64)
     updates = np.asarray(agent.updates).sum()
     np.savez(
         out,
         returns=returns,
         updates=updates,
-        **{f"leaf{i}": leaf for i, leaf in enumerate(leaves)},
+        **leaves,
     )
+
+
+def leaf_name(path: tuple) -> str:
+    """A leaf's path as names (``actor.params.Dense_0.kernel``), the same whether the state is
+    a dict (before 2026-12-18) or a typed state (after)."""
+    parts = []
+    for key in path:
+        for attribute in ("key", "name", "idx"):
+            if hasattr(key, attribute):
+                parts.append(str(getattr(key, attribute)))
+                break
+    return ".".join(parts)
 
 
 def run_child(
@@ -61,7 +74,7 @@ def run_child(
 def compare(old: dict, new: dict) -> tuple[str, str]:
     """(leaves identical / compared and the largest difference, returns identical or not and
     the gradient updates done)."""
-    leaves = sorted(k for k in old if k.startswith("leaf"))
+    leaves = sorted(k for k in old if k.startswith("leaf") and k in new)
     same = sum(
         old[k].shape == new[k].shape and np.array_equal(old[k], new[k], equal_nan=True)
         for k in leaves
@@ -71,7 +84,12 @@ def compare(old: dict, new: dict) -> tuple[str, str]:
         default=float("nan"),
     )
     returns = "identical" if np.array_equal(old["returns"], new["returns"], True) else "differ"
-    return f"{same} / {len(leaves)} (largest difference {gap:.1e})", (
+    added = sorted(k.removeprefix("leaf:") for k in new if k.startswith("leaf") and k not in old)
+    gone = sorted(k.removeprefix("leaf:") for k in old if k.startswith("leaf") and k not in new)
+    extra = (f"; new: {', '.join(added)}" if added else "") + (
+        f"; gone: {', '.join(gone)}" if gone else ""
+    )
+    return f"{same} / {len(leaves)} (largest difference {gap:.1e}{extra})", (
         f"{returns} | {int(old['updates'])} / {int(new['updates'])}"
     )
 
@@ -123,8 +141,8 @@ def main() -> None:
         f"against {args.new or 'the working tree'}. "
         f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}`.",
         "",
-        "| task | agent | learner-state leaves bit-identical | training episodes' returns "
-        "| gradient updates (before / after) |",
+        "| task | agent | learner-state leaves bit-identical (by name) "
+        "| training episodes' returns | gradient updates (before / after) |",
         "|---|---|---|---|---:|",
         *rows,
     ]
