@@ -102,3 +102,12 @@ def test_each_seed_of_a_population_learns_its_own_beta_h_as_it_would_alone():
     betas = np.asarray(population.state.beta_h)
     assert betas[0] != betas[1]
     np.testing.assert_allclose(betas[1], np.asarray(alone.state.beta_h)[0], rtol=1e-3, atol=1e-6)
+
+
+def test_ctco_train_with_a_learned_beta_h_says_where_it_ended(tmp_path, capsys):
+    args = ["train", "--task", "point_mass_dense", "--minutes", "0.4", "--no-progress"]
+    args += ["--out", str(tmp_path / "run"), "--set", "beta_h=auto"]
+    args += ["--set", "target_decision_rate=2", "--set", "batch_size=16", "--set", "hidden=16,16"]
+    assert main(args) == 0
+    said = capsys.readouterr().out
+    assert "learned beta_h (per seed) " in said and "towards 2 decisions per task second" in said

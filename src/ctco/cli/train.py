@@ -96,6 +96,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"decisions per task second {summary['decisions_per_second']:.2f}, mean executed "
             f"duration {summary['duration_mean']:.3f} s"
         )
+    if "beta_h" in summary:
+        target = dict(spec.settings).get("target_decision_rate")
+        learned = ", ".join(f"{b:.4g}" for b in summary["beta_h"])
+        print(f"learned beta_h (per seed) {learned}, towards {target:g} decisions per task second")
     state = "done" if summary["completed"] else "stopped early (resume with --resume)"
     print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
     print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")
