@@ -18,8 +18,9 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
+
+from _commits import sources
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = [("ctco", 50.0, 8, 120.0), ("figar", 500.0, 8, 40.0), ("sac", 500.0, 1, 40.0)]
@@ -78,30 +79,16 @@ def main() -> None:
     if args.commit is None:
         parser.error("name the commit to compare with")
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tree = Path(tmp) / "old"
-        git = ["git", "-C", str(ROOT)]
-        subprocess.run([*git, "worktree", "add", "--detach", str(tree), args.commit], check=True)
-        new_src = ROOT / "src"
-        if args.new:
-            subprocess.run(
-                [*git, "worktree", "add", "--detach", f"{tmp}/new", args.new], check=True
+    with sources(args.commit, args.new) as (old_src, new_src, _):
+        for config in CONFIGS:
+            old, new = run(old_src, config), run(new_src or ROOT / "src", config)
+            agent, hz, seeds, seconds = config
+            rows.append(
+                f"| {agent} | {hz:g} Hz | {seeds} | {seconds:g} | {old['programs']} / "
+                f"{new['programs']} | {old['compile_s']:.1f} / {new['compile_s']:.1f} | "
+                f"{old['wall_s']:.0f} / {new['wall_s']:.0f} |"
             )
-            new_src = Path(tmp) / "new" / "src"
-        try:
-            for config in CONFIGS:
-                old, new = run(tree / "src", config), run(new_src, config)
-                agent, hz, seeds, seconds = config
-                rows.append(
-                    f"| {agent} | {hz:g} Hz | {seeds} | {seconds:g} | {old['programs']} / "
-                    f"{new['programs']} | {old['compile_s']:.1f} / {new['compile_s']:.1f} | "
-                    f"{old['wall_s']:.0f} / {new['wall_s']:.0f} |"
-                )
-                print(rows[-1], flush=True)
-        finally:
-            subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=True)
-            if args.new:
-                subprocess.run([*git, "worktree", "remove", "--force", f"{tmp}/new"], check=True)
+            print(rows[-1], flush=True)
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
         f"({os.cpu_count()} cores, beside other work; compilation cache off), point_mass, "

@@ -20,10 +20,10 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
+from _commits import sources
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -111,30 +111,15 @@ def main() -> None:
     if args.commit is None:
         parser.error("name the commit to compare with")
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tree = Path(tmp) / "old"
-        git = ["git", "-C", str(ROOT)]
-        subprocess.run([*git, "worktree", "add", "--detach", str(tree), args.commit], check=True)
-        new_src = None
-        if args.new:
-            new_tree = Path(tmp) / "new"
-            subprocess.run(
-                [*git, "worktree", "add", "--detach", str(new_tree), args.new], check=True
-            )
-            new_src = new_tree / "src"
-        try:
-            for task in args.tasks:
-                for agent in args.agents:
-                    old, new = Path(tmp) / "old.npz", Path(tmp) / "new.npz"
-                    run_child(old, tree / "src", agent, task, args.hz, args.task_seconds)
-                    run_child(new, new_src, agent, task, args.hz, args.task_seconds)
-                    leaves, returns = compare(dict(np.load(old)), dict(np.load(new)))
-                    rows.append(f"| {task} | {agent} | {leaves} | {returns} |")
-                    print(rows[-1], flush=True)
-        finally:
-            subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=True)
-            if new_src is not None:
-                subprocess.run([*git, "worktree", "remove", "--force", str(new_src.parent)])
+    with sources(args.commit, args.new) as (old_src, new_src, tmp):
+        for task in args.tasks:
+            for agent in args.agents:
+                old, new = tmp / "old.npz", tmp / "new.npz"
+                run_child(old, old_src, agent, task, args.hz, args.task_seconds)
+                run_child(new, new_src, agent, task, args.hz, args.task_seconds)
+                leaves, returns = compare(dict(np.load(old)), dict(np.load(new)))
+                rows.append(f"| {task} | {agent} | {leaves} | {returns} |")
+                print(rows[-1], flush=True)
     table = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()}: default settings, "
         f"seed 0, {args.hz:g} Hz, {args.task_seconds:g} task-seconds, commit {args.commit} "
