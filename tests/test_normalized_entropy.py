@@ -139,7 +139,7 @@ def accepted_share(log_std: float, samples: int = 20_000) -> tuple[float, float]
     state = first_seed(agent.state)
     keys = jax.random.split(jax.random.PRNGKey(7), samples)
     obs = jnp.zeros(agent.obs_dim, jnp.float32)
-    commands = np.asarray(jax.vmap(lambda k: agent.act(state, obs, k, False))(keys))
+    commands = np.asarray(jax.vmap(lambda k: agent.act(state.actor, obs, k, False))(keys))
     accepted = 0
     for command in commands:
         task.before_step(command, physics)  # the task's own 4 cm rule

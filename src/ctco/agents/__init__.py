@@ -1,15 +1,15 @@
 """Agents: they decide; the shared loop executes, stores and learns.
 
-Importing them turns on JAX's persistent compilation cache (`ctco.core.jax_cache`), as the command
-line does: a second process that builds the same agent skips most of its compilation
-(``CTCO_JAX_CACHE=0`` keeps it off).
+Importing them sets JAX up as the command line does (`ctco.core.jax_cache`): the persistent
+compilation cache, so that a second process that builds the same agent skips most of its
+compilation (``CTCO_JAX_CACHE=0`` keeps it off), and CPU computations run on the calling thread.
 """
 
-from ctco.core.jax_cache import enable_compilation_cache
+from ctco.core.jax_cache import configure_jax
 
-enable_compilation_cache()
+configure_jax()
 
-# ruff: noqa: E402  (the cache is configured before JAX compiles anything)
+# ruff: noqa: E402  (JAX is configured before it computes anything)
 
 from ctco.agents.base import Agent
 from ctco.agents.ctco import CTCO, CTCOConfig, Option

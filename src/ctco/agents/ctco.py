@@ -297,12 +297,12 @@ class CTCO(SoftActorCritic):
         return {"omega": ((self.omega_dim,), np.float32), "d": ((), np.float32)}
 
     # ------------------------------------------------------------------------- the decisions
-    def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
+    def act(self, actor: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
         if deterministic:
-            mean, log_std = self.heads(state.actor, obs)
+            mean, log_std = self.heads(actor, obs)
             s = self._squash(mean, mean, log_std)
         else:
-            s = self.sample_option(state.actor, obs, key)
+            s = self.sample_option(actor, obs, key)
         return jnp.concatenate([s.omega, s.d[None]])
 
     def to_decision(self, params: np.ndarray) -> Decision:

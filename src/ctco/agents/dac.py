@@ -275,10 +275,10 @@ class DAC(Agent):
         return np.asarray(
             self._value(
                 self.state.params,
-                jnp.asarray(self.norm_mean, jnp.float32),
-                jnp.asarray(self.norm_var, jnp.float32),
-                jnp.asarray(obs, jnp.float32),
-                jnp.asarray(options, jnp.int32),
+                np.asarray(self.norm_mean, np.float32),
+                np.asarray(self.norm_var, np.float32),
+                np.asarray(obs, np.float32),
+                np.asarray(options, np.int32),
             ),
             dtype=np.float64,
         )
@@ -295,13 +295,13 @@ class DAC(Agent):
     ) -> np.ndarray:
         out = self._act(
             self.state.params,
-            jnp.asarray(self.norm_mean, jnp.float32),
-            jnp.asarray(self.norm_var, jnp.float32),
-            jnp.asarray(observations, jnp.float32),
-            jnp.asarray(prev),
-            jnp.asarray(initial),
+            np.asarray(self.norm_mean, np.float32),  # numpy into jit: no op-by-op dispatch
+            np.asarray(self.norm_var, np.float32),
+            np.asarray(observations, np.float32),
+            np.asarray(prev),
+            np.asarray(initial),
             self._act_keys if keys is None else keys,
-            jnp.asarray(self.decisions if counts is None else counts),
+            np.asarray(self.decisions if counts is None else counts),
             deterministic,
         )
         return np.asarray(out, dtype=np.float64)

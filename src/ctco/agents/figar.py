@@ -134,8 +134,8 @@ class FiGAR(SoftActorCritic):
     def decision_row(self, decision: Decision) -> dict[str, Any]:
         return {"action": decision.params[:-1], "repeats": int(decision.params[-1])}
 
-    def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
-        mean, log_std, logits = self.heads(state.actor, obs)
+    def act(self, actor: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
+        mean, log_std, logits = self.heads(actor, obs)
         if deterministic:
             action = tanh_box(mean, *self._bounds())[0]
             k = jnp.argmax(logits)

@@ -60,8 +60,10 @@ class OffPolicyAgent(Agent):
     def init_state(self, key: jax.Array) -> Any: ...
 
     @abstractmethod
-    def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
-        """Decision parameters (a flat vector) for one seed and one observation."""
+    def act(self, actor: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
+        """Decision parameters (a flat vector) for one seed and one observation, from the
+        actor's parameters alone (a decision passes only them to the compiled call: the whole
+        learner state's 75 leaves cost more to hand over than the actor's forward pass)."""
 
     @abstractmethod
     def update_step(
@@ -121,9 +123,9 @@ class OffPolicyAgent(Agent):
 
     # -------------------------------------------------------------------------- loop interface
     def _act_one(
-        self, state: Any, obs: jax.Array, key: jax.Array, count: jax.Array, deterministic: bool
+        self, actor: Any, obs: jax.Array, key: jax.Array, count: jax.Array, deterministic: bool
     ) -> jax.Array:
-        return self.act(state, obs, jax.random.fold_in(key, count), deterministic)
+        return self.act(actor, obs, jax.random.fold_in(key, count), deterministic)
 
     def _policy_params(
         self,
@@ -136,11 +138,11 @@ class OffPolicyAgent(Agent):
         """Decision parameters of every seed, float64, shape (S, P); by default from the
         training stream (decision ``i`` of a seed uses ``fold_in(act_key, i)``) and the
         learner's current state."""
-        obs = jnp.asarray(observations, jnp.float32)
+        obs = np.asarray(observations, np.float32)  # numpy into jit: no op-by-op dispatch
         keys = self._act_keys if keys is None else keys
         counts = self.decisions if counts is None else counts
         state = self.state if state is None else state
-        params = self._act(state, obs, keys, jnp.asarray(counts), deterministic)
+        params = self._act(state.actor, obs, keys, np.asarray(counts), deterministic)
         return np.asarray(params, dtype=np.float64)
 
     def sample_decisions(self, observations: np.ndarray) -> list[Decision]:

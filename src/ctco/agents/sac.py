@@ -86,8 +86,8 @@ class SAC(SoftActorCritic):
     def decision_row(self, decision: Decision) -> dict[str, Any]:
         return {"action": decision.params}
 
-    def act(self, state: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
-        mean, log_std = self.heads(state.actor, obs)
+    def act(self, actor: Any, obs: jax.Array, key: jax.Array, deterministic: bool) -> jax.Array:
+        mean, log_std = self.heads(actor, obs)
         if deterministic:
             return tanh_box(mean, *self._bounds())[0]
         return tanh_gaussian(mean, log_std, key, *self._bounds())[0]

@@ -29,9 +29,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
     if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
-        from ctco.core.jax_cache import enable_compilation_cache
+        from ctco.core.jax_cache import configure_jax
 
-        enable_compilation_cache()
+        configure_jax()
     try:
         return int(args.func(args))
     except ValueError as error:

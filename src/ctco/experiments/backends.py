@@ -35,7 +35,7 @@ def train_run(
     run of the same seeds and a shorter budget is trained on to the spec's), checkpointing
     every ``checkpoint_every`` task seconds; never raises:
     an exception is written to ``folder/error.txt`` and returned as ``{"error": ...}``."""
-    from ctco.core.jax_cache import enable_compilation_cache
+    from ctco.core.jax_cache import configure_jax
     from ctco.experiments.train_spec import train_spec
 
     path = pathlib.Path(folder)
@@ -47,7 +47,7 @@ def train_run(
     run = RunDir(path)
     run.error.unlink(missing_ok=True)  # retried
     try:
-        enable_compilation_cache()
+        configure_jax()
         has_checkpoint = run.holds_run()
         result = train_spec(
             spec,
