@@ -48,7 +48,6 @@ import numpy as np
 from _commits import sources
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "src"))
 CONFIGS = [
     (agent, task, hz, 1)
     for agent in ("ctco", "sac", "figar")
@@ -186,9 +185,8 @@ def floor_rate(model: Any, calls: int = 4) -> float:
 def measure(
     config: tuple[str, str, float, int], skip: float, seconds: float, src: Path
 ) -> dict[str, Any]:
-    from ctco.core.jax_cache import SINGLE_THREADED_XLA  # one core, as a sweep's runs
-
-    env = {**os.environ, "PYTHONPATH": str(src), "XLA_FLAGS": SINGLE_THREADED_XLA}
+    xla = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"  # as a sweep's
+    env = {**os.environ, "PYTHONPATH": str(src), "XLA_FLAGS": xla}
     args = [sys.executable, __file__, "--child", json.dumps([*config, skip, seconds])]
     out = subprocess.run(args, env=env, capture_output=True, text=True, cwd="/")
     if out.returncode != 0:
