@@ -131,8 +131,8 @@ def sb3_style_sac(library: str, env: Any, **kwargs: Any) -> Any:
     )
 
 
-def library_updates_per_second(library: str, updates: int) -> float:
-    """Gradient updates per second of ``model.train`` on a replay of random transitions."""
+def filled_library_sac(library: str) -> Any:
+    """SB3's or SBX's SAC (`sb3_style_sac`) with 1,000 random cheetah transitions in its replay."""
     from stable_baselines3.common.logger import configure
 
     from ctco.envs import make
@@ -148,11 +148,24 @@ def library_updates_per_second(library: str, updates: int) -> float:
             obs[None], nxt[None], action[None], np.array([reward]), np.array([terminated]), [info]
         )
         obs = env.reset()[0] if terminated or truncated else nxt
-    # SBX compiles its update loop for each number of gradient steps: warm up with the same one
-    model.train(gradient_steps=updates if library == "sbx" else 20, batch_size=BATCH)
+    return model
+
+
+def library_train_rate(model: Any, updates: int, per_call: int) -> float:
+    """Gradient updates per second of ``model.train(gradient_steps=per_call)`` calls (SBX
+    compiles its update loop for each number of gradient steps: one call warms it up)."""
+    model.train(gradient_steps=per_call, batch_size=BATCH)
+    calls = max(1, updates // per_call)
     start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=BATCH)
-    return updates / (time.perf_counter() - start)
+    for _ in range(calls):
+        model.train(gradient_steps=per_call, batch_size=BATCH)
+    return calls * per_call / (time.perf_counter() - start)
+
+
+def library_updates_per_second(library: str, updates: int) -> float:
+    """Gradient updates per second of ``model.train`` on a replay of random transitions."""
+    model = filled_library_sac(library)
+    return library_train_rate(model, updates, updates if library == "sbx" else 20)
 
 
 # ------------------------------------------------------------------------- wall per task-min
