@@ -6,7 +6,7 @@ import pytest
 
 from ctco.agents import CTCO
 from ctco.agents.ctco import CTCOConfig
-from ctco.agents.decision_cost import RateMeter, dual_step
+from ctco.agents.decision_cost import BETA_H_FLOOR, RateMeter, dual_step
 from ctco.cli import main
 from ctco.core.config import parse_settings
 from ctco.training.run_log import read_csv
@@ -29,20 +29,24 @@ def test_the_measured_rate_counts_executed_decisions_over_recent_task_time():
     assert again.rate()[0] == rate
 
 
-def test_the_dual_step_follows_the_rate_against_the_target_and_stays_non_negative():
-    lr, target = 1e-3, 2.0
+def test_the_dual_step_moves_log_beta_h_by_the_log_rate_error_and_stays_positive():
+    lr, target = 0.1, 2.0
     beta = jnp.float32(0.01)
-    durations = [np.full(1, d) for d in (0.25, 0.25, 1.0, 1.0, 1.0)]  # 4/s twice, then 1/s
+    durations = (0.25, 0.25, 1.0, 1.0, 0.5)  # 4/s twice, then 1/s twice, then on target
     path = []
     for d in durations:
-        beta = dual_step(beta, jnp.float32(1.0 / d[0]), target, lr)
+        beta = dual_step(beta, jnp.float32(1.0 / d), target, lr)
         path.append(float(beta))
-    # deciding twice as often as the target: + lr * (4 - 2) / 2 = + lr each time
-    assert path[0] == pytest.approx(0.011) and path[1] == pytest.approx(0.012)
-    # half the target: - lr / 2 each time
-    assert path[2] == pytest.approx(0.0115) and path[3] == pytest.approx(0.011)
-    slack = jnp.float32(0.0002)
-    assert float(dual_step(slack, jnp.float32(1.0), target, lr)) == 0.0  # projected onto >= 0
+    # twice the target: log beta + lr * log 2 each time, i.e. beta * 2 ** lr
+    assert path[0] == pytest.approx(0.01 * 2**0.1, rel=1e-5)
+    assert path[1] == pytest.approx(0.01 * 2**0.2, rel=1e-5)
+    # half the target: the same step down, so two of each bring it back where it started
+    assert path[2] == pytest.approx(0.01 * 2**0.1, rel=1e-5)
+    assert path[3] == pytest.approx(0.01, rel=1e-5)
+    assert path[4] == pytest.approx(0.01, rel=1e-5)  # on target: no step
+    slack = jnp.float32(1e-6)
+    assert float(dual_step(slack, jnp.float32(0.5), target, lr)) == pytest.approx(BETA_H_FLOOR)
+    assert float(dual_step(beta, jnp.float32(0.0), target, lr)) == float(beta)  # no rate yet
 
 
 def test_the_settings_say_what_auto_needs_and_refuse_nonsense():

@@ -70,10 +70,13 @@ class CTCOConfig(SoftActorCriticConfig):
         "with beta_h='auto': the decision rate beta_h is tuned to",
     )
     beta_h_lr: float = field(
-        1e-5, positive, "a number > 0", "with beta_h='auto': beta_h's step per update"
+        2e-4,
+        positive,
+        "a number > 0",
+        "with beta_h='auto': the step of log beta_h per update, per unit of log(rate / target)",
     )
     beta_h_init: float = field(
-        0.005, non_negative, "a number >= 0", "with beta_h='auto': beta_h at the start"
+        0.005, positive, "a number > 0", "with beta_h='auto': beta_h at the start"
     )
     d_min: float = field(0.0, non_negative, "a number >= 0 (seconds)", "shortest duration")
     d_max: float = field(1.0, positive, "a number > 0 (seconds)", "longest duration")

@@ -9,17 +9,21 @@ and notes (6.1) that the right value depends on the task's reward scale. With a 
 
 where ``r`` is the rate at which the seed really decides: its executed decisions per task
 second, measured over its recent task time (`RateMeter`: decisions and executed seconds, each
-weighted by ``exp(-age / 30 s)``). As SAC's temperature follows its entropy target, beta_h
-follows the rate target by projected dual gradient steps, one per gradient update:
+weighted by ``exp(-age / 30 s)``). As SAC's temperature follows its entropy target (on log
+alpha), beta_h follows the rate target by dual steps on log beta_h, one per gradient update:
 
-    beta_h <- max(0, beta_h + eta * (r - r*) / r*)
+    log beta_h <- max(log BETA_H_FLOOR, log beta_h + eta * log(r / r*))
 
 It rises while the agent decides more often than the target (each decision then costs more, so
-the critic favours longer options) and falls towards 0 while the constraint is slack. The error
-is relative, so ``eta`` (``beta_h_lr``) is in units of beta_h per update whatever the target;
-the target, the rate and its window are in task seconds, so 2 decisions per second mean the
-same at 50 and at 500 Hz, and with the update rate in task seconds beta_h moves at the same
-speed per task second at every frequency.
+the critic favours longer options) and falls geometrically towards 0 (to ``BETA_H_FLOOR``)
+while the constraint is slack. The step is on the logarithms because (1) the right beta_h
+depends on the task's reward scale by orders of magnitude (the reason it is learned), so its
+steps are relative: one ``eta`` (``beta_h_lr``) serves any scale; (2) deciding twice as often as
+asked and half as often move it by the same amount, up and down (a step on ``(r - r*) / r*``
+rose up to three times faster than it could fall, and overshot: docs/ctco.md); (3) it stays
+positive without a projection. The target, the rate and its window are in task seconds, so
+2 decisions per second mean the same at 50 and at 500 Hz, and with the update rate in task
+seconds beta_h moves at the same speed per task second at every frequency.
 """
 
 from __future__ import annotations
@@ -30,6 +34,10 @@ import numpy as np
 
 RATE_SECONDS = 30.0
 """The time constant of the measured decision rate, task seconds."""
+
+BETA_H_FLOOR = 1e-6
+"""The smallest learned beta_h: "0" for any reward scale ctco's tasks have (a step's reward is
+at most dt), from which it can still climb (a multiplicative step could not leave 0)."""
 
 
 class RateMeter:
@@ -62,6 +70,9 @@ class RateMeter:
 
 
 def dual_step(beta_h: jax.Array, rate: jax.Array, target: float, lr: float) -> jax.Array:
-    """One projected dual gradient step of beta_h towards the target rate (module docstring)."""
-    step = lr * (jax.lax.stop_gradient(rate) - target) / target
-    return jnp.maximum(beta_h + step, 0.0)
+    """One dual step of log beta_h towards the target rate (module docstring); no step while
+    the seed has no measured rate."""
+    rate = jax.lax.stop_gradient(rate)
+    error = jnp.log(jnp.maximum(rate, 1e-12) / target)
+    stepped = jnp.maximum(beta_h * jnp.exp(lr * error), BETA_H_FLOOR)
+    return jnp.where(rate > 0, stepped, beta_h)
