@@ -216,9 +216,7 @@ class _Loop:
                 owed = agent.updates_owed(seconds, self.budget)
             if owed.any():
                 self.log.updates(agent.update(owed), owed > 0)
-            bar.update(
-                float(np.minimum(self.base_steps * self.dt, self.budget).mean()), self._postfix()
-            )
+            bar.update(self._mean_seconds_done, self._postfix)
 
     def _decide_and_execute(self, deciding: np.ndarray) -> None:
         decisions = self.agent.decide(self.obs, self.base_steps * self.dt, deciding)
@@ -293,6 +291,9 @@ class _Loop:
             and self.callback({"kind": kind, "row": row, "agent": self.agent}) is False
         ):
             self.stop_requested = True
+
+    def _mean_seconds_done(self) -> float:
+        return float(np.minimum(self.base_steps * self.dt, self.budget).mean())
 
     def _wall(self) -> float:
         return self.wall_before + (time.perf_counter() - self.clock)

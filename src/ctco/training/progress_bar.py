@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 
 
 class ProgressBar:
@@ -22,14 +23,16 @@ class ProgressBar:
             )
         self.last_postfix = 0.0
 
-    def update(self, done: float, postfix: str) -> None:
+    def update(self, done: Callable[[], float], postfix: Callable[[], str]) -> None:
+        """Moves the bar to ``done()`` task seconds; ``postfix()`` at most once a second (both
+        are called only where there is a bar: a run at 500 Hz calls this 500 times a second)."""
         if self.bar is None:
             return
         now = time.perf_counter()
         if now - self.last_postfix > 1.0:
-            self.bar.set_postfix_str(postfix, refresh=False)
+            self.bar.set_postfix_str(postfix(), refresh=False)
             self.last_postfix = now
-        self.bar.update(round(done, 3) - self.bar.n)
+        self.bar.update(round(done(), 3) - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:
