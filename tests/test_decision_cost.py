@@ -115,3 +115,31 @@ def test_ctco_train_with_a_learned_beta_h_says_where_it_ended(tmp_path, capsys):
     assert main(args) == 0
     said = capsys.readouterr().out
     assert "learned beta_h (per seed) " in said and "towards 2 decisions per task second" in said
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="not met yet (2026-12-18): once point_mass_dense is learned it decides 1.2-1.6 times "
+    "a second even as beta_h falls to its floor, so a target of 3 goes slack (500 Hz: 1.57/s); "
+    "at 50 Hz the 10 task-minutes ended mid-swing (5.52/s). See docs/ctco.md, Status",
+    strict=False,
+)
+@pytest.mark.parametrize("hz", [50.0, 500.0])
+def test_a_short_run_meets_its_target_decision_rate_within_15_percent(hz, tmp_path):
+    """point_mass_dense, 64x64 networks, batch 64, 10 task-minutes: the episodes of the last
+    two minutes decide at the target rate within 15%, at 50 and at 500 Hz (`pytest -m slow`)."""
+    target = 3.0
+    agent = CTCO(
+        "point_mass_dense",
+        hz=hz,
+        seed=0,
+        hidden=(64, 64),
+        batch_size=64,
+        beta_h="auto",
+        target_decision_rate=target,
+    )
+    agent.learn(600.0, run_dir=tmp_path / "run", eval_every=None, progress=False)
+    rows = read_csv(tmp_path / "run" / "metrics.csv")
+    last = np.asarray(rows["task_seconds"]) > 480.0
+    rate = float(np.mean(np.asarray(rows["decisions_per_second"])[last]))
+    assert abs(rate / target - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
