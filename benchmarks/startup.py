@@ -30,6 +30,10 @@ ROWS = [
         ["-c", "import ctco; ctco.make('point_mass')"],
     ),
     ("`ctco.CTCO` (JAX, flax, optax)", ["-c", "import ctco; ctco.CTCO"]),
+    (
+        "`ctco.CTCO('point_mass', hz=500)` (an agent, its task, compiled programs from the cache)",
+        ["-c", "import ctco; ctco.CTCO('point_mass', hz=500)"],
+    ),
 ]
 
 
