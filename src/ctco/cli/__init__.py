@@ -22,12 +22,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in POSITIONALS:  # argparse gives [] for a lone `--` where the argument should be
         if getattr(args, name, None) == []:
             parser.error(f"the argument {name.upper()} is missing (a `--` is not one)")
-    if getattr(args, "realtime", False):
+    if getattr(args, "realtime", False) or args.command == "bench":
         import os
 
         from ctco.core.jax_cache import SINGLE_THREADED_XLA
 
-        os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)  # before JAX's first computation
+        # before JAX's first computation; bench: every library on one thread (torch too)
+        os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
     if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
         from ctco.core.jax_cache import configure_jax
 

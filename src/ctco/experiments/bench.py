@@ -85,6 +85,10 @@ def run(quick: bool, say: Callable[[str], None] = print) -> str:
     """Measures everything and returns the markdown report (tables with their context)."""
 
     scale = Scale.of(quick)
+    if installed("torch"):  # one thread, as XLA's: two threads beside other work stall
+        import torch  # (SB3 measured 1 update/s beside a sweep on this 2-core VM)
+
+        torch.set_num_threads(1)
     sections = [_header(quick)]
 
     rate = matmul_rate()
