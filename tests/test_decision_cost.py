@@ -117,6 +117,25 @@ def test_ctco_train_with_a_learned_beta_h_says_where_it_ended(tmp_path, capsys):
     assert "learned beta_h (per seed) " in said and "towards 2 decisions per task second" in said
 
 
+def rate_of_the_last_two_minutes(task, hz, target, folder, **settings):
+    """A 10-task-minute run (64x64 networks, batch 64) with a learned beta_h towards ``target``:
+    the mean decision rate of its last two minutes' episodes, and the agent."""
+    agent = CTCO(
+        task,
+        hz=hz,
+        seed=0,
+        hidden=(64, 64),
+        batch_size=64,
+        beta_h="auto",
+        target_decision_rate=target,
+        **settings,
+    )
+    agent.learn(600.0, run_dir=folder, eval_every=None, progress=False)
+    rows = read_csv(folder / "metrics.csv")
+    last = np.asarray(rows["task_seconds"]) > 480.0
+    return float(np.mean(np.asarray(rows["decisions_per_second"])[last])), agent
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(
     reason="not met yet (2026-12-18): once point_mass_dense is learned it decides 1.2-1.6 times "
@@ -126,23 +145,10 @@ def test_ctco_train_with_a_learned_beta_h_says_where_it_ended(tmp_path, capsys):
 )
 @pytest.mark.parametrize("hz", [50.0, 500.0])
 def test_a_short_run_meets_its_target_decision_rate_within_15_percent(hz, tmp_path):
-    """point_mass_dense, 64x64 networks, batch 64, 10 task-minutes: the episodes of the last
-    two minutes decide at the target rate within 15%, at 50 and at 500 Hz (`pytest -m slow`)."""
-    target = 3.0
-    agent = CTCO(
-        "point_mass_dense",
-        hz=hz,
-        seed=0,
-        hidden=(64, 64),
-        batch_size=64,
-        beta_h="auto",
-        target_decision_rate=target,
-    )
-    agent.learn(600.0, run_dir=tmp_path / "run", eval_every=None, progress=False)
-    rows = read_csv(tmp_path / "run" / "metrics.csv")
-    last = np.asarray(rows["task_seconds"]) > 480.0
-    rate = float(np.mean(np.asarray(rows["decisions_per_second"])[last]))
-    assert abs(rate / target - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
+    """point_mass_dense, 10 task-minutes: the episodes of the last two minutes decide at the
+    target rate within 15%, at 50 and at 500 Hz (`pytest -m slow`)."""
+    rate, _ = rate_of_the_last_two_minutes("point_mass_dense", hz, 3.0, tmp_path / "run")
+    assert abs(rate / 3.0 - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
 
 
 @pytest.mark.slow
@@ -151,22 +157,8 @@ def test_on_cheetah_the_constraint_binds_and_a_short_run_meets_its_target_within
     hz, tmp_path
 ):
     """cheetah decides about 4 times a second at beta_h 0.005: a target of 2 binds, and after 10
-    task-minutes (64x64 networks, batch 64, beta_h_lr 1e-3) the last two minutes' episodes decide
-    at it within 15% at 50 and at 500 Hz (measured 2.10 and 1.87; `pytest -m slow`)."""
-    target = 2.0
-    agent = CTCO(
-        "cheetah",
-        hz=hz,
-        seed=0,
-        hidden=(64, 64),
-        batch_size=64,
-        beta_h="auto",
-        target_decision_rate=target,
-        beta_h_lr=1e-3,
-    )
-    agent.learn(600.0, run_dir=tmp_path / "run", eval_every=None, progress=False)
-    rows = read_csv(tmp_path / "run" / "metrics.csv")
-    last = np.asarray(rows["task_seconds"]) > 480.0
-    rate = float(np.mean(np.asarray(rows["decisions_per_second"])[last]))
-    assert abs(rate / target - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
+    task-minutes (beta_h_lr 1e-3) the last two minutes' episodes decide at it within 15% at 50
+    and at 500 Hz (measured 2.10 and 1.87; `pytest -m slow`)."""
+    rate, agent = rate_of_the_last_two_minutes("cheetah", hz, 2.0, tmp_path / "run", beta_h_lr=1e-3)
+    assert abs(rate / 2.0 - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
     assert float(np.asarray(agent.state.beta_h)[0]) > 0.005  # it had to rise to get there

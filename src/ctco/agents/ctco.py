@@ -200,7 +200,7 @@ class CTCO(SoftActorCritic):
         return self.config.beta_h_init if self.learns_beta_h else self.penalty
 
     def next_beta_h(
-        self, beta_h: jax.Array, soft: SoftValue, batch: dict[str, jax.Array]
+        self, beta_h: jax.Array, batch: dict[str, jax.Array]
     ) -> tuple[jax.Array, dict[str, jax.Array]]:
         """The dual step of `ctco.agents.decision_cost` on the seed's measured decision rate
         (``batch["decision_rate"]``, `batch_extras`)."""
@@ -214,7 +214,8 @@ class CTCO(SoftActorCritic):
 
     def observe(self, seed: int, observation: Any, decision: Decision, segment: Any) -> None:
         super().observe(seed, observation, decision, segment)
-        self.rate_meter.add(seed, segment.steps * self.dt)
+        if self.learns_beta_h:  # the only reader of the measured rate
+            self.rate_meter.add(seed, segment.steps * self.dt)
 
     def batch_extras(self, members: np.ndarray, length: int) -> dict[str, np.ndarray]:
         if not self.learns_beta_h:

@@ -236,7 +236,7 @@ class SoftActorCritic(OffPolicyAgent):
         return 0.0
 
     def next_beta_h(
-        self, beta_h: jax.Array, soft: SoftValue, batch: dict[str, jax.Array]
+        self, beta_h: jax.Array, batch: dict[str, jax.Array]
     ) -> tuple[jax.Array, dict[str, jax.Array]]:
         """``state.beta_h`` after an update, and what to log of it: unchanged by default."""
         return beta_h, {}
@@ -332,7 +332,7 @@ class SoftActorCritic(OffPolicyAgent):
             grads = jax.grad(self.temperature_loss)(log_alpha, soft.log_probs)
             updates, alpha_opt = self._alpha_opt().update(grads, alpha_opt)
             log_alpha = optax.apply_updates(log_alpha, updates)
-        beta_h, cost_info = self.next_beta_h(state.beta_h, soft, batch)
+        beta_h, cost_info = self.next_beta_h(state.beta_h, batch)
         temps = self.temperatures(log_alpha)
         info = {**critic_info, **soft.info, **cost_info, "actor_loss": actor_loss}
         for j, name in enumerate(self.temperature_names):
