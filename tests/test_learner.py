@@ -1,5 +1,6 @@
 """The population learner: each seed that owes updates gets exactly its own, the others none."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -71,3 +72,32 @@ def test_member_counts_of_one_bucket_share_one_program():
     assert learner.programs() == 1
     learner.update(population(16), {"x": x[:, :5]}, np.arange(5), 16)  # 8 lanes
     assert learner.programs() == 2
+
+
+def compile_events(run):
+    """The names of the compilation events JAX reports while ``run()`` runs."""
+    events = []
+
+    def listen(name, seconds, **kwargs):
+        events.append(name)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        run()
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    return [e for e in events if e.startswith("/jax/core/compile/")]
+
+
+def test_compiled_ahead_the_first_update_compiles_nothing_and_compiling_ran_nothing():
+    learner = PopulationLearner(counting_step)
+    state, x = population(3), np.full((4, 3, 2), 2.0, np.float32)
+    shapes = {"x": jax.ShapeDtypeStruct(x.shape, x.dtype)}
+    assert "/jax/core/compile/backend_compile_duration" in compile_events(
+        lambda: learner.compile_all(state, shapes)
+    )
+    np.testing.assert_array_equal(np.asarray(state["n"]), [0, 0, 0])  # nothing ran
+    results = []
+    first_update = lambda: results.append(learner.update(state, {"x": x}, np.arange(3), 3))  # noqa: E731
+    assert compile_events(first_update) == []
+    np.testing.assert_array_equal(np.asarray(results[0][0]["n"]), [4, 4, 4])

@@ -4,6 +4,7 @@ import json
 import os
 import time
 
+import jax
 import numpy as np
 import pytest
 
@@ -50,6 +51,26 @@ def test_a_run_keeps_the_cycle_time_stores_every_decision_and_learns(tmp_path):
     assert 4.0 <= s["wall_seconds"] < wall  # paced by the wall clock (compiling came first)
     saved = ctco.SAC.load(tmp_path / "run" / "checkpoint.npz")
     assert saved.updates[0] == s["updates"]
+
+
+def test_nothing_is_compiled_once_the_clock_runs():
+    """The acting and update programs are compiled before the clock starts (ahead of time,
+    from their shapes), so none lands in the learner's thread nor in a cycle."""
+    agent = make_agent(batch_size=12)  # programs no other test compiled first
+    runner = RealTimeRunner(agent, paced())
+    compiled = []
+
+    def listen(name, seconds, **kwargs):
+        if name == "/jax/core/compile/backend_compile_duration":
+            compiled.append(runner.steps)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        summary = runner.run(2.0).summary
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert summary["updates"] > 0
+    assert set(compiled) <= {0}  # all before the first cycle
 
 
 def test_the_actor_decides_with_the_weights_the_learner_published():

@@ -83,6 +83,11 @@ class PopulationLearner:
             summary[name][members[:count]] = np.asarray(values)[:, :count].mean(axis=0)
         return state, summary
 
+    def compile_all(self, state: State, batches: Batch) -> None:
+        """Compiles, without running, the program that `update` runs for the whole
+        population on ``batches`` of these shapes (arrays or `jax.ShapeDtypeStruct`)."""
+        self._run_all.lower(state, batches).compile()
+
     def programs(self) -> int:
         """How many programs the learner has compiled so far."""
         compiled: list[Any] = [self._run_all, self._run_some]

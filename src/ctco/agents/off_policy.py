@@ -237,20 +237,22 @@ class OffPolicyAgent(Agent):
 
     def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
         """Compiles the acting function and the learner's whole-population programs (one
-        per chunk length up to ``max_chunk``) on zero inputs, changing nothing: a real-time
-        run does it before its clock starts."""
+        per chunk length up to ``max_chunk``), changing nothing: a real-time run does it
+        before its clock starts. The updates are compiled ahead of time from their shapes,
+        not run (one update of the full-size image learner takes minutes on a CPU)."""
         self._policy_params(np.zeros((self.population, self.obs_dim)), False)
         shape = (self.population, self.config.batch_size)
+        members = np.arange(self.population)
         for length in (c for c in CHUNKS if c <= max_chunk):
-            batches = {
-                name: np.zeros((length, *shape, *array.shape[2:]), array.dtype)
+            batches: dict[str, Any] = {
+                name: jax.ShapeDtypeStruct((length, *shape, *array.shape[2:]), array.dtype)
                 for name, array in self.replay.data.items()
             }
             for name in self.replay.frame_fields:
-                batches[name] = np.zeros((length, *shape, *self.replay.frames.shape[2:]), np.uint8)
-            batches.update(self.batch_extras(np.arange(self.population), length))
-            copy = jax.tree.map(jnp.copy, self.state)
-            self.learner.update(copy, batches, np.arange(self.population), self.population)
+                frame = self.replay.frames.shape[2:]
+                batches[name] = jax.ShapeDtypeStruct((length, *shape, *frame), np.uint8)
+            batches.update(self.batch_extras(members, length))
+            self.learner.compile_all(self.state, batches)
 
     # ---------------------------------------------------------------------------- checkpoints
     def state_dict(self, include_replay: bool = True) -> dict[str, Any]:

@@ -115,6 +115,18 @@ TASKS: dict[str, TaskSpec] = {
         build=_deferred("point_mass_obstacle", "point_mass_obstacle"),
         options={"gains": "PID gains (kp, ki, kd); default (10, 0, 1)"},
     ),
+    "point_mass_moving": TaskSpec(
+        "point_mass_moving",
+        "point_mass_dense whose target starts at a random place and jumps to a new one at "
+        "random times (4 s apart on average); the target's position is observed",
+        native_hz=50.0,
+        episode_seconds=20.0,
+        build=_deferred("suite", "point_mass_moving"),
+        options={
+            "jump_every": "mean seconds between the target's jumps (exponential intervals); "
+            "inf: it never jumps (default 4)"
+        },
+    ),
     "visual_reacher": TaskSpec(
         "visual_reacher",
         "Panda-like 7-DoF arm, joint velocities; reward 1 while the red bag is large and central "

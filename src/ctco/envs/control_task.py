@@ -231,12 +231,15 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         model, data = self.physics.model.ptr, self.physics.data.ptr
         physics = np.empty(mujoco.mj_stateSize(model, spec))
         mujoco.mj_getState(model, data, physics, spec)
-        return {
+        state = {
             "physics": physics,
             "random": self.task.random.get_state(),
             "steps": self._steps,
             "needs_reset": self._needs_reset,
         }
+        if hasattr(self.task, "extra_state"):  # a task's own state beyond the physics
+            state["task"] = np.asarray(self.task.extra_state(), dtype=np.float64)
+        return state
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restores a state from ``get_state`` (of an env made with the same arguments)."""
@@ -246,6 +249,8 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         )
         mujoco.mj_forward(model, data)
         self.task.random.set_state(state["random"])
+        if hasattr(self.task, "extra_state"):
+            self.task.set_extra_state(self.physics, np.asarray(state["task"]))
         self._steps = int(state["steps"])
         self._needs_reset = bool(state["needs_reset"])
 

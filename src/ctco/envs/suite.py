@@ -74,6 +74,81 @@ def point_mass_dense(random: Any) -> tuple[Physics, control.Task]:
     return physics, DensePointMass(randomize_gains=False, random=random)
 
 
+TARGET_AREA = 0.2
+"""point_mass_moving puts its target uniformly within +-0.2 m of the centre on each axis (the
+arena's walls are at +-0.3 m)."""
+
+
+class MovingTargetPointMass(DensePointMass):
+    """`DensePointMass` whose target starts at a random place and jumps to a new one at random
+    times: intervals drawn from an exponential distribution of mean ``jump_every`` seconds
+    (``inf``: it never jumps), in task time and from the task's random stream, one draw per
+    jump in order, so that a seed gives the same jumps at every interaction frequency. The
+    target moves at the end of the base step in which its time falls (the reward of that step
+    is already the new target's); the observation holds the target's position.
+
+    The target and the time of the next jump are the task's state beyond the physics
+    (`extra_state`), saved with the env's state so that a resumed episode goes on exactly.
+    """
+
+    def __init__(self, jump_every: float, random: Any = None) -> None:
+        super().__init__(randomize_gains=False, random=random)
+        self.jump_every = float(jump_every)
+        self.target = np.zeros(2)
+        self.next_jump = np.inf
+
+    def initialize_episode(self, physics: Physics) -> None:
+        super().initialize_episode(physics)  # the mass's random start
+        self._move_target(physics, start=0.0)
+
+    def after_step(self, physics: Physics) -> None:
+        super().after_step(physics)
+        while physics.data.time >= self.next_jump:
+            self._move_target(physics, start=self.next_jump)
+
+    def _move_target(self, physics: Physics, start: float) -> None:
+        self.target = self.random.uniform(-TARGET_AREA, TARGET_AREA, size=2)
+        interval = self.random.exponential(self.jump_every) if np.isfinite(self.jump_every) else 0
+        self.next_jump = start + interval if np.isfinite(self.jump_every) else np.inf
+        self._place_target(physics)
+
+    def _place_target(self, physics: Physics) -> None:
+        physics.named.model.geom_pos["target", :2] = self.target
+        physics.forward()  # the target's geom_xpos, for rendering and mass_to_target
+
+    def get_observation(self, physics: Physics) -> Any:
+        obs = super().get_observation(physics)
+        obs["target"] = self.target.copy()
+        return obs
+
+    def get_reward(self, physics: Physics) -> float:
+        mass = physics.named.data.geom_xpos["pointmass", :2]
+        return max(0.0, 1.0 - float(np.linalg.norm(self.target - mass)) / DENSE_REACH_RADIUS)
+
+    def extra_state(self) -> np.ndarray:
+        """``[target x, target y, time of the next jump]``."""
+        return np.array([*self.target, self.next_jump])
+
+    def set_extra_state(self, physics: Physics, state: np.ndarray) -> None:
+        self.target, self.next_jump = np.array(state[:2], dtype=np.float64), float(state[2])
+        self._place_target(physics)
+
+
+def point_mass_moving(random: Any, jump_every: float = 4.0) -> tuple[Physics, control.Task]:
+    """``point_mass/easy`` physics with the jumping target of `MovingTargetPointMass`."""
+    try:
+        jump_every = float(jump_every)
+    except (TypeError, ValueError):
+        jump_every = float("nan")
+    if not jump_every > 0:
+        raise ValueError(
+            f"point_mass_moving: jump_every must be > 0 seconds (inf: the target never jumps), "
+            f"got {jump_every!r}"
+        )
+    physics, _ = load_suite_task("point_mass", "easy", random)
+    return physics, MovingTargetPointMass(jump_every, random=random)
+
+
 def cheetah_run(random: Any) -> tuple[Physics, control.Task]:
     """``cheetah/run``: a planar cheetah rewarded for running forward at 10 m/s."""
     physics, _ = load_suite_task("cheetah", "run", random)

@@ -50,7 +50,7 @@ def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
         return state
     name, key, pos, has_gauss, cached = state["random"]
     assert name == "MT19937"
-    return {
+    arrays = {
         "physics": np.asarray(state["physics"]),
         "random_key": np.asarray(key),
         "random_pos": np.array(pos),
@@ -59,6 +59,9 @@ def env_state_arrays(env: Any) -> dict[str, np.ndarray]:
         "steps": np.array(state["steps"]),
         "needs_reset": np.array(state["needs_reset"]),
     }
+    if "task" in state:
+        arrays["task"] = np.asarray(state["task"])
+    return arrays
 
 
 def env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -71,12 +74,15 @@ def env_state_from_arrays(env: Any, a: dict[str, np.ndarray]) -> dict[str, Any]:
         int(a["random_has_gauss"]),
         float(a["random_cached"]),
     )
-    return {
+    state = {
         "physics": a["physics"],
         "random": random,
         "steps": int(a["steps"]),
         "needs_reset": bool(a["needs_reset"]),
     }
+    if "task" in a:
+        state["task"] = a["task"]
+    return state
 
 
 def budget_to_extend(run_dir: pathlib.Path, saved: dict[str, Any], budget: float) -> float:

@@ -1,0 +1,106 @@
+"""point_mass_moving: the target jumps at random times in task seconds, the same at every rate,
+the reward follows it, and an episode resumes exactly."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+import ctco
+from ctco.envs.suite import DENSE_REACH_RADIUS, TARGET_AREA
+
+SECONDS = 20.0
+
+
+def episode(hz, seed=3, jump_every=2.0, action=(0.3, -0.2)):
+    """Per base step: task time, target (from the observation), mass, reward, next jump."""
+    env = ctco.make("point_mass_moving", hz=hz, seed=seed, jump_every=jump_every)
+    obs, _ = env.reset()
+    rows, done = [], False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(np.array(action))
+        mass = env.physics.named.data.geom_xpos["pointmass", :2].copy()
+        rows.append((info["task_time"], obs[4:6].copy(), mass, reward, env.task.next_jump))
+        done = terminated or truncated
+    return rows, env
+
+
+def targets_at(rows, times):
+    by_time = {round(t, 9): target for t, target, *_ in rows}
+    return np.array([by_time[round(t, 9)] for t in times])
+
+
+def test_the_target_jumps_at_the_same_task_times_at_50_and_500_hz():
+    slow, _ = episode(50)
+    fast, _ = episode(500)
+    assert len(slow) == 1000 and len(fast) == 10000  # 20 s at both rates
+    common = [t for t, *_ in slow]
+    np.testing.assert_array_equal(targets_at(slow, common), targets_at(fast, common))
+    jumps = {tuple(target) for _, target, *_ in fast}
+    assert 4 <= len(jumps) <= 30  # about 10 jumps in 20 s at a mean of 2 s
+    assert np.abs(np.array(list(jumps))).max() <= TARGET_AREA
+
+
+def test_the_target_moves_only_in_the_step_where_a_jump_time_falls():
+    rows, _ = episode(500)
+    dt = 1.0 / 500
+    for (_, before, _, _, due), (t, after, *_) in itertools.pairwise(rows):
+        if due <= t + 1e-12:  # a jump was due within this step (t - dt, t]
+            assert not np.array_equal(before, after) and due > t - dt - 1e-12
+        else:
+            np.testing.assert_array_equal(before, after)
+
+
+def test_the_reward_is_the_dense_rate_towards_the_current_target_times_dt():
+    for hz in (50, 500):
+        rows, _ = episode(hz)
+        for _, target, mass, reward, _ in rows:
+            rate = max(0.0, 1.0 - np.linalg.norm(target - mass) / DENSE_REACH_RADIUS)
+            assert reward == pytest.approx(rate / hz, abs=1e-12)
+    assert max(r for *_, r, _ in rows) > 0  # the mass passes near some target
+
+
+def test_with_jump_every_inf_the_target_stays_where_the_episode_put_it():
+    rows, _ = episode(50, jump_every=float("inf"))
+    assert len({tuple(target) for _, target, *_ in rows}) == 1
+
+
+def test_an_episode_restored_mid_way_goes_on_exactly():
+    env = ctco.make("point_mass_moving", hz=100, seed=5, jump_every=1.0)
+    env.reset()
+    for _ in range(250):
+        env.step(np.array([0.5, 0.5]))
+    state = env.get_state()
+    ahead = [env.step(np.array([-0.4, 0.1]))[:2] for _ in range(500)]
+    other = ctco.make("point_mass_moving", hz=100, seed=99, jump_every=1.0)
+    other.reset()
+    other.set_state(state)
+    again = [other.step(np.array([-0.4, 0.1]))[:2] for _ in range(500)]
+    for (obs_a, r_a), (obs_b, r_b) in zip(ahead, again, strict=True):
+        np.testing.assert_array_equal(obs_a, obs_b)
+        assert r_a == r_b
+
+
+@pytest.mark.parametrize("value", [0, -1.0, "soon"])
+def test_a_jump_interval_that_is_not_positive_is_refused_by_name(value):
+    with pytest.raises(ValueError, match="jump_every must be > 0 seconds"):
+        ctco.make("point_mass_moving", hz=50, jump_every=value)
+
+
+def test_a_run_extended_from_mid_episode_equals_the_longer_run(tmp_path):
+    """The checkpoint holds the target and the next jump's time (the run stops 10 s into its
+    second episode), so the extension goes on with the same jumps."""
+    from ctco.agents import CTCO
+    from ctco.training.run_log import EPISODE_COLUMNS
+
+    def run_for(seconds, run_dir=None, **kwargs):
+        agent = CTCO("point_mass_moving", hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
+        return agent.learn(seconds, run_dir=run_dir, eval_every=None, progress=False, **kwargs)
+
+    longer = run_for(40.0)
+    run_for(30.0, tmp_path / "run")
+    extended = run_for(40.0, tmp_path / "run", extend=True)
+    for column in (c for c in EPISODE_COLUMNS if c != "wall_seconds"):
+        np.testing.assert_array_equal(
+            extended.episodes[column], longer.episodes[column], err_msg=column
+        )
