@@ -42,7 +42,7 @@ from ctco.core.npz_files import write_npz
 from ctco.core.observations import ObservationLayout
 from ctco.core.timing import gamma_step
 from ctco.envs import TASKS, is_control_task, make
-from ctco.envs.executor import Segment
+from ctco.envs.executor import Interruption, Segment
 from ctco.envs.timed_env import as_timed, env_name
 
 if TYPE_CHECKING:
@@ -174,6 +174,11 @@ class Agent(ABC):
     def sample_decisions(self, observations: np.ndarray) -> list[Decision]:
         """Stochastic decisions of every seed from a stream of their own: sampling them (for
         `predict`) leaves the training run's random streams untouched."""
+
+    def interruption(self, seed: int, decision: Decision) -> Interruption | None:
+        """The check that may end seed ``seed``'s running ``decision`` early (`execute`'s
+        ``check``); None (never, the default of every agent): the decision runs to its end."""
+        return None
 
     @abstractmethod
     def observe(
@@ -408,6 +413,9 @@ class DeterministicPolicy:
         return self.agent.decide_deterministic(self.agent.observation_batch(observation))[
             self.index
         ]
+
+    def interruption(self, decision: Decision) -> Interruption | None:
+        return self.agent.interruption(self.index, decision)
 
 
 def __getattr__(name: str) -> Any:

@@ -25,6 +25,7 @@ so that the targets mean the same spread whatever the size of the task's action 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple, cast
 
@@ -44,7 +45,8 @@ from ctco.agents.replay import Fields
 from ctco.agents.soft_actor_critic import SoftActorCritic, SoftActorCriticConfig, SoftValue
 from ctco.core.config import field, non_negative, positive, positive_int
 from ctco.core.decision import Decision
-from ctco.core.options import option_actions
+from ctco.core.options import option_actions, remaining_option
+from ctco.envs.executor import Interruption
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,13 @@ class CTCOConfig(SoftActorCriticConfig):
     )
     d_min: float = field(0.0, non_negative, "a number >= 0 (seconds)", "shortest duration")
     d_max: float = field(1.0, positive, "a number > 0 (seconds)", "longest duration")
+    interrupt_every: float | None = field(
+        None,
+        lambda x: x is None or positive(x),
+        "None or a number > 0 (task seconds)",
+        "options that react: a running option is checked this often and ended where deciding "
+        "anew is worth more than beta_h (docs/ctco.md); None: never (the thesis' method)",
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -325,6 +334,65 @@ class CTCO(SoftActorCritic):
 
     def decision_row(self, decision: Decision) -> dict[str, Any]:
         return {"omega": decision.params[:-1], "d": decision.duration}
+
+    # ------------------------------------------------------------------ options that react
+    def interruption(self, seed: int, decision: Decision) -> Interruption | None:
+        """With ``interrupt_every``: every that many task seconds (at least one base step) the
+        running option is ended if deciding anew is worth more than continuing by more than
+        the cost of a decision, ``interruption_gain > beta_h`` (docs/ctco.md)."""
+        every = self.config.interrupt_every
+        if every is None:
+            return None
+        omega = decision.params[:-1].reshape(self.action_dim, self.config.n_rbf)
+
+        def stop(observation: Any, elapsed_steps: int) -> bool:
+            elapsed = elapsed_steps * self.dt
+            if elapsed >= decision.duration:
+                return False
+            gain = self.interruption_gain(seed, observation, omega, decision.duration, elapsed)
+            return gain > self.beta_h_of(seed)
+
+        return Interruption(max(1, round(every / self.dt)), stop)
+
+    def interruption_gain(
+        self, seed: int, observation: Any, omega: np.ndarray, duration: float, elapsed: float
+    ) -> float:
+        """``min_i Q_i(s, pi_mean(s)) - min_i Q_i(s, rest)``: what deciding anew (the policy's
+        mean option) is worth over continuing with the rest of ``(omega, duration)`` after
+        ``elapsed`` seconds (`remaining_option`), both under seed ``seed``'s critics. Both Q
+        values count one decision cost; continuing pays none, hence the comparison with
+        beta_h."""
+        rest, d_rest = remaining_option(omega, duration, elapsed)
+        obs = np.asarray(self.layout.flatten(observation), np.float32)
+        gain = self._gain(
+            self.state.actor,
+            self.state.critic,
+            np.int32(seed),
+            obs,
+            rest.ravel().astype(np.float32),
+            np.float32(d_rest),
+        )
+        return float(gain)
+
+    def beta_h_of(self, seed: int) -> float:
+        """The decision cost of seed ``seed`` now (learned or fixed)."""
+        if self.learns_beta_h:
+            return float(np.asarray(self.state.beta_h)[seed])
+        return self.penalty
+
+    @functools.cached_property
+    def _gain(self) -> Any:
+        def gain(
+            actor: Any, critic: Any, s: jax.Array, obs: jax.Array, rest: jax.Array, d: jax.Array
+        ) -> jax.Array:
+            actor_s, critic_s = (jax.tree.map(lambda x: x[s], p) for p in (actor, critic))
+            mean, log_std = self.heads(actor_s, obs[None])
+            new = self._squash(mean, mean, log_std)
+            q_new = self.q_values(critic_s, obs[None], new.omega, new.d).min(axis=0)
+            q_rest = self.q_values(critic_s, obs[None], rest[None], d[None]).min(axis=0)
+            return (q_new - q_rest)[0]
+
+        return jax.jit(gain)
 
     def predict_option(
         self, observation: Any, deterministic: bool = True, seed_index: int = 0

@@ -98,3 +98,36 @@ def option_actions(omega: ArrayLike, duration: float, dt: float) -> NDArray[np.f
     k = int(option_steps(duration, dt))
     x = np.arange(k) * dt / duration if duration > 0 else np.zeros(1, dtype=np.float64)
     return _actions_at_normalized_times(omega, x)
+
+
+REMAINDER_GRID = 64
+"""Normalized times at which `remaining_option` fits the rest of an option."""
+
+
+def remaining_option(
+    omega: ArrayLike, duration: float, elapsed: float
+) -> tuple[NDArray[np.float64], float]:
+    """The rest of the option ``(omega, duration)`` after ``elapsed`` seconds, as an option of
+    its own: ``(omega_rest, duration - elapsed)`` with ``omega_rest`` the least-squares fit of
+    the remaining trajectory ``a(elapsed + u * (duration - elapsed))``, ``u`` in [0, 1], on the
+    same normalized basis (eq. 4.5, 4.6), clipped to the range of ``omega``'s own entries.
+
+    Exact for one RBF (a constant action's rest is the same constant) and at ``elapsed = 0``;
+    for more RBFs the rest of a trajectory is in general not one of the basis' trajectories, and
+    this is the closest one. Interruption asks the critic about it (docs/ctco.md).
+    """
+    w = np.asarray(omega, dtype=np.float64)
+    if w.ndim != 2:
+        raise ValueError(f"omega must have shape (action_dim, n_rbf), got {w.shape}")
+    d = check_positive("option duration", duration)
+    if not 0.0 <= elapsed < d:
+        raise ValueError(f"elapsed must be in [0, {d:g}) seconds, got {elapsed!r}")
+    if elapsed == 0.0:
+        return w.copy(), d
+    rest = d - elapsed
+    u = np.linspace(0.0, 1.0, REMAINDER_GRID)
+    target = _actions_at_normalized_times(w, (elapsed + u * rest) / d)  # (grid, action_dim)
+    basis = rbf_features(u, w.shape[1])  # (grid, n_rbf)
+    fit, *_ = np.linalg.lstsq(basis, target, rcond=None)
+    low, high = w.min(axis=1, keepdims=True), w.max(axis=1, keepdims=True)
+    return np.clip(fit.T, low, high), rest

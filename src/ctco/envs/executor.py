@@ -7,6 +7,12 @@ For a decision of ``k`` base steps it applies the actions in order and accumulat
 where ``r_j`` is what the task returns (the reward rate times ``dt``), and stops early when the
 episode terminates or is truncated, so that ``k_exec <= k``.
 
+With a ``check`` (`Interruption`: CTCO's options that react, off by default), the decision
+runs in pieces of ``check.every_steps`` base steps; after each piece but the last the check
+sees the observation and may end the option there (``Segment.interrupted``). The reward,
+steps and discount of an interrupted option are those of the steps it executed, as for an
+option cut by the time limit.
+
 Tasks with an open-loop fast path (`ControlTask.has_fast_path`) run a segment of two or more
 base steps in one call to MuJoCo; the others (and any wrapped env) go one ``env.step`` per
 base step. Both give
@@ -15,7 +21,8 @@ the same segment (see tests/test_fast_path.py).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -46,6 +53,7 @@ class Segment:
         terminated: the episode reached a terminal state (no bootstrapping).
         truncated: the episode hit its time limit (bootstrapping still applies).
         info: the task's ``info`` of the last executed step.
+        interrupted: an `Interruption` check ended the option before its last step.
     """
 
     observation: Any
@@ -55,6 +63,7 @@ class Segment:
     terminated: bool
     truncated: bool
     info: dict[str, Any]
+    interrupted: bool = False
 
     @property
     def episode_over(self) -> bool:
@@ -85,11 +94,29 @@ class Segment:
         )
 
 
-def execute(env: gymnasium.Env, decision: Decision, gamma: float, fast: bool = True) -> Segment:
+@dataclass(frozen=True)
+class Interruption:
+    """A check on a running option: ``stop(observation, elapsed_steps)`` says whether to end
+    it after ``elapsed_steps`` executed base steps; asked every ``every_steps`` steps."""
+
+    every_steps: int
+    stop: Callable[[Any, int], bool]
+
+
+def execute(
+    env: gymnasium.Env,
+    decision: Decision,
+    gamma: float,
+    fast: bool = True,
+    check: Interruption | None = None,
+) -> Segment:
     """Runs ``decision.actions`` on ``env``; ``gamma`` is ``gamma_step``.
 
     ``fast=False`` forces the step-by-step path (the reference the fast path is tested against).
+    With ``check``, the option may end early (see the module's docstring).
     """
+    if check is not None and decision.steps > check.every_steps:
+        return _execute_with_checks(env, decision, gamma, fast, check)
     if (
         fast
         and decision.steps >= FAST_PATH_MIN_STEPS
@@ -124,3 +151,39 @@ def _execute_step_by_step(env: gymnasium.Env, decision: Decision, gamma: float) 
     if steps == 0:
         raise ValueError("a decision must ask for at least one base step, got 0 actions")
     return Segment(obs, reward, reward_sum, steps, terminated, truncated, info)
+
+
+def _execute_with_checks(
+    env: gymnasium.Env, decision: Decision, gamma: float, fast: bool, check: Interruption
+) -> Segment:
+    """The decision in pieces of ``check.every_steps`` steps, joined into one segment."""
+    done = 0
+    pieces: list[Segment] = []
+    while True:
+        actions = decision.actions[done : done + check.every_steps]
+        piece = execute(env, replace(decision, actions=actions), gamma, fast)
+        pieces.append(piece)
+        done += piece.steps
+        if piece.episode_over or done == decision.steps:
+            return _joined(pieces, gamma, interrupted=False)
+        if check.stop(piece.observation, done):
+            return _joined(pieces, gamma, interrupted=True)
+
+
+def _joined(pieces: list[Segment], gamma: float, interrupted: bool) -> Segment:
+    """One segment of consecutive pieces: ``R = sum_p gamma^(steps before p) R_p``."""
+    reward, before = 0.0, 0
+    for piece in pieces:
+        reward += gamma**before * piece.reward
+        before += piece.steps
+    last = pieces[-1]
+    return Segment(
+        last.observation,
+        reward,
+        sum(p.reward_sum for p in pieces),
+        before,
+        last.terminated,
+        last.truncated,
+        last.info,
+        interrupted,
+    )

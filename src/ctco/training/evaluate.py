@@ -48,7 +48,9 @@ def run_episode(
     policy.reset()
     tally = EpisodeTally()
     while True:
-        segment = execute(env, policy.decide(obs), gamma)
+        decision = policy.decide(obs)
+        check = policy.interruption(decision) if hasattr(policy, "interruption") else None
+        segment = execute(env, decision, gamma, check=check)
         tally.add(segment, env.dt, gamma)
         obs = segment.observation
         if segment.episode_over:

@@ -223,7 +223,8 @@ class _Loop:
         for s in np.flatnonzero(deciding):
             decision = decisions[s]
             assert decision is not None
-            segment = execute(self.envs[s], decision, self.gamma)
+            check = self.agent.interruption(int(s), decision)
+            segment = execute(self.envs[s], decision, self.gamma, check=check)
             segment = replace(segment, observation=self.agent.layout.flatten(segment.observation))
             self.agent.observe(int(s), self.obs[s], decision, segment)
             self.tallies[s].add(segment, self.dt, self.gamma)

@@ -1,0 +1,136 @@
+"""Options that react (CTCO's ``interrupt_every``): the rest of an option, the rule that ends it,
+and the executor's accounting of an interrupted option."""
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ctco
+from ctco.agents import CTCO, SAC
+from ctco.core.options import action_at, remaining_option
+from ctco.envs.executor import Interruption, execute
+
+SMALL = {"hidden": (16, 16), "batch_size": 8}
+
+
+def test_the_rest_of_a_constant_option_is_the_same_constant_for_the_time_left():
+    omega = np.array([[0.3], [-0.7]])
+    rest, d = remaining_option(omega, 0.8, 0.3)
+    np.testing.assert_array_equal(rest, omega)
+    assert d == pytest.approx(0.5)
+    same, d0 = remaining_option(omega, 0.8, 0.0)
+    np.testing.assert_array_equal(same, omega) and d0 == 0.8
+
+
+def test_the_rest_of_an_rbf_option_follows_its_trajectory_closely():
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(100):
+        omega = rng.uniform(-1, 1, (2, 3))
+        duration = rng.uniform(0.1, 1.0)
+        elapsed = rng.uniform(0, 0.9 * duration)
+        rest, left = remaining_option(omega, duration, elapsed)
+        assert left == pytest.approx(duration - elapsed)
+        assert rest.min() >= omega.min() - 1e-12 and rest.max() <= omega.max() + 1e-12
+        u = np.linspace(0, 1, 101)
+        errors.append(
+            np.abs(action_at(rest, u * left, left) - action_at(omega, elapsed + u * left, duration))
+        )
+    errors = np.array(errors)
+    assert np.median(errors.max(axis=(1, 2))) < 0.05 and errors.max() < 0.2  # in a [-1, 1] box
+
+
+@pytest.mark.parametrize("elapsed", [-0.1, 0.8, 1.0])
+def test_a_rest_outside_the_option_is_refused(elapsed):
+    with pytest.raises(ValueError, match=r"elapsed must be in \[0, 0.8\)"):
+        remaining_option(np.zeros((1, 3)), 0.8, elapsed)
+
+
+def constant_decision(env, steps, value=0.4):
+    actions = np.full((steps, env.action_dim), value)
+    return ctco.core.decision.Decision(actions, steps * env.dt, np.zeros(1))
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_an_interrupted_option_earns_the_reward_steps_and_discount_of_what_it_executed(fast):
+    gamma = 0.999
+    env, reference = (ctco.make("point_mass", hz=100, seed=1) for _ in range(2))
+    env.reset(), reference.reset()
+    decision = constant_decision(env, 30)
+    asked = []
+
+    def stop(obs, elapsed_steps):
+        asked.append(elapsed_steps)
+        return elapsed_steps == 12
+
+    cut = execute(env, decision, gamma, fast, Interruption(4, stop))
+    assert asked == [4, 8, 12] and cut.interrupted and cut.steps == 12
+    executed = dataclasses.replace(decision, actions=decision.actions[:12])
+    whole = execute(reference, executed, gamma, fast)
+    assert cut.reward == pytest.approx(whole.reward, rel=1e-12)
+    assert cut.reward_sum == pytest.approx(whole.reward_sum, rel=1e-12)
+    np.testing.assert_allclose(cut.observation, whole.observation, rtol=0, atol=1e-12)
+    assert not whole.interrupted
+
+
+def test_a_check_that_never_stops_leaves_the_option_as_it_was():
+    env, reference = (ctco.make("point_mass", hz=500, seed=2) for _ in range(2))
+    env.reset(), reference.reset()
+    decision = constant_decision(env, 50, value=-0.6)
+    checked = execute(env, decision, 0.9995, True, Interruption(10, lambda obs, k: False))
+    plain = execute(reference, decision, 0.9995, True)
+    assert checked.steps == plain.steps == 50 and not checked.interrupted
+    assert checked.reward == pytest.approx(plain.reward, rel=1e-12)
+    np.testing.assert_array_equal(checked.observation, plain.observation)
+
+
+def test_without_interrupt_every_no_agent_has_a_check():
+    for agent in (CTCO("point_mass", hz=50, **SMALL), SAC("point_mass", hz=50, **SMALL)):
+        decision = agent.decide_deterministic(np.zeros((1, agent.obs_dim)))[0]
+        assert agent.interruption(0, decision) is None
+
+
+def test_the_gain_is_the_critic_of_the_new_option_less_that_of_the_rest():
+    """A constructed critic, Q(s, omega, d) = 3 d: the gain of deciding anew is 3 (d_new -
+    d_rest), and the option is ended exactly when that exceeds beta_h."""
+    agent = CTCO("point_mass", hz=100, interrupt_every=0.05, beta_h=0.05, **SMALL)
+    agent.q_values = lambda critic, obs, omega, d: jnp.stack([3.0 * d, 3.0 * d + 1.0])
+    obs = np.zeros(agent.obs_dim)
+    decision = agent.decide_deterministic(obs[None])[0]
+    d_new = decision.duration  # the mean option at this observation
+    omega = decision.params[:-1].reshape(agent.action_dim, -1)
+    check = agent.interruption(0, decision)
+    assert check is not None and check.every_steps == 5
+    for elapsed_steps in (1, 5, 20, 40):
+        elapsed = elapsed_steps * agent.dt
+        if elapsed >= d_new:
+            continue
+        expected = 3.0 * (d_new - (d_new - elapsed))
+        gain = agent.interruption_gain(0, obs, omega, d_new, elapsed)
+        assert gain == pytest.approx(expected, abs=1e-5)
+        assert check.stop(obs, elapsed_steps) == (expected > 0.05)
+
+
+@pytest.mark.parametrize(("margin", "cut"), [(-1e-4, False), (1e-4, True)])
+def test_an_option_is_ended_at_the_first_check_iff_deciding_anew_beats_beta_h(margin, cut):
+    agent = CTCO("point_mass", hz=50, interrupt_every=0.1, beta_h=0.005, **SMALL)
+    agent.interruption_gain = lambda *args: 0.005 + margin
+    rows = []
+    agent.learn(
+        20.0,
+        eval_every=None,
+        progress=False,
+        callback=lambda e: rows.append(e["row"]) if e["kind"] == "decision" else None,
+    )
+    long_enough = [r for r in rows if r["chosen_duration"] > 0.1 + 1e-9]
+    assert long_enough
+    executed = np.array([r["duration"] for r in long_enough])
+    if cut:
+        np.testing.assert_allclose(executed, 0.1)  # every one at its first check, 5 steps
+    else:  # each ran all its ceil(d / dt) steps, but the one the episode's end cut
+        ran_out = [r for r in long_enough if round(r["task_seconds"] / 20.0, 9) % 1 != 0]
+        chosen = np.array([r["chosen_duration"] for r in ran_out])
+        executed = np.array([r["duration"] for r in ran_out])
+        np.testing.assert_allclose(executed, np.ceil(chosen / 0.02 - 1e-9) * 0.02)
