@@ -134,3 +134,41 @@ def test_an_option_is_ended_at_the_first_check_iff_deciding_anew_beats_beta_h(ma
         chosen = np.array([r["chosen_duration"] for r in ran_out])
         executed = np.array([r["duration"] for r in ran_out])
         np.testing.assert_allclose(executed, np.ceil(chosen / 0.02 - 1e-9) * 0.02)
+
+
+def test_interruptions_are_counted_per_episode_and_an_extended_run_equals_the_longer_one(tmp_path):
+    """On point_mass_moving with checks every 20 ms: metrics.csv counts the decisions that a
+    check ended (not those the episode's end cut); the checkpoint holds the running episode's
+    counts, so a run stopped mid-episode and extended equals the run made at the longer
+    budget."""
+    from ctco.training.run_log import read_csv
+
+    settings = {"hidden": (32, 32), "batch_size": 16, "interrupt_every": 0.02}
+
+    def run_for(seconds, run_dir=None, callback=None, **kwargs):
+        agent = CTCO("point_mass_moving", hz=50, seeds=[0], **settings)
+        return agent.learn(
+            seconds, run_dir=run_dir, eval_every=None, progress=False, callback=callback, **kwargs
+        )
+
+    rows = []
+    longer = run_for(40.0, tmp_path / "longer", lambda e: rows.append(e) if e["kind"] else None)
+    cut = {0: 0, 1: 0}
+    for event in rows:
+        row = event["row"]
+        if event["kind"] != "decision" or round(row["task_seconds"] / 20.0, 9) % 1 == 0:
+            continue
+        asked = max(1, int(np.ceil(row["chosen_duration"] / 0.02 - 1e-9)))
+        cut[int((row["task_seconds"] - 1e-9) // 20.0)] += row["steps"] < asked
+    metrics = read_csv(tmp_path / "longer" / "metrics.csv")
+    np.testing.assert_array_equal(metrics["interruptions"], [cut[0], cut[1]])
+    np.testing.assert_allclose(metrics["interruptions_per_second"], [cut[0] / 20, cut[1] / 20])
+    assert cut[1] > 0 and np.all(metrics["executed_fraction"] < 1)
+    assert longer.summary["interruptions_per_second"] == pytest.approx(cut[1] / 20)
+
+    run_for(30.0, tmp_path / "run")
+    extended = run_for(40.0, tmp_path / "run", extend=True)
+    for column in ("discounted_return", "decisions", "interruptions", "executed_fraction"):
+        np.testing.assert_array_equal(
+            extended.episodes[column], longer.episodes[column], err_msg=column
+        )

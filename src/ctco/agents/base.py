@@ -175,6 +175,11 @@ class Agent(ABC):
         """Stochastic decisions of every seed from a stream of their own: sampling them (for
         `predict`) leaves the training run's random streams untouched."""
 
+    @property
+    def interrupts(self) -> bool:
+        """Whether `interruption` gives checks (then metrics.csv counts the interruptions)."""
+        return False
+
     def interruption(self, seed: int, decision: Decision) -> Interruption | None:
         """The check that may end seed ``seed``'s running ``decision`` early (`execute`'s
         ``check``); None (never, the default of every agent): the decision runs to its end."""

@@ -336,6 +336,10 @@ class CTCO(SoftActorCritic):
         return {"omega": decision.params[:-1], "d": decision.duration}
 
     # ------------------------------------------------------------------ options that react
+    @property
+    def interrupts(self) -> bool:
+        return self.config.interrupt_every is not None
+
     def interruption(self, seed: int, decision: Decision) -> Interruption | None:
         """With ``interrupt_every``: every that many task seconds (at least one base step) the
         running option is ended if deciding anew is worth more than continuing by more than

@@ -100,6 +100,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         target = dict(spec.settings).get("target_decision_rate")
         learned = ", ".join(f"{b:.4g}" for b in summary["beta_h"])
         print(f"learned beta_h (per seed) {learned}, towards {target:g} decisions per task second")
+    if "interruptions_per_second" in summary:
+        print(
+            f"interruptions per task second {summary['interruptions_per_second']:.2f}, "
+            f"executed fraction of the chosen steps {summary['executed_fraction']:.2f}"
+        )
     state = "done" if summary["completed"] else "stopped early (resume with --resume)"
     print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
     print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")

@@ -19,6 +19,9 @@ import numpy as np
 from ctco.envs.executor import Segment
 from ctco.training.run_log import episode_row
 
+INTERRUPTION_COLUMNS = ["interruptions", "interruptions_per_second", "executed_fraction"]
+"""metrics.csv's extra columns of an agent that interrupts (`interruption_columns`)."""
+
 
 @dataclass
 class EpisodeTally:
@@ -29,13 +32,32 @@ class EpisodeTally:
     steps: int = 0
     durations: list[float] = field(default_factory=list)
     """The executed duration of each decision (``segment.steps * dt``), in seconds."""
+    interruptions: int = 0
+    """Decisions that an interruption check ended early (CTCO's ``interrupt_every``)."""
+    fractions: list[float] = field(default_factory=list)
+    """Each decision's executed share of the base steps it asked for (where they were given)."""
 
-    def add(self, segment: Segment, dt: float, gamma: float) -> None:
-        """Adds one decision's segment; ``gamma`` is ``gamma_step``."""
+    def add(
+        self, segment: Segment, dt: float, gamma: float, asked_steps: int | None = None
+    ) -> None:
+        """Adds one decision's segment; ``gamma`` is ``gamma_step``; ``asked_steps``: the
+        steps the decision asked for (for `interruption_columns`)."""
         self.discounted += gamma**self.steps * segment.reward  # R_i from its own start
         self.integral += segment.reward_sum
         self.steps += segment.steps
         self.durations.append(segment.steps * dt)
+        self.interruptions += int(segment.interrupted)
+        if asked_steps is not None:
+            self.fractions.append(segment.steps / asked_steps)
+
+    def interruption_columns(self, dt: float) -> dict[str, float]:
+        """metrics.csv's columns of an agent that interrupts: interruptions (and per task
+        second) and the mean executed fraction of the asked steps (1: none was cut)."""
+        return {
+            "interruptions": self.interruptions,
+            "interruptions_per_second": self.interruptions / (self.steps * dt),
+            "executed_fraction": float(np.mean(self.fractions)) if self.fractions else 1.0,
+        }
 
     def row(
         self,

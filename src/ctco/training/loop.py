@@ -33,7 +33,7 @@ from ctco.core.decision import Decision
 from ctco.core.npz_files import read_checkpoint, write_npz
 from ctco.core.timing import check_positive
 from ctco.envs.executor import execute
-from ctco.training.episodes import EpisodeTally
+from ctco.training.episodes import INTERRUPTION_COLUMNS, EpisodeTally
 from ctco.training.eval_schedule import EvalSchedule
 from ctco.training.evaluate import evaluate_policy
 from ctco.training.interrupts import StopOnInterrupt
@@ -145,6 +145,8 @@ class _Loop:
         self.next_checkpoint = self.checkpoint_every or np.inf
         self.wall_before = 0.0
         extras = list(agent.episode_extras(0))
+        if agent.interrupts:
+            extras += INTERRUPTION_COLUMNS
         self.log = RunLogger(self.dir, agent.seeds, extras)
         self.stop_requested = False
         self.completed = False
@@ -227,7 +229,7 @@ class _Loop:
             segment = execute(self.envs[s], decision, self.gamma, check=check)
             segment = replace(segment, observation=self.agent.layout.flatten(segment.observation))
             self.agent.observe(int(s), self.obs[s], decision, segment)
-            self.tallies[s].add(segment, self.dt, self.gamma)
+            self.tallies[s].add(segment, self.dt, self.gamma, decision.steps)
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
             if self.callback is not None:
@@ -258,6 +260,8 @@ class _Loop:
             wall_seconds=self._wall(),
         )
         row.update(self.agent.episode_extras(s))
+        if self.agent.interrupts:
+            row.update(self.tallies[s].interruption_columns(self.dt))
         self.log.episode(s, row, np.asarray(self.tallies[s].durations))
         self.episode[s] += 1
         self.tallies[s] = EpisodeTally()

@@ -95,6 +95,11 @@ class RealTimeRunner:
             )
         if agent.population != 1:
             raise ValueError(f"a real-time run has one seed, got {agent.population}")
+        if agent.interrupts:
+            raise ValueError(
+                "a real-time run does not interrupt options yet: train with interrupt_every=None "
+                "(the real-time actor sends each option's actions without looking back)"
+            )
         if abs(task.dt - agent.dt) > 1e-12:
             raise ValueError(
                 f"the task's base step ({task.dt} s) differs from the agent's ({agent.dt} s)"

@@ -30,15 +30,34 @@ def tally_arrays(tallies: list[EpisodeTally]) -> dict[str, np.ndarray]:
         "ep_integral": np.array([t.integral for t in tallies]),
         "ep_steps": np.array([t.steps for t in tallies], dtype=np.int64),
         "ep_durations": padded([t.durations for t in tallies]),
+        "ep_interruptions": np.array([t.interruptions for t in tallies], dtype=np.int64),
+        "ep_fractions": padded([t.fractions for t in tallies]),
     }
 
 
 def tallies_from_arrays(a: dict[str, np.ndarray]) -> list[EpisodeTally]:
-    """The seeds' running episodes from a checkpoint's `tally_arrays`."""
+    """The seeds' running episodes from a checkpoint's `tally_arrays` (one written before
+    interruptions were counted has none)."""
+    seeds = len(a["ep_steps"])
+    interruptions = a.get("ep_interruptions", np.zeros(seeds, np.int64))
+    fractions = a.get("ep_fractions", np.full((seeds, 1), np.nan))
     return [
-        EpisodeTally(float(d), float(i), int(k), [float(x) for x in row if np.isfinite(x)])
-        for d, i, k, row in zip(
-            a["ep_discounted"], a["ep_integral"], a["ep_steps"], a["ep_durations"], strict=True
+        EpisodeTally(
+            float(d),
+            float(i),
+            int(k),
+            [float(x) for x in row if np.isfinite(x)],
+            int(n),
+            [float(x) for x in shares if np.isfinite(x)],
+        )
+        for d, i, k, row, n, shares in zip(
+            a["ep_discounted"],
+            a["ep_integral"],
+            a["ep_steps"],
+            a["ep_durations"],
+            interruptions,
+            fractions,
+            strict=True,
         )
     ]
 

@@ -53,6 +53,9 @@ class RunSummary(_RunSummaryRequired, total=False):
     plot: str | None
     beta_h: list[float]
     """CTCO's learned cost per decision at the end, per seed (``beta_h="auto"``)."""
+    interruptions_per_second: float
+    executed_fraction: float
+    """With CTCO's ``interrupt_every``: over the final window, as the decision statistics."""
 
 
 def summarize(
@@ -92,4 +95,8 @@ def summarize(
             "p50": float(np.median(episodes["duration_p50"][late])),
             "p95": float(np.median(episodes["duration_p95"][late])),
         }
+        if "interruptions_per_second" in episodes:
+            rate = episodes["interruptions_per_second"][late]
+            summary["interruptions_per_second"] = float(rate.mean())
+            summary["executed_fraction"] = float(episodes["executed_fraction"][late].mean())
     return summary
