@@ -319,6 +319,37 @@ def decision_cost_grid(
     ]
 
 
+INTERRUPT_EVERY = 0.02
+"""The ``moving_target`` experiment's check interval (task seconds): one base step at 50 Hz,
+ten at 500 Hz, the same checks in task time at both."""
+
+
+def moving_target_grid(
+    hz: Sequence[float], seeds: tuple[int, ...], minutes: float
+) -> list[RunSpec]:
+    """CTCO (beta_h 0.005, N_RBF 3) without and with interruption, and SAC, on
+    point_mass_moving."""
+    plain = (("beta_h", 0.005), ("n_rbf", 3))
+    reacting = (*plain, ("interrupt_every", INTERRUPT_EVERY))
+    runs = []
+    for f in hz:
+        label = ctco_label(0.005, 3)
+        runs.append(RunSpec("ctco", "point_mass_moving", f, seeds, minutes, plain, label))
+        runs.append(
+            RunSpec(
+                "ctco",
+                "point_mass_moving",
+                f,
+                seeds,
+                minutes,
+                reacting,
+                f"{label} interrupt_every={INTERRUPT_EVERY:g}",
+            )
+        )
+        runs.append(RunSpec("sac", "point_mass_moving", f, seeds, minutes, (), "sac"))
+    return runs
+
+
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
     return []
 
@@ -372,6 +403,14 @@ EXPERIMENTS: dict[str, Experiment] = {
         "decision_cost",
         "A learned beta_h (not in the thesis: its future work 6.1): one target decision rate",
         decision_cost_grid,
+        frequencies=(50.0, 500.0),
+        seeds=5,
+        minutes=30.0,
+    ),
+    "moving_target": Experiment(
+        "moving_target",
+        "Options that react (not in the thesis: its limitation 6.1): a target that jumps",
+        moving_target_grid,
         frequencies=(50.0, 500.0),
         seeds=5,
         minutes=30.0,
