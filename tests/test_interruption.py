@@ -21,7 +21,8 @@ def test_the_rest_of_a_constant_option_is_the_same_constant_for_the_time_left():
     np.testing.assert_array_equal(rest, omega)
     assert d == pytest.approx(0.5)
     same, d0 = remaining_option(omega, 0.8, 0.0)
-    np.testing.assert_array_equal(same, omega) and d0 == 0.8
+    np.testing.assert_array_equal(same, omega)
+    assert d0 == 0.8
 
 
 def test_the_rest_of_an_rbf_option_follows_its_trajectory_closely():

@@ -108,8 +108,11 @@ class MovingTargetPointMass(DensePointMass):
 
     def _move_target(self, physics: Physics, start: float) -> None:
         self.target = self.random.uniform(-TARGET_AREA, TARGET_AREA, size=2)
-        interval = self.random.exponential(self.jump_every) if np.isfinite(self.jump_every) else 0
-        self.next_jump = start + interval if np.isfinite(self.jump_every) else np.inf
+        self.next_jump = (
+            start + self.random.exponential(self.jump_every)
+            if np.isfinite(self.jump_every)
+            else np.inf
+        )
         self._place_target(physics)
 
     def _place_target(self, physics: Physics) -> None:

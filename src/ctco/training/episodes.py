@@ -34,8 +34,8 @@ class EpisodeTally:
     """The executed duration of each decision (``segment.steps * dt``), in seconds."""
     interruptions: int = 0
     """Decisions that an interruption check ended early (CTCO's ``interrupt_every``)."""
-    fractions: list[float] = field(default_factory=list)
-    """Each decision's executed share of the base steps it asked for (where they were given)."""
+    executed_share: float = 0.0
+    """The sum over decisions of executed over asked base steps (where the steps were given)."""
 
     def add(
         self, segment: Segment, dt: float, gamma: float, asked_steps: int | None = None
@@ -48,7 +48,7 @@ class EpisodeTally:
         self.durations.append(segment.steps * dt)
         self.interruptions += int(segment.interrupted)
         if asked_steps is not None:
-            self.fractions.append(segment.steps / asked_steps)
+            self.executed_share += segment.steps / asked_steps
 
     def interruption_columns(self, dt: float) -> dict[str, float]:
         """metrics.csv's columns of an agent that interrupts: interruptions (and per task
@@ -56,7 +56,9 @@ class EpisodeTally:
         return {
             "interruptions": self.interruptions,
             "interruptions_per_second": self.interruptions / (self.steps * dt),
-            "executed_fraction": float(np.mean(self.fractions)) if self.fractions else 1.0,
+            "executed_fraction": self.executed_share / len(self.durations)
+            if self.durations
+            else 1.0,
         }
 
     def row(

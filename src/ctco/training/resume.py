@@ -31,7 +31,7 @@ def tally_arrays(tallies: list[EpisodeTally]) -> dict[str, np.ndarray]:
         "ep_steps": np.array([t.steps for t in tallies], dtype=np.int64),
         "ep_durations": padded([t.durations for t in tallies]),
         "ep_interruptions": np.array([t.interruptions for t in tallies], dtype=np.int64),
-        "ep_fractions": padded([t.fractions for t in tallies]),
+        "ep_executed_share": np.array([t.executed_share for t in tallies]),
     }
 
 
@@ -40,7 +40,7 @@ def tallies_from_arrays(a: dict[str, np.ndarray]) -> list[EpisodeTally]:
     interruptions were counted has none)."""
     seeds = len(a["ep_steps"])
     interruptions = a.get("ep_interruptions", np.zeros(seeds, np.int64))
-    fractions = a.get("ep_fractions", np.full((seeds, 1), np.nan))
+    shares = a.get("ep_executed_share", np.zeros(seeds))
     return [
         EpisodeTally(
             float(d),
@@ -48,15 +48,15 @@ def tallies_from_arrays(a: dict[str, np.ndarray]) -> list[EpisodeTally]:
             int(k),
             [float(x) for x in row if np.isfinite(x)],
             int(n),
-            [float(x) for x in shares if np.isfinite(x)],
+            float(share),
         )
-        for d, i, k, row, n, shares in zip(
+        for d, i, k, row, n, share in zip(
             a["ep_discounted"],
             a["ep_integral"],
             a["ep_steps"],
             a["ep_durations"],
             interruptions,
-            fractions,
+            shares,
             strict=True,
         )
     ]
