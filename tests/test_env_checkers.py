@@ -12,7 +12,7 @@ TASKS = ["point_mass", "cheetah", "ball_in_cup", "point_mass_obstacle", "HalfChe
 
 
 def made(name):
-    if name == "visual_reacher":
+    if name in ("visual_reacher", "visual_reacher_moving"):
         return ctco.make(name, images=False, seed=0)
     if name == "visual_reacher (images)":  # a Dict observation: a uint8 image and a vector
         return ctco.make("visual_reacher", seed=0)
@@ -29,7 +29,7 @@ def wrappers():
     )
 
 
-MADE = [*TASKS, "visual_reacher", "visual_reacher (images)"]
+MADE = [*TASKS, "visual_reacher", "visual_reacher (images)", "visual_reacher_moving"]
 CASES = [(name, lambda name=name: made(name)) for name in MADE] + [
     (name, lambda env=env: env) for name, env in wrappers()
 ]

@@ -142,6 +142,21 @@ TASKS: dict[str, TaskSpec] = {
             "fovy": "wrist camera's vertical field of view, degrees (default 58)",
         },
     ),
+    "visual_reacher_moving": TaskSpec(
+        "visual_reacher_moving",
+        "visual_reacher whose bag glides over the table during the episode (0.05 m/s, "
+        "bouncing off the edges of its area)",
+        native_hz=25.0,
+        episode_seconds=8.0,
+        build=_deferred("visual_reacher", "visual_reacher_moving"),
+        options={
+            "bag_speed": "the bag's speed, m/s, in [0, 0.5] (default 0.05; 0: it stays put)",
+            "images": "as visual_reacher (default True)",
+            "max_speed": "as visual_reacher (default 0.3)",
+            "rho_threshold": "as visual_reacher (default 0.0125)",
+            "fovy": "as visual_reacher (default 58)",
+        },
+    ),
 }
 
 

@@ -285,10 +285,14 @@ class VisualReacher(base.Task):
         physics.data.qpos[:7] = START_POSE
         physics.data.qvel[:] = 0.0
         physics.data.ctrl[:] = 0.0
-        bag = physics.model.body("bag").mocapid[0]
-        physics.data.mocap_pos[bag, :2] = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
+        self.place_bag_at_start(physics)
         self._image_state = b""
         super().initialize_episode(physics)
+
+    def place_bag_at_start(self, physics: Physics) -> None:
+        """The bag anywhere in its area, uniformly."""
+        bag = physics.model.body("bag").mocapid[0]
+        physics.data.mocap_pos[bag, :2] = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
 
     def action_spec(self, physics: Physics) -> Any:
         from dm_env import specs
@@ -374,11 +378,90 @@ class VisualReacher(base.Task):
             self._renderer = None
 
 
+def reflected(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """``value`` folded into ``[low, high]`` by reflection at the bounds: where a point moving
+    in a straight line from inside the box is after bouncing off its walls."""
+    width = high - low
+    folded = np.mod(value - low, 2.0 * width)
+    return np.asarray(low + np.where(folded <= width, folded, 2.0 * width - folded))
+
+
+class MovingBagReacher(VisualReacher):
+    """`VisualReacher` whose bag glides over the table during the episode (thesis 6.1: "may
+    fail in tracking the object if the object location is changed too fast").
+
+    The bag starts where the static task puts it, then moves at ``bag_speed`` m/s in a random
+    direction (one more draw from the task's stream), bouncing off the edges of the area it
+    is placed in (x in [0.4, 0.6], y in [-0.15, 0.15] m). Its position is a function of task
+    time alone, ``reflected(start + velocity t)``, set at the end of every base step, so that
+    a seed gives the same path at every interaction frequency. Start and velocity are the
+    task's state beyond the physics (`extra_state`)."""
+
+    def __init__(self, options: ReacherOptions, bag_speed: float, random: Any = None):
+        super().__init__(options, random=random)
+        self.bag_speed = float(bag_speed)
+        self.start = np.zeros(2)
+        self.velocity = np.zeros(2)
+
+    def place_bag_at_start(self, physics: Physics) -> None:
+        super().place_bag_at_start(physics)
+        self.start = physics.data.mocap_pos[self._bag(physics), :2].copy()
+        angle = self.random.uniform(0.0, 2.0 * np.pi)
+        self.velocity = self.bag_speed * np.array([np.cos(angle), np.sin(angle)])
+
+    def after_step(self, physics: Physics) -> None:
+        super().after_step(physics)
+        self._place_bag(physics)
+
+    def bag_position(self, time: float) -> np.ndarray:
+        """The bag's (x, y) at ``time`` seconds into the episode."""
+        low, high = np.array([BAG_X[0], BAG_Y[0]]), np.array([BAG_X[1], BAG_Y[1]])
+        return reflected(self.start + self.velocity * time, low, high)
+
+    def _bag(self, physics: Physics) -> int:
+        return int(physics.model.body("bag").mocapid[0])
+
+    def _place_bag(self, physics: Physics) -> None:
+        physics.data.mocap_pos[self._bag(physics), :2] = self.bag_position(physics.data.time)
+        mujoco.mj_kinematics(physics.model.ptr, physics.data.ptr)  # the bag's pose, for rendering
+
+    def extra_state(self) -> np.ndarray:
+        """``[start x, start y, velocity x, velocity y]``."""
+        return np.array([*self.start, *self.velocity])
+
+    def set_extra_state(self, physics: Physics, state: np.ndarray) -> None:
+        self.start = np.array(state[:2], dtype=np.float64)
+        self.velocity = np.array(state[2:4], dtype=np.float64)
+        self._place_bag(physics)
+
+
 def visual_reacher(random: Any, **options: Any) -> tuple[Physics, VisualReacher]:
     """Physics and task of the visual reacher."""
     opts = ReacherOptions(**options)
     physics = Physics.from_xml_string(model_xml(opts.fovy))
     return physics, VisualReacher(opts, random=random)
+
+
+MAX_BAG_SPEED = 0.5
+"""m/s: faster than the arm's tool can follow at the default joint speed limit (about 0.15)."""
+
+
+def visual_reacher_moving(
+    random: Any, bag_speed: float = 0.05, **options: Any
+) -> tuple[Physics, MovingBagReacher]:
+    """Physics and task of the visual reacher with a moving bag (`MovingBagReacher`)."""
+    try:
+        speed = float(bag_speed)
+    except (TypeError, ValueError):
+        speed = float("nan")
+    if not 0.0 <= speed <= MAX_BAG_SPEED:
+        raise ValueError(
+            f"visual_reacher_moving: bag_speed must be in [0, {MAX_BAG_SPEED}] m/s "
+            f"(0: the bag stays put), got {bag_speed!r}"
+        )
+    opts = ReacherOptions(**options)
+    physics = Physics.from_xml_string(model_xml(opts.fovy))
+    return physics, MovingBagReacher(opts, speed, random=random)
 
 
 class VisualServo:
