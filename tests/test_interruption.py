@@ -93,10 +93,13 @@ def test_without_interrupt_every_no_agent_has_a_check():
         assert agent.interruption(0, decision) is None
 
 
-def test_the_gain_is_the_critic_of_the_new_option_less_that_of_the_rest():
+@pytest.mark.parametrize("margin", [0.0, 0.12])
+def test_the_gain_is_the_critic_of_the_new_option_less_that_of_the_rest(margin):
     """A constructed critic, Q(s, omega, d) = 3 d: the gain of deciding anew is 3 (d_new -
-    d_rest), and the option is ended exactly when that exceeds beta_h."""
-    agent = CTCO("point_mass", hz=100, interrupt_every=0.05, beta_h=0.05, **SMALL)
+    d_rest), and the option is ended exactly when that exceeds beta_h plus the margin."""
+    agent = CTCO(
+        "point_mass", hz=100, interrupt_every=0.05, beta_h=0.05, interrupt_margin=margin, **SMALL
+    )
     agent.q_values = lambda critic, obs, omega, d: jnp.stack([3.0 * d, 3.0 * d + 1.0])
     obs = np.zeros(agent.obs_dim)
     decision = agent.decide_deterministic(obs[None])[0]
@@ -111,7 +114,14 @@ def test_the_gain_is_the_critic_of_the_new_option_less_that_of_the_rest():
         expected = 3.0 * (d_new - (d_new - elapsed))
         gain = agent.interruption_gain(0, obs, omega, d_new, elapsed)
         assert gain == pytest.approx(expected, abs=1e-5)
-        assert check.stop(obs, elapsed_steps) == (expected > 0.05)
+        assert check.stop(obs, elapsed_steps) == (expected > 0.05 + margin)
+
+
+def test_a_margin_without_checks_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"interrupt_margin=0\.1 is a margin of interruption"):
+        CTCO("point_mass", hz=50, interrupt_margin=0.1, **SMALL)
+    with pytest.raises(ValueError, match="interrupt_margin"):
+        CTCO("point_mass", hz=50, interrupt_every=0.02, interrupt_margin=-1.0, **SMALL)
 
 
 @pytest.mark.parametrize(("margin", "cut"), [(-1e-4, False), (1e-4, True)])

@@ -12,13 +12,20 @@ from ctco.envs.suite import DENSE_REACH_RADIUS, TARGET_AREA
 SECONDS = 20.0
 
 
+def towards_the_target(obs):
+    """A PD controller on the observation: position, velocity, target."""
+    return np.clip(5.0 * (obs[4:6] - obs[:2]) - 1.0 * obs[2:4], -1.0, 1.0)
+
+
 def episode(hz, seed=3, jump_every=2.0, action=(0.3, -0.2)):
-    """Per base step: task time, target (from the observation), mass, reward, next jump."""
+    """Per base step: task time, target (from the observation), mass, reward, next jump;
+    ``action`` a constant, or a function of the observation."""
     env = ctco.make("point_mass_moving", hz=hz, seed=seed, jump_every=jump_every)
     obs, _ = env.reset()
     rows, done = [], False
     while not done:
-        obs, reward, terminated, truncated, info = env.step(np.array(action))
+        a = action(obs) if callable(action) else np.array(action)
+        obs, reward, terminated, truncated, info = env.step(a)
         mass = env.physics.named.data.geom_xpos["pointmass", :2].copy()
         rows.append((info["task_time"], obs[4:6].copy(), mass, reward, env.task.next_jump))
         done = terminated or truncated
@@ -100,7 +107,74 @@ def test_a_run_extended_from_mid_episode_equals_the_longer_run(tmp_path):
     longer = run_for(40.0)
     run_for(30.0, tmp_path / "run")
     extended = run_for(40.0, tmp_path / "run", extend=True)
-    for column in (c for c in EPISODE_COLUMNS if c != "wall_seconds"):
+    for column in [*(c for c in EPISODE_COLUMNS if c != "wall_seconds"), "return_after_jump"]:
         np.testing.assert_array_equal(
             extended.episodes[column], longer.episodes[column], err_msg=column
         )
+
+
+def returns_after_jumps_by_hand(rows):
+    """The return in the second after each move of the target, from the per-step rows: the
+    rewards of the steps ending in [m, m + 1), m the end of the step in which it moved;
+    only moves with a whole second left in the episode."""
+    times = np.array([t for t, *_ in rows])
+    rewards = np.array([r for *_, r, _ in rows])
+    targets = np.array([target for _, target, *_ in rows])
+    moved = [
+        times[i] for i in range(1, len(rows)) if not np.array_equal(targets[i - 1], targets[i])
+    ]
+    return [
+        rewards[(times >= m - 1e-9) & (times < m + 1 - 1e-9)].sum()
+        for m in moved
+        if times[-1] >= m + 1 - 1e-9
+    ]
+
+
+@pytest.mark.parametrize("hz", [50, 500])
+def test_the_return_after_a_jump_is_the_rewards_of_the_second_after_it(hz):
+    rows, env = episode(hz, seed=4, jump_every=2.0, action=towards_the_target)
+    by_hand = returns_after_jumps_by_hand(rows)
+    assert len(by_hand) >= 4
+    measured = env.episode_measures()["return_after_jump"]
+    assert measured == pytest.approx(np.mean(by_hand), abs=1e-12)
+    assert 0.05 < measured < 0.9  # it heads for each new target within the second (0.13)
+
+
+def test_an_episode_without_a_counted_jump_measures_nan_and_the_run_logs_the_column():
+    _, env = episode(50, jump_every=float("inf"))
+    assert np.isnan(env.episode_measures()["return_after_jump"])
+    from ctco.agents import CTCO
+
+    agent = CTCO("point_mass_moving", hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
+    run = agent.learn(40.0, eval_every=None, progress=False)
+    after = run.episodes["return_after_jump"]
+    assert after.shape == (2,) and np.all((after >= 0) & (after <= 1))
+    assert run.summary["return_after_jump"] == pytest.approx(after[-1:].mean())
+
+
+def test_a_static_policy_is_evaluated_on_the_moving_task_with_interruption(tmp_path, capsys):
+    """`ctco eval --option jump_every=... --set interrupt_every=...`: the same learned state on
+    the moving variant, with checks; a setting that shaped the networks cannot change."""
+    from ctco.agents import CTCO
+    from ctco.cli import main
+
+    env = lambda seed: ctco.make("point_mass_moving", hz=50, seed=seed, jump_every=np.inf)  # noqa: E731
+    CTCO(env, seeds=[0], hidden=(32, 32), batch_size=16).learn(
+        20.0, run_dir=tmp_path / "static", eval_every=None, progress=False
+    )
+    model = tmp_path / "static" / "model.npz"
+    plain = CTCO.load(model)
+    moving = CTCO.load(model, options={"jump_every": 2.0}, settings={"interrupt_every": 0.02})
+    assert plain.envs[0].task.jump_every == np.inf and moving.envs[0].task.jump_every == 2.0
+    assert plain.config.interrupt_every is None and moving.config.interrupt_every == 0.02
+    obs = np.random.default_rng(0).normal(size=(1, plain.obs_dim))
+    np.testing.assert_array_equal(
+        plain.decide_deterministic(obs)[0].params, moving.decide_deterministic(obs)[0].params
+    )
+    with pytest.raises(ValueError, match=r"'hidden' cannot change .* interrupt_every, interrupt"):
+        CTCO.load(model, settings={"hidden": (8, 8)})
+    args = ["eval", "--run", str(tmp_path / "static"), "--episodes", "2"]
+    assert main([*args, "--option", "jump_every=2", "--set", "interrupt_every=0.02"]) == 0
+    printed = capsys.readouterr().out
+    assert "with jump_every=2, interrupt_every=0.02" in printed
+    assert "interruptions/s" in printed and "return in the second after a jump" in printed

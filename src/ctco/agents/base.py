@@ -368,17 +368,29 @@ class Agent(ABC):
             "seeds": self.seeds,
         }
 
+    acting_settings: tuple[str, ...] = ()
+    """Settings that change how a trained agent acts but not what it learned (no network
+    shape): `load` may override them (CTCO: ``interrupt_every``, ``interrupt_margin``)."""
+
     @classmethod
     def load(
-        cls, path: str | pathlib.Path, env: EnvLike | None = None, hz: float | None = None
+        cls,
+        path: str | pathlib.Path,
+        env: EnvLike | None = None,
+        hz: float | None = None,
+        options: dict[str, Any] | None = None,
+        settings: dict[str, Any] | None = None,
     ) -> Agent:
-        """Rebuilds a saved agent; by default on its own task and rate (``hz`` overrides)."""
+        """Rebuilds a saved agent; by default on its own task and rate (``hz`` overrides,
+        ``options`` overrides task options, e.g. ``{"jump_every": 4.0}``; ``settings`` those
+        of `acting_settings`)."""
         meta, arrays = read_saved(path)
         if meta["agent"] != cls.name:
             raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {cls.name!r}")
         spec = meta["env"]
         if env is None:
             rate = spec["hz"] if hz is None else hz
+            task_options = {**spec["options"], **(options or {})}
 
             def env(seed: int) -> ControlTask:
                 return make(
@@ -386,10 +398,19 @@ class Agent(ABC):
                     hz=rate,
                     seed=seed,
                     physics_timestep=spec["physics_timestep"],
-                    **spec["options"],
+                    **task_options,
                 )
 
-        agent = cls(env, seeds=meta["seeds"], **config_from_json(cls.config_class, meta["config"]))
+        config = config_from_json(cls.config_class, meta["config"])
+        for key in settings or {}:
+            if key not in cls.acting_settings:
+                allowed = ", ".join(cls.acting_settings) or "none"
+                raise ValueError(
+                    f"{cls.name}: a loaded agent's {key!r} cannot change (its networks learned "
+                    f"with it); the settings that may: {allowed}"
+                )
+        config.update(settings or {})
+        agent = cls(env, seeds=meta["seeds"], **config)
         agent.load_state_dict(unflatten(arrays))
         return agent
 

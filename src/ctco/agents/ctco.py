@@ -89,6 +89,13 @@ class CTCOConfig(SoftActorCriticConfig):
         "options that react: a running option is checked this often and ended where deciding "
         "anew is worth more than beta_h (docs/ctco.md); None: never (the thesis' method)",
     )
+    interrupt_margin: float = field(
+        0.0,
+        non_negative,
+        "a number >= 0 (the critic's units: task return)",
+        "with interrupt_every: what deciding anew must gain beyond beta_h to end an option, "
+        "a margin for the critic's error on the rest of an option (docs/ctco.md)",
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -111,6 +118,11 @@ class CTCOConfig(SoftActorCriticConfig):
             )
         if self.d_min >= self.d_max:
             raise ValueError(f"d_min must be < d_max, got d_min={self.d_min}, d_max={self.d_max}")
+        if self.interrupt_margin > 0 and self.interrupt_every is None:
+            raise ValueError(
+                f"interrupt_margin={self.interrupt_margin:g} is a margin of interruption: set "
+                "interrupt_every too (task seconds between checks, e.g. interrupt_every=0.02)"
+            )
 
 
 class Option(NamedTuple):
@@ -166,6 +178,7 @@ class CTCO(SoftActorCritic):
     config_class = CTCOConfig
     config: CTCOConfig
     temperature_names = ("omega", "d")
+    acting_settings = ("interrupt_every", "interrupt_margin")
 
     def build_networks(self) -> None:
         self.actor_net = self.encoded(GaussianHeads(self.config.hidden, self.omega_dim + 1))
@@ -343,7 +356,8 @@ class CTCO(SoftActorCritic):
     def interruption(self, seed: int, decision: Decision) -> Interruption | None:
         """With ``interrupt_every``: every that many task seconds (at least one base step) the
         running option is ended if deciding anew is worth more than continuing by more than
-        the cost of a decision, ``interruption_gain > beta_h`` (docs/ctco.md)."""
+        the cost of a decision and the margin, ``interruption_gain > beta_h +
+        interrupt_margin`` (docs/ctco.md)."""
         every = self.config.interrupt_every
         if every is None:
             return None
@@ -354,7 +368,7 @@ class CTCO(SoftActorCritic):
             if elapsed >= decision.duration:
                 return False
             gain = self.interruption_gain(seed, observation, omega, decision.duration, elapsed)
-            return gain > self.beta_h_of(seed)
+            return gain > self.beta_h_of(seed) + self.config.interrupt_margin
 
         return Interruption(max(1, round(every / self.dt)), stop)
 

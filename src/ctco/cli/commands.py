@@ -95,6 +95,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     """Evaluates a trained run's deterministic policy at any frequency."""
     from ctco.agents import AGENTS
     from ctco.agents.saving import read_saved
+    from ctco.cli.train import parse_task_options
     from ctco.core.statistics import mean_and_interval
     from ctco.training.evaluate import run_episode
     from ctco.training.loop import EVAL_SEED_OFFSET
@@ -104,12 +105,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
     meta, _ = read_saved(path)
     cls = AGENTS[meta["agent"]]
     hz = args.hz if args.hz is not None else meta["env"]["hz"]
-    agent = cls.load(path, hz=hz)
+    task = meta["env"]["task"]
+    options = parse_task_options(task, args.option or [])
+    settings = parse_settings(cls.config_class, args.set or [])
+    agent = cls.load(path, hz=hz, options=options, settings=settings)
+    changed = ", ".join(f"{k}={v}" for k, v in {**options, **settings}.items())
     print(
-        f"{meta['agent']} trained on {meta['env']['task']} at {meta['env']['hz']:g} Hz, evaluated "
-        f"at {hz:g} Hz, {count(args.episodes, 'episode')} per seed (deterministic policy)"
+        f"{meta['agent']} trained on {task} at {meta['env']['hz']:g} Hz, evaluated "
+        f"at {hz:g} Hz{' with ' + changed if changed else ''}, "
+        f"{count(args.episodes, 'episode')} per seed (deterministic policy)"
     )
-    everything = []
+    everything, after_jumps = [], []
     for i, seed in enumerate(agent.seeds):
         env = agent.envs[i]
         policy = agent.deterministic_policy(i)
@@ -120,11 +126,23 @@ def cmd_eval(args: argparse.Namespace) -> int:
         returns = [r.discounted_return for r in results]
         everything += returns
         mean, half = mean_and_interval(returns)
-        rate = np.mean([r.decisions_per_second for r in results])
-        print(f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({rate:.2f} decisions/s)")
+        seconds = sum(r.seconds for r in results)
+        rate = sum(r.decisions for r in results) / seconds
+        line = f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({rate:.2f} decisions/s"
+        if agent.interrupts:
+            line += f", {sum(r.interruptions for r in results) / seconds:.2f} interruptions/s"
+        measured = (r.measures.get("return_after_jump", np.nan) for r in results)
+        after = [a for a in measured if np.isfinite(a)]
+        if after:
+            after_jumps += after
+            line += f", return in the second after a jump {np.mean(after):.3f}"
+        print(line + ")")
     mean, half = mean_and_interval(everything)
     over = count(len(everything), "episode")
     print(f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {over})")
+    if after_jumps:
+        mean, half = mean_and_interval(after_jumps)
+        print(f"  all: return in the second after a jump {mean:.4f} +- {half:.4f}")
     return 0
 
 

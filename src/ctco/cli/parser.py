@@ -174,6 +174,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", required=True, help="run folder (or its model.npz)")
     p.add_argument("--hz", type=_positive_float, help="frequency (default: the training one)")
     p.add_argument("--episodes", type=_positive_int, default=10)
+    p.add_argument(
+        "--option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a task option other than the training one, e.g. jump_every=4 (repeatable)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="an acting setting other than the training one, e.g. interrupt_every=0.02 "
+        "(repeatable; CTCO: interrupt_every, interrupt_margin)",
+    )
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("sweep", help="run a named experiment of the thesis (see --dry-run)")

@@ -254,6 +254,18 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self._steps = int(state["steps"])
         self._needs_reset = bool(state["needs_reset"])
 
+    @property
+    def episode_measure_names(self) -> tuple[str, ...]:
+        """What the task measures of each episode beyond the return (`episode_measures`)."""
+        return tuple(getattr(self.task, "EPISODE_MEASURES", ()))
+
+    def episode_measures(self) -> dict[str, float]:
+        """The task's own measures of the episode so far (point_mass_moving: the return in the
+        second after a jump); empty for most tasks."""
+        if not self.episode_measure_names:
+            return {}
+        return dict(self.task.episode_measures())
+
     def observation(self) -> Observation:
         """The current observation (as the last reset or step returned it)."""
         return task_observation(self.task, self.physics)

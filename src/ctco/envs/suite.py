@@ -79,6 +79,10 @@ TARGET_AREA = 0.2
 arena's walls are at +-0.3 m)."""
 
 
+RECOVERY_SECONDS = 1.0
+"""The window after a jump of `MovingTargetPointMass.episode_measures` (s)."""
+
+
 class MovingTargetPointMass(DensePointMass):
     """`DensePointMass` whose target starts at a random place and jumps to a new one at random
     times: intervals drawn from an exponential distribution of mean ``jump_every`` seconds
@@ -89,22 +93,54 @@ class MovingTargetPointMass(DensePointMass):
 
     The target and the time of the next jump are the task's state beyond the physics
     (`extra_state`), saved with the env's state so that a resumed episode goes on exactly.
+
+    It measures how an agent recovers (`episode_measures`): ``return_after_jump``, the mean
+    over the episode's jumps of the return in the second after the target moved (the rewards
+    of the base steps ending in ``[m, m + 1)`` s, ``m`` the end of the step in which it moved;
+    rates times dt, so 1 is the most; jumps with less than a second of episode left are not
+    counted; NaN without a counted jump).
     """
+
+    EPISODE_MEASURES = ("return_after_jump",)
 
     def __init__(self, jump_every: float, random: Any = None) -> None:
         super().__init__(randomize_gains=False, random=random)
         self.jump_every = float(jump_every)
         self.target = np.zeros(2)
         self.next_jump = np.inf
+        self.moved_at: list[float] = []
+        """Task times (s) at which the target moved this episode (the start not counted)."""
+        self.after_move: list[float] = []
+        """The return so far in the second after each of ``moved_at``."""
+        self.last_time = 0.0
 
     def initialize_episode(self, physics: Physics) -> None:
         super().initialize_episode(physics)  # the mass's random start
         self._move_target(physics, start=0.0)
+        self.moved_at, self.after_move, self.last_time = [], [], 0.0
 
     def after_step(self, physics: Physics) -> None:
         super().after_step(physics)
-        while physics.data.time >= self.next_jump:
-            self._move_target(physics, start=self.next_jump)
+        now = float(physics.data.time)
+        if now >= self.next_jump:
+            while now >= self.next_jump:
+                self._move_target(physics, start=self.next_jump)
+            self.moved_at.append(now)
+            self.after_move.append(0.0)
+        reward = self.get_reward(physics) * (now - self.last_time)
+        for i, moved in enumerate(self.moved_at):
+            if now < moved + RECOVERY_SECONDS - 1e-9:
+                self.after_move[i] += reward
+        self.last_time = now
+
+    def episode_measures(self) -> dict[str, float]:
+        """``return_after_jump`` of the episode so far (its counted jumps: class docstring)."""
+        counted = [
+            total
+            for moved, total in zip(self.moved_at, self.after_move, strict=True)
+            if self.last_time >= moved + RECOVERY_SECONDS - 1e-9
+        ]
+        return {"return_after_jump": float(np.mean(counted)) if counted else float("nan")}
 
     def _move_target(self, physics: Physics, start: float) -> None:
         self.target = self.random.uniform(-TARGET_AREA, TARGET_AREA, size=2)
@@ -129,11 +165,16 @@ class MovingTargetPointMass(DensePointMass):
         return max(0.0, 1.0 - float(np.linalg.norm(self.target - mass)) / DENSE_REACH_RADIUS)
 
     def extra_state(self) -> np.ndarray:
-        """``[target x, target y, time of the next jump]``."""
-        return np.array([*self.target, self.next_jump])
+        """``[target x, target y, time of the next jump, time of the last step, then a
+        (time it moved, return after it) pair per move so far]``."""
+        pairs = np.column_stack([self.moved_at, self.after_move]).ravel()
+        return np.array([*self.target, self.next_jump, self.last_time, *pairs])
 
     def set_extra_state(self, physics: Physics, state: np.ndarray) -> None:
         self.target, self.next_jump = np.array(state[:2], dtype=np.float64), float(state[2])
+        self.last_time = float(state[3])
+        pairs = np.asarray(state[4:], dtype=np.float64).reshape(-1, 2)
+        self.moved_at, self.after_move = pairs[:, 0].tolist(), pairs[:, 1].tolist()
         self._place_target(physics)
 
 

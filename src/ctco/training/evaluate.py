@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,6 +15,18 @@ from ctco.training.episodes import EpisodeTally
 
 if TYPE_CHECKING:
     from ctco.envs.control_task import ControlTask
+
+
+def task_measure_names(env: Any) -> tuple[str, ...]:
+    """The task's own measures of an episode (`ControlTask.episode_measure_names`); none for
+    an env that has none."""
+    return tuple(getattr(env, "episode_measure_names", ()))
+
+
+def task_measures(env: Any) -> dict[str, float]:
+    """The task's own measures of the episode that just ended (e.g. point_mass_moving's
+    ``return_after_jump``)."""
+    return env.episode_measures() if task_measure_names(env) else {}
 
 
 @dataclass(frozen=True)
@@ -29,6 +41,10 @@ class EpisodeResult:
     integral_return: float
     seconds: float
     durations: np.ndarray
+    measures: dict[str, float] = field(default_factory=dict)
+    """The task's own measures of the episode (`task_measures`)."""
+    interruptions: int = 0
+    """Decisions an interruption check ended early."""
 
     @property
     def decisions(self) -> int:
@@ -56,17 +72,25 @@ def run_episode(
         if segment.episode_over:
             break
     seconds = tally.steps * env.dt
-    return EpisodeResult(tally.discounted, tally.integral, seconds, np.asarray(tally.durations))
+    return EpisodeResult(
+        tally.discounted,
+        tally.integral,
+        seconds,
+        np.asarray(tally.durations),
+        task_measures(env),
+        tally.interruptions,
+    )
 
 
 def evaluate_policy(
     env: ControlTask, policy: Policy, rho: float, seeds: list[int]
 ) -> dict[str, float | int]:
     """One episode of ``policy`` per start seed: the columns of an ``eval.csv`` row that
-    describe them (mean and spread of the discounted return, mean decision statistics)."""
+    describe them (mean and spread of the discounted return, mean decision statistics), then
+    the means of the task's own measures (not NaN in any episode: NaN if none)."""
     results = [run_episode(env, policy, rho, seed=seed) for seed in seeds]
     returns = [r.discounted_return for r in results]
-    return {
+    row: dict[str, float | int] = {
         "episodes": len(results),
         "discounted_return_mean": float(np.mean(returns)),
         "discounted_return_std": float(np.std(returns)),
@@ -74,6 +98,10 @@ def evaluate_policy(
         "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
         "duration_mean": float(np.mean([r.durations.mean() for r in results])),
     }
+    for name in task_measure_names(env):
+        values = np.array([r.measures[name] for r in results])
+        row[name] = float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+    return row
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from ctco.core.timing import check_positive
 from ctco.envs.executor import execute
 from ctco.training.episodes import INTERRUPTION_COLUMNS, EpisodeTally
 from ctco.training.eval_schedule import EvalSchedule
-from ctco.training.evaluate import evaluate_policy
+from ctco.training.evaluate import evaluate_policy, task_measure_names, task_measures
 from ctco.training.interrupts import StopOnInterrupt
 from ctco.training.logger import RunLogger
 from ctco.training.progress_bar import ProgressBar
@@ -147,6 +147,7 @@ class _Loop:
         extras = list(agent.episode_extras(0))
         if agent.interrupts:
             extras += INTERRUPTION_COLUMNS
+        extras += task_measure_names(self.envs[0])
         self.log = RunLogger(self.dir, agent.seeds, extras)
         self.stop_requested = False
         self.completed = False
@@ -262,6 +263,7 @@ class _Loop:
         row.update(self.agent.episode_extras(s))
         if self.agent.interrupts:
             row.update(self.tallies[s].interruption_columns(self.dt))
+        row.update(task_measures(self.envs[s]))
         self.log.episode(s, row, np.asarray(self.tallies[s].durations))
         self.episode[s] += 1
         self.tallies[s] = EpisodeTally()

@@ -56,6 +56,9 @@ class RunSummary(_RunSummaryRequired, total=False):
     interruptions_per_second: float
     executed_fraction: float
     """With CTCO's ``interrupt_every``: over the final window, as the decision statistics."""
+    return_after_jump: float | None
+    """point_mass_moving: the return in the second after a jump, mean over the final window's
+    episodes that had a counted jump (None if none)."""
 
 
 def summarize(
@@ -99,4 +102,8 @@ def summarize(
             rate = episodes["interruptions_per_second"][late]
             summary["interruptions_per_second"] = float(rate.mean())
             summary["executed_fraction"] = float(episodes["executed_fraction"][late].mean())
+        if "return_after_jump" in episodes:
+            after = episodes["return_after_jump"][late]
+            finite = after[np.isfinite(after)]
+            summary["return_after_jump"] = float(finite.mean()) if finite.size else None
     return summary

@@ -1,0 +1,150 @@
+"""What interruption sees and what it buys, for trained CTCO runs on point_mass_moving.
+
+    python benchmarks/interruption.py RUN [RUN ...]            # print
+    python benchmarks/interruption.py RUN [RUN ...] --write    # docs/ctco.md
+
+Each RUN is a run folder (its model.npz; every seed of a population is measured). Two tables:
+
+1. **The gain at the checks** (block ``interruption-gain``): the deterministic policy runs its
+   options to the end on the moving task (jump_every = 4 s) while, every base step of 20 ms,
+   the interruption gain ``min Q(s, mean option) - min Q(s, rest)`` (docs/ctco.md) is computed
+   and not acted on. The checks are split by whether the target jumped while the running
+   option ran (the world changed under it) or not; per split, the gain's quantiles and the
+   share of checks at which ``interrupt_every=0.02`` with each margin would end the option.
+2. **Evaluation** (block ``interruption-eval``): the deterministic policy with and without
+   interruption (checks every 20 ms, margins 0 and the ones given) on the moving task and on
+   its static variant: the discounted return J, the return in the second after a jump,
+   decisions and interruptions per task second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+import platform
+
+import numpy as np
+from _docs import publish
+
+from ctco.agents.base import DeterministicPolicy
+from ctco.agents.ctco import CTCO
+from ctco.training.evaluate import run_episode
+from ctco.training.run_dir import RunDir
+
+CHECK_EVERY = 0.02
+JUMP_EVERY = 4.0
+EVAL_SEED = 50_000
+
+
+def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
+    """Rows ``(jumped under the running option, gain)`` at every base step inside an option."""
+    env = agent.envs[index]
+    policy = DeterministicPolicy(agent, index)
+    rows = []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=EVAL_SEED + episode)
+        over = False
+        while not over:
+            decision = policy.decide(obs)
+            omega = decision.params[:-1].reshape(agent.action_dim, agent.config.n_rbf)
+            target = env.task.target.copy()
+            for k, action in enumerate(decision.actions):
+                obs, _, terminated, truncated, _ = env.step(action)
+                over = terminated or truncated
+                elapsed = (k + 1) * env.dt
+                if over or elapsed >= decision.duration - 1e-9:
+                    break
+                jumped = not np.array_equal(env.task.target, target)
+                gain = agent.interruption_gain(index, obs, omega, decision.duration, elapsed)
+                rows.append((jumped, gain))
+    return np.array(rows)
+
+
+def gain_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) -> list[str]:
+    fire = " | ".join(f"fires, margin {m:g}" for m in [0.0, *margins])
+    lines = [
+        "| run | seeds | checks | jump under the option | gain p10 / p50 / p90 | " + fire + " |",
+        "|---|---:|---:|---|---|" + "---:|" * (len(margins) + 1),
+    ]
+    for run in runs:
+        agent = load(run, JUMP_EVERY, None, 0.0)
+        rows = np.concatenate([gains(agent, i, episodes) for i in range(agent.population)])
+        beta_h = agent.beta_h_of(0)
+        for jumped, label in ((0.0, "no"), (1.0, "yes")):
+            g = rows[rows[:, 0] == jumped, 1]
+            p10, p50, p90 = np.quantile(g, [0.1, 0.5, 0.9])
+            shares = " | ".join(f"{np.mean(g > beta_h + m):.2f}" for m in [0.0, *margins])
+            lines.append(
+                f"| {run.name} | {agent.population} | {g.size:,} | {label} | "
+                f"{p10:.3f} / {p50:.3f} / {p90:.3f} | {shares} |"
+            )
+    return lines
+
+
+def load(run: pathlib.Path, jump_every: float, every: float | None, margin: float) -> CTCO:
+    settings = {"interrupt_every": every, "interrupt_margin": margin if every else 0.0}
+    agent = CTCO.load(RunDir(run).model, options={"jump_every": jump_every}, settings=settings)
+    assert isinstance(agent, CTCO)
+    return agent
+
+
+def eval_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) -> list[str]:
+    lines = [
+        "| run | task | interruption | J | return in the second after a jump "
+        "| decisions / task s | interruptions / task s |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    cases: list[tuple[str, float | None, float]] = [("none", None, 0.0)]
+    cases += [(f"every 20 ms, margin {m:g}", CHECK_EVERY, m) for m in [0.0, *margins]]
+    for run in runs:
+        for task, jump_every in (("moving", JUMP_EVERY), ("static", np.inf)):
+            for label, every, margin in cases:
+                agent = load(run, jump_every, every, margin)
+                results = [
+                    run_episode(agent.envs[i], DeterministicPolicy(agent, i), seed=EVAL_SEED + j)
+                    for i in range(agent.population)
+                    for j in range(episodes)
+                ]
+                seconds = sum(r.seconds for r in results)
+                after = [r.measures["return_after_jump"] for r in results]
+                after = [a for a in after if np.isfinite(a)]
+                lines.append(
+                    f"| {run.name} | {task} | {label} "
+                    f"| {np.mean([r.discounted_return for r in results]):.3f} "
+                    f"| {np.mean(after) if after else float('nan'):.3f} "
+                    f"| {sum(r.decisions for r in results) / seconds:.2f} "
+                    f"| {sum(r.interruptions for r in results) / seconds:.2f} |"
+                )
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("runs", nargs="+", type=pathlib.Path)
+    parser.add_argument("--episodes", type=int, default=10, help="per seed (default 10)")
+    parser.add_argument("--margins", type=float, nargs="*", default=[0.1, 0.2, 0.3])
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    header = [
+        f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
+        f"({platform.machine()}), {args.episodes} episodes per seed at the training rate. "
+        "`python benchmarks/interruption.py RUN ...`.",
+        "",
+    ]
+    publish(
+        header + gain_table(args.runs, args.episodes, args.margins),
+        "ctco.md",
+        "interruption-gain",
+        args.write,
+    )
+    publish(
+        header + eval_table(args.runs, args.episodes, args.margins),
+        "ctco.md",
+        "interruption-eval",
+        args.write,
+    )
+
+
+if __name__ == "__main__":
+    main()
