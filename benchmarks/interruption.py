@@ -6,11 +6,12 @@
 Each RUN is a run folder (its model.npz; every seed of a population is measured). Two tables:
 
 1. **The gain at the checks** (block ``interruption-gain``): the deterministic policy runs its
-   options to the end on the moving task (jump_every = 4 s) while, every base step of 20 ms,
+   options to the end on the moving task (jump_every = 4 s) while, every 20 ms of task time,
    the interruption gain ``min Q(s, mean option) - min Q(s, rest)`` (docs/ctco.md) is computed
    and not acted on. The checks are split by whether the target jumped while the running
-   option ran (the world changed under it) or not; per split, the gain's quantiles and the
-   share of checks at which ``interrupt_every=0.02`` with each margin would end the option.
+   option ran (the world changed under it) or not; per split, the quantiles of the gain less
+   beta_h, its median in the first and the last fifth of an option, and the share of checks
+   at which ``interrupt_every=0.02`` with each margin would end the option (each seed's beta_h).
 2. **Evaluation** (block ``interruption-eval``): the deterministic policy with and without
    interruption (checks every 20 ms, margins 0 and the ones given) on the moving task and on
    its static variant: the discounted return J, the return in the second after a jump,
@@ -29,7 +30,7 @@ from _docs import publish
 
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
-from ctco.training.evaluate import run_episode
+from ctco.training.evaluate import Pooled, run_episode
 from ctco.training.run_dir import RunDir
 
 CHECK_EVERY = 0.02
@@ -38,9 +39,12 @@ EVAL_SEED = 50_000
 
 
 def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
-    """Rows ``(jumped under the running option, gain)`` at every base step inside an option."""
+    """Rows ``(jumped under the running option, gain - beta_h, elapsed fraction)`` at every
+    check (every 20 ms of task time) inside an option."""
     env = agent.envs[index]
     policy = DeterministicPolicy(agent, index)
+    every = max(1, round(CHECK_EVERY / env.dt))
+    beta_h = agent.beta_h_of(index)
     rows = []
     for episode in range(episodes):
         obs, _ = env.reset(seed=EVAL_SEED + episode)
@@ -55,29 +59,33 @@ def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
                 elapsed = (k + 1) * env.dt
                 if over or elapsed >= decision.duration - 1e-9:
                     break
+                if (k + 1) % every:
+                    continue
                 jumped = not np.array_equal(env.task.target, target)
                 gain = agent.interruption_gain(index, obs, omega, decision.duration, elapsed)
-                rows.append((jumped, gain))
+                rows.append((jumped, gain - beta_h, elapsed / decision.duration))
     return np.array(rows)
 
 
 def gain_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) -> list[str]:
     fire = " | ".join(f"fires, margin {m:g}" for m in [0.0, *margins])
     lines = [
-        "| run | seeds | checks | jump under the option | gain p10 / p50 / p90 | " + fire + " |",
-        "|---|---:|---:|---|---|" + "---:|" * (len(margins) + 1),
+        "| run | seeds | checks | jump under the option | gain - beta_h p10 / p50 / p90 "
+        "| p50 in the first / last fifth of an option | " + fire + " |",
+        "|---|---:|---:|---|---|---|" + "---:|" * (len(margins) + 1),
     ]
     for run in runs:
         agent = load(run, JUMP_EVERY, None, 0.0)
         rows = np.concatenate([gains(agent, i, episodes) for i in range(agent.population)])
-        beta_h = agent.beta_h_of(0)
         for jumped, label in ((0.0, "no"), (1.0, "yes")):
-            g = rows[rows[:, 0] == jumped, 1]
+            part = rows[rows[:, 0] == jumped]
+            g, fraction = part[:, 1], part[:, 2]
             p10, p50, p90 = np.quantile(g, [0.1, 0.5, 0.9])
-            shares = " | ".join(f"{np.mean(g > beta_h + m):.2f}" for m in [0.0, *margins])
+            early, late = np.median(g[fraction < 0.2]), np.median(g[fraction >= 0.8])
+            shares = " | ".join(f"{np.mean(g > m):.2f}" for m in [0.0, *margins])
             lines.append(
                 f"| {run.name} | {agent.population} | {g.size:,} | {label} | "
-                f"{p10:.3f} / {p50:.3f} / {p90:.3f} | {shares} |"
+                f"{p10:.3f} / {p50:.3f} / {p90:.3f} | {early:.3f} / {late:.3f} | {shares} |"
             )
     return lines
 
@@ -106,15 +114,13 @@ def eval_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) ->
                     for i in range(agent.population)
                     for j in range(episodes)
                 ]
-                seconds = sum(r.seconds for r in results)
-                after = [r.measures["return_after_jump"] for r in results]
-                after = [a for a in after if np.isfinite(a)]
+                pooled = Pooled.of(results)
                 lines.append(
                     f"| {run.name} | {task} | {label} "
                     f"| {np.mean([r.discounted_return for r in results]):.3f} "
-                    f"| {np.mean(after) if after else float('nan'):.3f} "
-                    f"| {sum(r.decisions for r in results) / seconds:.2f} "
-                    f"| {sum(r.interruptions for r in results) / seconds:.2f} |"
+                    f"| {pooled.measures['return_after_jump']:.3f} "
+                    f"| {pooled.decisions_per_second:.2f} "
+                    f"| {pooled.interruptions_per_second:.2f} |"
                 )
     return lines
 

@@ -1,12 +1,17 @@
 """visual_reacher_moving: the bag glides and bounces on a path in task seconds, the same at
 every rate; the image and the reward follow it; an episode resumes exactly."""
 
+import os
+
 import numpy as np
 import pytest
 
 import ctco
 from ctco.envs.visual_reacher import BAG_X, BAG_Y, reflected
 
+needs_rendering = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") == "disable", reason="no offscreen OpenGL (EGL or OSMesa)"
+)
 LOW, HIGH = np.array([BAG_X[0], BAG_Y[0]]), np.array([BAG_X[1], BAG_Y[1]])
 
 
@@ -64,16 +69,20 @@ def test_the_bag_moves_at_its_speed_on_the_same_path_at_25_and_100_hz():
 
 
 def test_the_start_is_the_static_tasks_and_speed_zero_is_the_static_task():
-    moving, _ = path(25, bag_speed=0.0)
+    moving, still = path(25, bag_speed=0.0)
     np.testing.assert_array_equal(moving, np.repeat(moving[:1], len(moving), axis=0))
     static = ctco.make("visual_reacher", hz=25, seed=3, images=False)
     static.reset()
     np.testing.assert_array_equal(bag(static), moving[0])
+    for _ in range(3):  # later episodes too: speed 0 draws nothing more from the stream
+        np.testing.assert_array_equal(static.reset()[0], still.reset()[0])
+        np.testing.assert_array_equal(bag(static), bag(still))
     fast, _ = path(25, bag_speed=0.2)
     np.testing.assert_array_equal(fast[0], moving[0])
     assert np.linalg.norm(fast[1] - fast[0]) == pytest.approx(0.2 / 25)
 
 
+@needs_rendering
 def test_the_rendered_image_and_the_reward_follow_the_bag():
     """The wrist image is rendered from the bag's pose after it moved (rendered rho against the
     projected outline of the bag where it is now), and the reward is read from it."""
@@ -99,12 +108,15 @@ def test_a_restored_episode_goes_on_exactly():
         env.step(rng.uniform(-0.3, 0.3, 7))
     state = env.get_state()
     actions = rng.uniform(-0.3, 0.3, (80, 7))
-    first = [env.step(a)[0] for a in actions]
+    first = [(*env.step(a)[:2], bag(env)) for a in actions]
     other = ctco.make("visual_reacher_moving", hz=50, seed=9, images=False, bag_speed=0.1)
     other.reset()
     other.set_state(state)
-    again = [other.step(a)[0] for a in actions]
-    np.testing.assert_array_equal(np.array(first), np.array(again))
+    again = [(*other.step(a)[:2], bag(other)) for a in actions]
+    for (obs_a, r_a, bag_a), (obs_b, r_b, bag_b) in zip(first, again, strict=True):
+        np.testing.assert_array_equal(obs_a, obs_b)
+        np.testing.assert_array_equal(bag_a, bag_b)
+        assert r_a == r_b
     np.testing.assert_array_equal(bag(env), bag(other))
 
 

@@ -72,16 +72,28 @@ def test_with_jump_every_inf_the_target_stays_where_the_episode_put_it():
     assert len({tuple(target) for _, target, *_ in rows}) == 1
 
 
-def test_an_episode_restored_mid_way_goes_on_exactly():
-    env = ctco.make("point_mass_moving", hz=100, seed=5, jump_every=1.0)
+def state_after(hz, steps):
+    """An env with the target jumping every second on average, ``steps`` base steps into its
+    episode (pushed to one corner), and its state."""
+    env = ctco.make("point_mass_moving", hz=hz, seed=5, jump_every=1.0)
     env.reset()
-    for _ in range(250):
+    for _ in range(steps):
         env.step(np.array([0.5, 0.5]))
-    state = env.get_state()
-    ahead = [env.step(np.array([-0.4, 0.1]))[:2] for _ in range(500)]
-    other = ctco.make("point_mass_moving", hz=100, seed=99, jump_every=1.0)
+    return env, env.get_state()
+
+
+def restored(hz, state):
+    """Another env (another seed) set to ``state``."""
+    other = ctco.make("point_mass_moving", hz=hz, seed=99, jump_every=1.0)
     other.reset()
     other.set_state(state)
+    return other
+
+
+def test_an_episode_restored_mid_way_goes_on_exactly():
+    env, state = state_after(100, 250)
+    ahead = [env.step(np.array([-0.4, 0.1]))[:2] for _ in range(500)]
+    other = restored(100, state)
     again = [other.step(np.array([-0.4, 0.1]))[:2] for _ in range(500)]
     for (obs_a, r_a), (obs_b, r_b) in zip(ahead, again, strict=True):
         np.testing.assert_array_equal(obs_a, obs_b)
@@ -140,16 +152,46 @@ def test_the_return_after_a_jump_is_the_rewards_of_the_second_after_it(hz):
     assert 0.05 < measured < 0.9  # it heads for each new target within the second (0.13)
 
 
-def test_an_episode_without_a_counted_jump_measures_nan_and_the_run_logs_the_column():
+def test_the_run_logs_the_measure_in_metrics_eval_and_summary_and_nan_without_a_jump(tmp_path):
+    """metrics.csv, eval.csv and summary.json carry the measure; an episode without a counted
+    jump writes NaN, read back as NaN, and a final window without one summarizes to None."""
+    import json
+
+    from ctco.agents import CTCO
+    from ctco.training.run_log import read_csv
+
     _, env = episode(50, jump_every=float("inf"))
     assert np.isnan(env.episode_measures()["return_after_jump"])
-    from ctco.agents import CTCO
+    for jump_every, folder in ((2.0, tmp_path / "moving"), (np.inf, tmp_path / "static")):
+        agent = CTCO(
+            lambda seed, j=jump_every: ctco.make("point_mass_moving", seed=seed, jump_every=j),
+            seeds=[0],
+            hidden=(32, 32),
+            batch_size=16,
+        )
+        run = agent.learn(40.0, run_dir=folder, eval_every=40.0, eval_episodes=1, progress=False)
+        logged = read_csv(folder / "metrics.csv")["return_after_jump"]
+        np.testing.assert_array_equal(logged, run.episodes["return_after_jump"])
+        evaluated = read_csv(folder / "eval.csv")["return_after_jump"]
+        summary = json.loads((folder / "summary.json").read_text())["task_measures"]
+        if np.isfinite(jump_every):
+            assert logged.shape == (2,) and np.all((logged >= 0) & (logged <= 1))
+            assert summary["return_after_jump"] == pytest.approx(logged[-1])
+            assert np.all((evaluated >= 0) & (evaluated <= 1))
+        else:
+            assert np.all(np.isnan(logged)) and np.all(np.isnan(evaluated))
+            assert summary["return_after_jump"] is None
 
-    agent = CTCO("point_mass_moving", hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
-    run = agent.learn(40.0, eval_every=None, progress=False)
-    after = run.episodes["return_after_jump"]
-    assert after.shape == (2,) and np.all((after >= 0) & (after <= 1))
-    assert run.summary["return_after_jump"] == pytest.approx(after[-1:].mean())
+
+def test_a_task_state_saved_before_the_measure_resumes_with_no_moves_recorded():
+    env, state = state_after(50, 150)
+    state["task"] = state["task"][:3]  # [target x, target y, next jump]: the older layout
+    other = restored(50, state)
+    assert other.task.moved_at == [] and other.task.last_time == pytest.approx(3.0)
+    np.testing.assert_array_equal(other.step(np.zeros(2))[0], env.step(np.zeros(2))[0])
+    state["task"] = state["task"][:2]
+    with pytest.raises(ValueError, match=r"a saved task state is .* got 2 numbers"):
+        other.set_state(state)
 
 
 def test_a_static_policy_is_evaluated_on_the_moving_task_with_interruption(tmp_path, capsys):
@@ -173,8 +215,15 @@ def test_a_static_policy_is_evaluated_on_the_moving_task_with_interruption(tmp_p
     )
     with pytest.raises(ValueError, match=r"'hidden' cannot change .* interrupt_every, interrupt"):
         CTCO.load(model, settings={"hidden": (8, 8)})
+    with pytest.raises(ValueError, match="give env, or hz and options for the saved task"):
+        CTCO.load(model, env=env, options={"jump_every": 2.0})
+    checked = CTCO.load(model, settings={"interrupt_every": "0.05", "interrupt_margin": 0.1})
+    assert checked.config.interrupt_every == 0.05 and checked.config.interrupt_margin == 0.1
+    checked.save(tmp_path / "checked.npz")
+    off = CTCO.load(tmp_path / "checked.npz", settings={"interrupt_every": None})
+    assert off.config.interrupt_every is None and off.config.interrupt_margin == 0.0
     args = ["eval", "--run", str(tmp_path / "static"), "--episodes", "2"]
     assert main([*args, "--option", "jump_every=2", "--set", "interrupt_every=0.02"]) == 0
     printed = capsys.readouterr().out
     assert "with jump_every=2, interrupt_every=0.02" in printed
-    assert "interruptions/s" in printed and "return in the second after a jump" in printed
+    assert "interruptions/s" in printed and "return_after_jump" in printed

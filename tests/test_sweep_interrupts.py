@@ -134,6 +134,19 @@ def test_cutting_the_metrics_back_on_resume_replaces_the_file_whole(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["metrics.csv"]  # no partial file left
 
 
+def test_a_resumed_table_keeps_the_columns_its_file_was_written_with(tmp_path):
+    """A run written by an older version (no ``return_after_jump`` column) resumes: its rows
+    go on under its own header, the new column left out, and every row reads back whole."""
+    from ctco.training.run_log import CsvTable
+
+    write_metrics(tmp_path, [20.0, 40.0])
+    table = CsvTable(tmp_path / "metrics.csv", [*EPISODE_COLUMNS, "return_after_jump"])
+    assert table.columns == EPISODE_COLUMNS
+    table.append({c: 0 for c in EPISODE_COLUMNS} | {"task_seconds": 60.0, "return_after_jump": 1})
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert list(rows["task_seconds"]) == [20.0, 40.0, 60.0] and "return_after_jump" not in rows
+
+
 def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp_path):
     from ctco.experiments.sweep import Progress, RunStatus
 

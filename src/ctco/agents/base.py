@@ -36,7 +36,7 @@ from ctco.agents.saving import (  # noqa: F401  (also importable from here, as b
     restore_learner_state,
     unflatten,
 )
-from ctco.core.config import make_config
+from ctco.core.config import make_config, typed_settings
 from ctco.core.decision import Decision, Policy
 from ctco.core.npz_files import write_npz
 from ctco.core.observations import ObservationLayout
@@ -373,6 +373,21 @@ class Agent(ABC):
     shape): `load` may override them (CTCO: ``interrupt_every``, ``interrupt_margin``)."""
 
     @classmethod
+    def acting_config(
+        cls, saved: dict[str, Any], settings: dict[str, Any] | None
+    ) -> dict[str, Any]:
+        """The saved settings with ``settings`` (only `acting_settings`) in their place."""
+        given = typed_settings(cls.config_class, settings or {})
+        for key in given:
+            if key not in cls.acting_settings:
+                allowed = ", ".join(cls.acting_settings) or "none"
+                raise ValueError(
+                    f"{cls.name}: a loaded agent's {key!r} cannot change (its networks learned "
+                    f"with it); the settings that may: {allowed}"
+                )
+        return {**saved, **given}
+
+    @classmethod
     def load(
         cls,
         path: str | pathlib.Path,
@@ -388,31 +403,44 @@ class Agent(ABC):
         if meta["agent"] != cls.name:
             raise ValueError(f"{path} holds a {meta['agent']!r} agent, not {cls.name!r}")
         spec = meta["env"]
+        if env is not None and (hz is not None or options):
+            raise ValueError("load: give env, or hz and options for the saved task, not both")
         if env is None:
-            rate = spec["hz"] if hz is None else hz
-            task_options = {**spec["options"], **(options or {})}
-
-            def env(seed: int) -> ControlTask:
-                return make(
-                    spec["task"],
-                    hz=rate,
-                    seed=seed,
-                    physics_timestep=spec["physics_timestep"],
-                    **task_options,
-                )
-
-        config = config_from_json(cls.config_class, meta["config"])
-        for key in settings or {}:
-            if key not in cls.acting_settings:
-                allowed = ", ".join(cls.acting_settings) or "none"
-                raise ValueError(
-                    f"{cls.name}: a loaded agent's {key!r} cannot change (its networks learned "
-                    f"with it); the settings that may: {allowed}"
-                )
-        config.update(settings or {})
+            env = _saved_task(spec, hz, options or {})
+        config = cls.acting_config(config_from_json(cls.config_class, meta["config"]), settings)
         agent = cls(env, seeds=meta["seeds"], **config)
         agent.load_state_dict(unflatten(arrays))
         return agent
+
+
+def _saved_task(
+    spec: dict[str, Any], hz: float | None, options: dict[str, Any]
+) -> Callable[[int], ControlTask]:
+    """The env builder of a saved agent's task, at another rate or with other task options
+    only where those keep its observations and actions (the networks' shapes)."""
+    rate = spec["hz"] if hz is None else hz
+
+    def build(seed: int, **changed: Any) -> ControlTask:
+        return make(
+            spec["task"],
+            hz=rate,
+            seed=seed,
+            physics_timestep=spec["physics_timestep"],
+            **{**spec["options"], **changed},
+        )
+
+    if options:
+        saved, changed = build(0), build(0, **options)
+        same = (saved.observation_space, saved.action_space) == (
+            changed.observation_space,
+            changed.action_space,
+        )
+        if not same:
+            raise ValueError(
+                f"load: the task options {options} change {spec['task']}'s observations or "
+                "actions, which the saved networks were built for"
+            )
+    return lambda seed: build(seed, **options)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -180,6 +180,17 @@ class CTCO(SoftActorCritic):
     temperature_names = ("omega", "d")
     acting_settings = ("interrupt_every", "interrupt_margin")
 
+    @classmethod
+    def acting_config(
+        cls, saved: dict[str, Any], settings: dict[str, Any] | None
+    ) -> dict[str, Any]:
+        """As `Agent.acting_config`; turning the checks off (``interrupt_every=None``) drops
+        a saved margin unless one is given."""
+        config = super().acting_config(saved, settings)
+        if config.get("interrupt_every") is None and "interrupt_margin" not in (settings or {}):
+            config["interrupt_margin"] = 0.0
+        return config
+
     def build_networks(self) -> None:
         self.actor_net = self.encoded(GaussianHeads(self.config.hidden, self.omega_dim + 1))
         self.critic_net = self.encoded(TwinQ(self.config.hidden))

@@ -7,7 +7,7 @@ import argparse
 import math
 import pathlib
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -115,7 +115,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         f"at {hz:g} Hz{' with ' + changed if changed else ''}, "
         f"{count(args.episodes, 'episode')} per seed (deterministic policy)"
     )
-    everything, after_jumps = [], []
+    everything, every_result = [], []
     for i, seed in enumerate(agent.seeds):
         env = agent.envs[i]
         policy = agent.deterministic_policy(i)
@@ -125,25 +125,28 @@ def cmd_eval(args: argparse.Namespace) -> int:
         ]
         returns = [r.discounted_return for r in results]
         everything += returns
+        every_result += results
         mean, half = mean_and_interval(returns)
-        seconds = sum(r.seconds for r in results)
-        rate = sum(r.decisions for r in results) / seconds
-        line = f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({rate:.2f} decisions/s"
-        if agent.interrupts:
-            line += f", {sum(r.interruptions for r in results) / seconds:.2f} interruptions/s"
-        measured = (r.measures.get("return_after_jump", np.nan) for r in results)
-        after = [a for a in measured if np.isfinite(a)]
-        if after:
-            after_jumps += after
-            line += f", return in the second after a jump {np.mean(after):.3f}"
-        print(line + ")")
+        print(f"  seed {seed}: J = {mean:.4f} +- {half:.4f}  ({_pooled_text(results, agent)})")
     mean, half = mean_and_interval(everything)
     over = count(len(everything), "episode")
-    print(f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {over})")
-    if after_jumps:
-        mean, half = mean_and_interval(after_jumps)
-        print(f"  all: return in the second after a jump {mean:.4f} +- {half:.4f}")
+    print(
+        f"  all: J = {mean:.4f} +- {half:.4f} (95% interval over {over}; "
+        f"{_pooled_text(every_result, agent)})"
+    )
     return 0
+
+
+def _pooled_text(results: list[Any], agent: Any) -> str:
+    """Decisions (and interruptions) per task second and the task's own measures."""
+    from ctco.training.evaluate import Pooled
+
+    pooled = Pooled.of(results)
+    parts = [f"{pooled.decisions_per_second:.2f} decisions/s"]
+    if agent.interrupts:
+        parts.append(f"{pooled.interruptions_per_second:.2f} interruptions/s")
+    parts += [f"{name} {value:.3f}" for name, value in pooled.measures.items()]
+    return ", ".join(parts)
 
 
 def cmd_settings(args: argparse.Namespace) -> int:

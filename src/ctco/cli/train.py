@@ -105,8 +105,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"interruptions per task second {summary['interruptions_per_second']:.2f}, "
             f"executed fraction of the chosen steps {summary['executed_fraction']:.2f}"
         )
-    if summary.get("return_after_jump") is not None:
-        print(f"return in the second after a target jump {summary['return_after_jump']:.3f}")
+    for name, value in summary.get("task_measures", {}).items():
+        if value is not None:
+            print(f"{name} (the task's own measure, final window) {value:.3f}")
     state = "done" if summary["completed"] else "stopped early (resume with --resume)"
     print(f"wall time {summary['wall_seconds']:.0f} s, {state}")
     print(f"run folder: {result.run_dir}  (learning curve: {summary.get('plot')})")

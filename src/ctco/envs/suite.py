@@ -171,9 +171,17 @@ class MovingTargetPointMass(DensePointMass):
         return np.array([*self.target, self.next_jump, self.last_time, *pairs])
 
     def set_extra_state(self, physics: Physics, state: np.ndarray) -> None:
-        self.target, self.next_jump = np.array(state[:2], dtype=np.float64), float(state[2])
-        self.last_time = float(state[3])
-        pairs = np.asarray(state[4:], dtype=np.float64).reshape(-1, 2)
+        """Restores `extra_state`; a state of three numbers (saved before the measure existed)
+        resumes with no moves recorded (its episode's measure counts the later jumps only)."""
+        state = np.asarray(state, dtype=np.float64)
+        if state.size < 3 or (state.size > 3 and state.size % 2):
+            raise ValueError(
+                "point_mass_moving: a saved task state is [target x, target y, next jump, "
+                f"last step's time, (moved at, return after) pairs...], got {state.size} numbers"
+            )
+        self.target, self.next_jump = state[:2].copy(), float(state[2])
+        self.last_time = float(state[3]) if state.size > 3 else float(physics.data.time)
+        pairs = state[4:].reshape(-1, 2)
         self.moved_at, self.after_move = pairs[:, 0].tolist(), pairs[:, 1].tolist()
         self._place_target(physics)
 

@@ -263,6 +263,11 @@ class Guard:
         return v / max(1.0, float(np.max(np.abs(v))) / self.max_speed)
 
 
+def bag_mocap(physics: Physics) -> int:
+    """The index of the bag's body among the model's mocap bodies."""
+    return int(physics.model.body("bag").mocapid[0])
+
+
 class VisualReacher(base.Task):
     """Reach the red bag: reward rate 1 while it is large and central in the wrist image."""
 
@@ -291,8 +296,8 @@ class VisualReacher(base.Task):
 
     def place_bag_at_start(self, physics: Physics) -> None:
         """The bag anywhere in its area, uniformly."""
-        bag = physics.model.body("bag").mocapid[0]
-        physics.data.mocap_pos[bag, :2] = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
+        start = (self.random.uniform(*BAG_X), self.random.uniform(*BAG_Y))
+        physics.data.mocap_pos[bag_mocap(physics), :2] = start
 
     def action_spec(self, physics: Physics) -> Any:
         from dm_env import specs
@@ -355,7 +360,7 @@ class VisualReacher(base.Task):
         camera = model.camera("wrist").id
         rotation = data.cam_xmat[camera].reshape(3, 3)
         signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-        corners = data.mocap_pos[model.body("bag").mocapid[0]] + signs * BAG_HALF_SIZE
+        corners = data.mocap_pos[bag_mocap(physics)] + signs * BAG_HALF_SIZE
         local = (corners - data.cam_xpos[camera]) @ rotation  # camera frame, looking along -z
         depth = -local[:, 2]
         if np.any(depth < 1e-3):
@@ -391,11 +396,11 @@ class MovingBagReacher(VisualReacher):
     fail in tracking the object if the object location is changed too fast").
 
     The bag starts where the static task puts it, then moves at ``bag_speed`` m/s in a random
-    direction (one more draw from the task's stream), bouncing off the edges of the area it
-    is placed in (x in [0.4, 0.6], y in [-0.15, 0.15] m). Its position is a function of task
-    time alone, ``reflected(start + velocity t)``, set at the end of every base step, so that
-    a seed gives the same path at every interaction frequency. Start and velocity are the
-    task's state beyond the physics (`extra_state`)."""
+    direction (one more draw from the task's stream; none at speed 0), bouncing off the edges
+    of the area it is placed in (x in [0.4, 0.6], y in [-0.15, 0.15] m). Its position is a
+    function of task time alone, ``reflected(start + velocity t)``, set at the end of every
+    base step, so that a seed gives the same path at every interaction frequency. Start and
+    velocity are the task's state beyond the physics (`extra_state`)."""
 
     def __init__(self, options: ReacherOptions, bag_speed: float, random: Any = None):
         super().__init__(options, random=random)
@@ -405,9 +410,11 @@ class MovingBagReacher(VisualReacher):
 
     def place_bag_at_start(self, physics: Physics) -> None:
         super().place_bag_at_start(physics)
-        self.start = physics.data.mocap_pos[self._bag(physics), :2].copy()
-        angle = self.random.uniform(0.0, 2.0 * np.pi)
-        self.velocity = self.bag_speed * np.array([np.cos(angle), np.sin(angle)])
+        self.start = physics.data.mocap_pos[bag_mocap(physics), :2].copy()
+        self.velocity = np.zeros(2)
+        if self.bag_speed > 0:  # at 0 the task's stream stays the static task's
+            angle = self.random.uniform(0.0, 2.0 * np.pi)
+            self.velocity = self.bag_speed * np.array([np.cos(angle), np.sin(angle)])
 
     def after_step(self, physics: Physics) -> None:
         super().after_step(physics)
@@ -418,11 +425,8 @@ class MovingBagReacher(VisualReacher):
         low, high = np.array([BAG_X[0], BAG_Y[0]]), np.array([BAG_X[1], BAG_Y[1]])
         return reflected(self.start + self.velocity * time, low, high)
 
-    def _bag(self, physics: Physics) -> int:
-        return int(physics.model.body("bag").mocapid[0])
-
     def _place_bag(self, physics: Physics) -> None:
-        physics.data.mocap_pos[self._bag(physics), :2] = self.bag_position(physics.data.time)
+        physics.data.mocap_pos[bag_mocap(physics), :2] = self.bag_position(physics.data.time)
         mujoco.mj_kinematics(physics.model.ptr, physics.data.ptr)  # the bag's pose, for rendering
 
     def extra_state(self) -> np.ndarray:
@@ -438,12 +442,11 @@ class MovingBagReacher(VisualReacher):
 def visual_reacher(random: Any, **options: Any) -> tuple[Physics, VisualReacher]:
     """Physics and task of the visual reacher."""
     opts = ReacherOptions(**options)
-    physics = Physics.from_xml_string(model_xml(opts.fovy))
-    return physics, VisualReacher(opts, random=random)
+    return Physics.from_xml_string(model_xml(opts.fovy)), VisualReacher(opts, random=random)
 
 
 MAX_BAG_SPEED = 0.5
-"""m/s: faster than the arm's tool can follow at the default joint speed limit (about 0.15)."""
+"""m/s: about the tool centre point's top speed with every joint at the 0.3 rad/s limit."""
 
 
 def visual_reacher_moving(
@@ -459,9 +462,8 @@ def visual_reacher_moving(
             f"visual_reacher_moving: bag_speed must be in [0, {MAX_BAG_SPEED}] m/s "
             f"(0: the bag stays put), got {bag_speed!r}"
         )
-    opts = ReacherOptions(**options)
-    physics = Physics.from_xml_string(model_xml(opts.fovy))
-    return physics, MovingBagReacher(opts, speed, random=random)
+    physics, static = visual_reacher(random, **options)
+    return physics, MovingBagReacher(static.options, speed, random=random)
 
 
 class VisualServo:

@@ -82,6 +82,33 @@ def run_episode(
     )
 
 
+def finite_mean(values: Any) -> float:
+    """The mean of the finite values (NaN: a measure an episode did not have), NaN if none."""
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.mean()) if finite.size else float("nan")
+
+
+@dataclass(frozen=True)
+class Pooled:
+    """Episodes taken together: their decisions and interruptions over all their task
+    seconds, and each task measure's mean over the episodes that had it."""
+
+    decisions_per_second: float
+    interruptions_per_second: float
+    measures: dict[str, float]
+
+    @classmethod
+    def of(cls, results: list[EpisodeResult]) -> Pooled:
+        seconds = sum(r.seconds for r in results)
+        names = results[0].measures if results else {}
+        return cls(
+            sum(r.decisions for r in results) / seconds,
+            sum(r.interruptions for r in results) / seconds,
+            {name: finite_mean([r.measures[name] for r in results]) for name in names},
+        )
+
+
 def evaluate_policy(
     env: ControlTask, policy: Policy, rho: float, seeds: list[int]
 ) -> dict[str, float | int]:
@@ -98,9 +125,7 @@ def evaluate_policy(
         "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
         "duration_mean": float(np.mean([r.durations.mean() for r in results])),
     }
-    for name in task_measure_names(env):
-        values = np.array([r.measures[name] for r in results])
-        row[name] = float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+    row.update(Pooled.of(results).measures)
     return row
 
 

@@ -31,12 +31,18 @@ class RunLogger:
     """The episodes and evaluations of a run, in memory and in its folder (if any)."""
 
     def __init__(
-        self, run_dir: RunDir | None, seeds: Sequence[int], extra_columns: Sequence[str] = ()
+        self,
+        run_dir: RunDir | None,
+        seeds: Sequence[int],
+        extra_columns: Sequence[str] = (),
+        eval_extra_columns: Sequence[str] = (),
     ) -> None:
         self.dir = run_dir
         self.seeds = list(seeds)
         self.columns = EPISODE_COLUMNS + list(extra_columns)
         """metrics.csv's columns: the loop's, then the agent's extras (shown in TensorBoard)."""
+        self.eval_columns = EVAL_COLUMNS + list(eval_extra_columns)
+        """eval.csv's columns: the loop's, then the task's own measures."""
         self.episodes: list[dict[str, Any]] = []
         self.evaluations: list[dict[str, Any]] = []
         self.update_sums: dict[str, np.ndarray] = {}
@@ -51,7 +57,8 @@ class RunLogger:
         if self.dir is None:
             return
         self.metrics = CsvTable(self.dir.metrics, self.columns)
-        self.evals = CsvTable(self.dir.evaluations, EVAL_COLUMNS)
+        self.evals = CsvTable(self.dir.evaluations, self.eval_columns)
+        self.columns, self.eval_columns = self.metrics.columns, self.evals.columns
         self.tb = TensorBoard(self.dir.tensorboard, self.seeds, purge_ms)
 
     def rows_written(self) -> tuple[int, int]:
@@ -109,7 +116,10 @@ class RunLogger:
 
     def tables(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The episode and evaluation rows as columns (empty dicts when there are none)."""
-        return _columns(self.episodes, self.columns), _columns(self.evaluations, EVAL_COLUMNS)
+        return (
+            _columns(self.episodes, self.columns),
+            _columns(self.evaluations, self.eval_columns),
+        )
 
     def flush(self) -> None:
         if self.tb is not None:
@@ -124,7 +134,7 @@ class RunLogger:
 def _columns(rows: list[dict[str, Any]], columns: list[str]) -> dict[str, np.ndarray]:
     if not rows:
         return {}
-    return {c: np.array([r[c] for r in rows], dtype=np.float64) for c in columns}
+    return {c: np.array([r.get(c, np.nan) for r in rows], dtype=np.float64) for c in columns}
 
 
 def _rows(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:

@@ -147,8 +147,8 @@ class _Loop:
         extras = list(agent.episode_extras(0))
         if agent.interrupts:
             extras += INTERRUPTION_COLUMNS
-        extras += task_measure_names(self.envs[0])
-        self.log = RunLogger(self.dir, agent.seeds, extras)
+        measures = task_measure_names(self.envs[0])
+        self.log = RunLogger(self.dir, agent.seeds, [*extras, *measures], measures)
         self.stop_requested = False
         self.completed = False
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
@@ -401,6 +401,7 @@ class _Loop:
             episodes=episodes,
             updates=self.agent.updates,
             wall_seconds=self._wall(),
+            measures=[m for m in task_measure_names(self.envs[0]) if m in episodes],
         )
         learned = [self.agent.episode_extras(s) for s in range(self.agent.population)]
         if "beta_h" in learned[0]:

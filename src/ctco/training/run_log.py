@@ -83,13 +83,16 @@ class CsvTable:
         self.path = path
         self.columns = list(columns)
         self.rows = 0
-        if not path.exists():
+        if path.exists():  # a run resumed: its file's columns (an older version's may differ)
+            with path.open(newline="") as f:
+                self.columns = next(csv.reader(f), []) or self.columns
+        else:
             with path.open("w", newline="") as f:
                 csv.writer(f).writerow(self.columns)
 
     def append(self, row: dict[str, Any]) -> None:
         with self.path.open("a", newline="") as f:
-            csv.writer(f).writerow([_cell(row[c]) for c in self.columns])
+            csv.writer(f).writerow([_cell(row.get(c, float("nan"))) for c in self.columns])
         self.rows += 1
 
     def truncate(self, rows: int) -> None:

@@ -11,6 +11,7 @@ from typing import Any, TypedDict
 
 import numpy as np
 
+from ctco.training.evaluate import finite_mean
 from ctco.training.run_log import (
     FinalPerformance,
     final_performance,
@@ -56,9 +57,9 @@ class RunSummary(_RunSummaryRequired, total=False):
     interruptions_per_second: float
     executed_fraction: float
     """With CTCO's ``interrupt_every``: over the final window, as the decision statistics."""
-    return_after_jump: float | None
-    """point_mass_moving: the return in the second after a jump, mean over the final window's
-    episodes that had a counted jump (None if none)."""
+    task_measures: dict[str, float | None]
+    """The task's own measures of an episode (point_mass_moving: ``return_after_jump``), each
+    the mean over the final window's episodes that had it (None if none did)."""
 
 
 def summarize(
@@ -72,6 +73,7 @@ def summarize(
     episodes: dict[str, np.ndarray],
     updates: np.ndarray,
     wall_seconds: float,
+    measures: Sequence[str] = (),
 ) -> RunSummary:
     """The summary of a run whose training episodes are ``episodes`` (columns)."""
     summary: RunSummary = {
@@ -102,8 +104,7 @@ def summarize(
             rate = episodes["interruptions_per_second"][late]
             summary["interruptions_per_second"] = float(rate.mean())
             summary["executed_fraction"] = float(episodes["executed_fraction"][late].mean())
-        if "return_after_jump" in episodes:
-            after = episodes["return_after_jump"][late]
-            finite = after[np.isfinite(after)]
-            summary["return_after_jump"] = float(finite.mean()) if finite.size else None
+        if measures:
+            means = {name: finite_mean(episodes[name][late]) for name in measures}
+            summary["task_measures"] = {k: v if np.isfinite(v) else None for k, v in means.items()}
     return summary
