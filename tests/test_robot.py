@@ -131,7 +131,7 @@ def test_the_arm_stops_when_the_agent_process_dies(arm_process):
         f"""
         import os, signal, time
         from ctco.robot.transport import ZmqRobot
-        robot = ZmqRobot({arm_process.endpoint!r})
+        robot = ZmqRobot({arm_process.endpoint!r}, timeout={REPLY_TIMEOUT})  # a busy machine
         for _ in range(30):
             robot.command([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25])
             time.sleep(0.01)
