@@ -15,6 +15,15 @@ def replace_block(page: str, name: str, text: str) -> pathlib.Path:
     return replace_block_in(DOCS / page, name, text)
 
 
+def measured_on(what: str) -> str:
+    """``Measured <date> on <machine> (<arch>), <what>.``: the first line of a table's block."""
+    import datetime
+    import platform
+
+    today = datetime.date.today().isoformat()
+    return f"Measured {today} on {platform.node()} ({platform.machine()}), {what}."
+
+
 def publish(lines: list[str], page: str, name: str, write: bool) -> None:
     """Prints the table and, with ``write``, puts it into block ``name`` of ``docs/page``."""
     table = "\n".join(lines)

@@ -21,12 +21,10 @@ Each RUN is a run folder (its model.npz; every seed of a population is measured)
 from __future__ import annotations
 
 import argparse
-import datetime
 import pathlib
-import platform
 
 import numpy as np
-from _docs import publish
+from _docs import measured_on, publish
 
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
@@ -133,9 +131,8 @@ def main() -> None:
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
     header = [
-        f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
-        f"({platform.machine()}), {args.episodes} episodes per seed at the training rate. "
-        "`python benchmarks/interruption.py RUN ...`.",
+        measured_on(f"{args.episodes} episodes per seed at the training rate")
+        + " `python benchmarks/interruption.py RUN ...`.",
         "",
     ]
     publish(

@@ -13,12 +13,10 @@ episodes. Single-threaded, one process.
 from __future__ import annotations
 
 import argparse
-import datetime
-import platform
 import time
 
 import numpy as np
-from _docs import publish
+from _docs import measured_on, publish
 
 import ctco
 from ctco.envs import visual_reacher as vr
@@ -66,9 +64,8 @@ def main() -> None:
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
     lines = [
-        f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
-        f"({platform.machine()}), one process, {args.episodes} episodes per cell. "
-        "`python benchmarks/reacher_speed.py`.",
+        measured_on(f"one process, {args.episodes} episodes per cell")
+        + " `python benchmarks/reacher_speed.py`.",
         "",
         "| F | steps/s, images | s per 8-s episode, images | steps/s, no images "
         "| s per episode, no images | servo: success, first reward (s) | random: success |",
