@@ -146,3 +146,27 @@ def test_a_run_spec_builds_the_agent_ctco_train_builds():
     from_text = parse_settings(CTCOConfig, ["beta_h=0", "actor_lr=1.2345678e-4"])
     assert agent.config == CTCOConfig(**from_text)
     assert agent.seeds == [0, 1] and agent.dt == pytest.approx(0.02)
+
+
+def test_the_progress_bar_moves_at_most_every_tenth_of_a_second_and_ends_at_the_end(capsys):
+    from ctco.training import progress_bar
+
+    bar = progress_bar.ProgressBar(100.0, enabled=True)
+    calls = []
+    done = 0.0
+
+    def seconds_done():
+        calls.append(done)
+        return done
+
+    for step in range(1, 2001):  # far faster than one move per 0.1 s
+        done = step * 0.05
+        bar.update(seconds_done, lambda: "")
+    assert 1 <= len(calls) < 200
+    bar.close()
+    assert bar.bar.n == pytest.approx(100.0)  # close moved it to the last position
+    before = len(calls)
+    quiet = progress_bar.ProgressBar(100.0, enabled=False)
+    quiet.update(seconds_done, lambda: "")
+    quiet.close()
+    assert len(calls) == before  # without a bar nothing is asked

@@ -159,18 +159,21 @@ class OffPolicyAgent(Agent):
     ) -> list[Decision | None]:
         """As `Agent.decide`; ``state`` replaces the learner's state (the real-time actor
         decides with the weights the learner last published, see `ctco.training.realtime`)."""
-        warm = deciding & (task_seconds < self.config.warmup_seconds)
-        learned = deciding & ~warm
-        params = self._policy_params(observations, False, state=state) if learned.any() else None
+        warmup = self.config.warmup_seconds
+        params = None
         out: list[Decision | None] = []
-        for s in range(self.population):
-            if warm[s]:
+        for s, (decides, seconds) in enumerate(
+            zip(deciding.tolist(), task_seconds.tolist(), strict=True)
+        ):
+            if not decides:
+                out.append(None)
+            elif seconds < warmup:
                 rng = stream(self.seeds[s], Purpose.WARMUP_DECISION, int(self.decisions[s]))
                 out.append(self.random_decision(rng))
-            elif learned[s] and params is not None:
-                out.append(self.to_decision(params[s]))
             else:
-                out.append(None)
+                if params is None:  # one policy call for every seed, the first time it is needed
+                    params = self._policy_params(observations, False, state=state)
+                out.append(self.to_decision(params[s]))
         self.decisions += deciding
         return out
 
@@ -191,11 +194,13 @@ class OffPolicyAgent(Agent):
         (not capped at ``until``: so a run extended past its budget counts as one started with
         the longer budget).
         """
-        first = max(self.config.warmup_seconds, self.config.learning_starts)
-        ready = (task_seconds >= first) & (self.replay.size >= self.config.batch_size)
-        start = np.isnan(self.learning_since) & ready
-        self.learning_since[start] = task_seconds[start]
-        since = np.where(np.isnan(self.learning_since), task_seconds, self.learning_since)
+        since = self.learning_since
+        if np.isnan(since).any():  # some seed has not started (once every seed learns: skipped)
+            first = max(self.config.warmup_seconds, self.config.learning_starts)
+            ready = (task_seconds >= first) & (self.replay.size >= self.config.batch_size)
+            start = np.isnan(since) & ready
+            since[start] = task_seconds[start]
+            since = np.where(np.isnan(since), task_seconds, since)
         elapsed = np.minimum(task_seconds, until) - since
         target = np.floor(self.config.update_rate * elapsed + 1e-9).astype(np.int64)
         return np.maximum(target - self.updates, 0)

@@ -39,7 +39,7 @@ from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
 
 if TYPE_CHECKING:
     from ctco.envs.control_task import ControlTask
-    from ctco.envs.open_loop import RewardRates
+    from ctco.envs.open_loop import RewardRate, RewardRates
 
 DEFAULT_PHYSICS_TIMESTEP = 0.002
 
@@ -71,6 +71,9 @@ class TaskSpec:
     options: dict[str, str] = field(default_factory=dict)
     rates: Callable[[Any], RewardRates] | None = None
     """Builds the task's vectorized reward for the open-loop fast path; None: no fast path."""
+    rate: Callable[[Any], RewardRate] | None = None
+    """Builds the task's reward of the current state for `ControlTask.step` (with ``rates``:
+    a task with a fast path steps its physics lean too); None: dm_control's ``get_reward``."""
 
 
 TASKS: dict[str, TaskSpec] = {
@@ -81,6 +84,7 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=20.0,
         build=_deferred("suite", "point_mass"),
         rates=_deferred("suite", "point_mass_rates"),
+        rate=_deferred("suite", "point_mass_rate"),
     ),
     "point_mass_dense": TaskSpec(
         "point_mass_dense",
@@ -89,6 +93,7 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=20.0,
         build=_deferred("suite", "point_mass_dense"),
         rates=_deferred("suite", "point_mass_dense_rates"),
+        rate=_deferred("suite", "point_mass_dense_rate"),
     ),
     "cheetah": TaskSpec(
         "cheetah",
@@ -97,6 +102,7 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=10.0,
         build=_deferred("suite", "cheetah_run"),
         rates=_deferred("suite", "cheetah_rates"),
+        rate=_deferred("suite", "cheetah_rate"),
     ),
     "ball_in_cup": TaskSpec(
         "ball_in_cup",
@@ -105,6 +111,7 @@ TASKS: dict[str, TaskSpec] = {
         episode_seconds=20.0,
         build=_deferred("suite", "ball_in_cup"),
         rates=_deferred("suite", "ball_in_cup_rates"),
+        rate=_deferred("suite", "ball_in_cup_rate"),
     ),
     "point_mass_obstacle": TaskSpec(
         "point_mass_obstacle",
@@ -226,6 +233,7 @@ def make(
         seed=seed,
         options=options,
         reward_rates=spec.rates(physics) if spec.rates else None,
+        reward_rate=spec.rate(physics) if spec.rate else None,
     )
 
 

@@ -8,7 +8,11 @@ middle of what the learner believes is one episode. See docs/design.md, Calibrat
 
 Per base step of ``dt`` seconds it does exactly what dm_control does per control step:
 ``task.before_step``, ``physics.step(n_sub_steps)``, ``task.after_step``, then the reward and
-observation of the new state. The physics timestep is fixed per task (0.002 s by default) so
+observation of the new state. A task with an open-loop fast path (whose ``before_step`` only
+sets the controls and ``after_step`` does nothing) makes the same MuJoCo calls without
+dm_control's Python wrappers, and its reward comes from its ``reward_rate``, the same
+arithmetic as its ``get_reward`` (`ctco.envs.suite`; tests/test_step_path.py compares both
+paths step by step). The physics timestep is fixed per task (0.002 s by default) so
 that the interaction frequency is the only thing that changes between 50 and 500 Hz.
 
 Rewards are reward rates times ``dt`` (thesis 5.1.3); ``info["task_reward"]`` holds the rate.
@@ -27,7 +31,7 @@ from dm_control.rl import control
 from numpy.typing import NDArray
 
 from ctco.core.timing import dt_from_hz, whole_steps
-from ctco.envs.open_loop import OpenLoopPhysics, RewardRates
+from ctco.envs.open_loop import OpenLoopPhysics, RewardRate, RewardRates
 from ctco.envs.timed_env import checked_action
 
 Observation = NDArray[np.float64] | dict[str, NDArray[Any]]
@@ -93,6 +97,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         seed: int | None = None,
         options: dict[str, Any] | None = None,
         reward_rates: RewardRates | None = None,
+        reward_rate: RewardRate | None = None,
     ) -> None:
         if reward_rates is not None and _may_terminate(task):
             raise ValueError(
@@ -131,6 +136,10 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             if reward_rates is not None
             else None
         )
+        self._reward_rate = reward_rate
+        self.lean_step = self._open_loop is not None and reward_rate is not None
+        """Whether `step` makes MuJoCo's calls itself and uses ``reward_rate`` (set it False
+        for dm_control's own path, the reference the tests compare it with)."""
 
     # ----------------------------------------------------------------------------- gymnasium API
     def reset(
@@ -150,6 +159,8 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         if self._needs_reset:
             raise RuntimeError(f"{self.name}: call reset() before step() (the episode has ended)")
         a = self.check_action(action)
+        if self.lean_step:
+            return self._lean_step_with(a)
         self.task.before_step(a, self.physics)
         self.physics.step(self.n_sub_steps)
         self.task.after_step(self.physics)
@@ -162,6 +173,20 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         self._needs_reset = terminated or truncated
         info = {"task_reward": rate, "task_time": self._steps * self.dt}
         return obs, rate * self.dt, terminated, truncated, info
+
+    def _lean_step_with(
+        self, action: NDArray[np.float64]
+    ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """`step` of a task with a fast path: one that never terminates (checked at
+        construction), whose ``before_step`` sets the controls and ``after_step`` is empty."""
+        assert self._open_loop is not None and self._reward_rate is not None
+        self._open_loop.step(action)
+        rate = self._reward_rate()
+        self._steps += 1
+        truncated = self._steps >= self.episode_steps
+        self._needs_reset = truncated
+        info = {"task_reward": rate, "task_time": self._steps * self.dt}
+        return task_observation(self.task, self.physics), rate * self.dt, False, truncated, info
 
     @property
     def has_fast_path(self) -> bool:

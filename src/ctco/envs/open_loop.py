@@ -53,6 +53,9 @@ class Trajectory:
 RewardRates = Callable[[Trajectory], FloatArray]
 """The task's reward rate after each base step of a trajectory, shape ``(k,)``."""
 
+RewardRate = Callable[[], float]
+"""The task's reward rate of the physics' current state (bound to its physics)."""
+
 
 class OpenLoopPhysics:
     """Runs base steps of ``n_sub_steps`` physics steps each on ``model``/``data`` in one call.
@@ -66,6 +69,8 @@ class OpenLoopPhysics:
         self._rollout = rollout.Rollout(nthread=0)  # on the calling thread, no pool
         self._start = np.empty((1, mujoco.mj_stateSize(model, _STATE)))
         self._warmstart = np.empty((1, model.nv))
+        self._warning_counts = data.warning.number  # a view of every warning's count
+        self._integrates_rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         before_qpos = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME)
         self._qpos = slice(before_qpos, before_qpos + model.nq)
         self._qvel = slice(before_qpos + model.nq, before_qpos + model.nq + model.nv)
@@ -105,6 +110,33 @@ class OpenLoopPhysics:
             qvel=after[:, self._qvel],
             ctrl=actions,
             sensordata=sensor_after,
+        )
+
+    def step(self, action: FloatArray) -> None:
+        """One base step of ``action`` (already checked and clipped): the MuJoCo calls of
+        dm_control's ``Physics.step`` (its legacy step: ``mj_step2``, ``mj_step`` for the other
+        physics steps, ``mj_step1``; RK4 ``mj_step`` then ``mj_step1``), without its Python
+        wrappers; like it, raises `PhysicsError` if MuJoCo raised any new warning."""
+        model, data, n = self.model, self.data, self.n_sub_steps
+        data.ctrl[:] = action
+        before = self._warning_counts.copy()
+        if self._integrates_rk4:
+            mujoco.mj_step(model, data, n)
+        else:
+            mujoco.mj_step2(model, data)
+            if n > 1:
+                mujoco.mj_step(model, data, n - 1)
+        mujoco.mj_step1(model, data)
+        if (self._warning_counts > before).any():
+            raise PhysicsError(
+                "the physics became invalid during a base step (MuJoCo warned: "
+                f"{self._new_warning_names(before)})"
+            )
+
+    def _new_warning_names(self, before: NDArray[np.int64]) -> str:
+        names = list(mujoco.mjtWarning.__members__)
+        return ", ".join(
+            n for n, new in zip(names, self._warning_counts > before, strict=False) if new
         )
 
     def _warnings(self) -> NDArray[np.int64]:

@@ -6,11 +6,15 @@ timestep and steps them at the requested frequency. Nothing of dm_control's ``En
 
 Each task with an open-loop fast path also has a ``*_rates(physics)`` builder: its reward, the
 same formula dm_control evaluates per step, vectorized over a recorded `Trajectory` (tested
-against dm_control's own ``get_reward`` on the same states).
+against dm_control's own ``get_reward`` on the same states); and a ``*_rate(physics)``
+builder: the reward rate of the current state for `ControlTask.step`, dm_control's own
+arithmetic in the same order on plain floats, without its named lookups and array wrappers
+(about 5 us instead of 15-60 per step; equal to ``get_reward`` bit for bit, tested).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -23,7 +27,7 @@ from dm_control.suite import cheetah
 from dm_control.suite import point_mass as dm_point_mass
 from dm_control.utils import rewards
 
-from ctco.envs.open_loop import AffinePoints, FloatArray, RewardRates, Trajectory
+from ctco.envs.open_loop import AffinePoints, FloatArray, RewardRate, RewardRates, Trajectory
 
 CHEETAH_SETTLE_SECONDS = 2.0
 """dm_control lets the cheetah settle for 200 physics steps before an episode: 2 s at its native
@@ -281,3 +285,81 @@ def ball_in_cup_rates(physics: Physics) -> RewardRates:
         return np.all(ball_to_target < room, axis=1).astype(np.float64)
 
     return rates
+
+
+# ------------------------------------------------------------------- one state's reward rate
+_GAUSSIAN_SCALE = math.sqrt(-2.0 * math.log(0.1))
+"""dm_control's gaussian tolerance at its default value 0.1 at the margin."""
+
+
+def _index(physics: Physics, kind: mujoco.mjtObj, name: str) -> int:
+    return int(mujoco.mj_name2id(physics.model.ptr, kind, name))
+
+
+def _geom_distance(physics: Physics, a: str, b: str) -> Callable[[], float]:
+    """The distance between two geoms' centres now (``np.linalg.norm`` of their offset)."""
+    xpos = physics.data.geom_xpos  # a view: it follows the state
+    i, j = (_index(physics, mujoco.mjtObj.mjOBJ_GEOM, name) for name in (a, b))
+
+    def distance() -> float:
+        dx, dy, dz = (xpos[j] - xpos[i]).tolist()
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+    return distance
+
+
+def point_mass_rate(physics: Physics) -> RewardRate:
+    """``PointMass.get_reward`` now: gaussian tolerance of the distance (1 within the target),
+    times ``(4 + mean quadratic tolerance of the controls) / 5``."""
+    distance = _geom_distance(physics, "pointmass", "target")
+    size = float(physics.named.model.geom_size["target", 0])
+    ctrl = physics.data.ctrl
+
+    def rate() -> float:
+        d = distance()
+        near = 1.0 if d <= size else math.exp(-0.5 * ((d - size) / size * _GAUSSIAN_SCALE) ** 2)
+        total = 0.0
+        for u in ctrl.tolist():
+            total += 1.0 if u == 0.0 else (1.0 - u * u if abs(u) < 1.0 else 0.0)
+        return near * ((total / len(ctrl) + 4) / 5)
+
+    return rate
+
+
+def point_mass_dense_rate(physics: Physics) -> RewardRate:
+    """`DensePointMass.get_reward` now: ``max(0, 1 - distance / 0.3 m)``."""
+    distance = _geom_distance(physics, "pointmass", "target")
+    return lambda: max(0.0, 1.0 - distance() / DENSE_REACH_RADIUS)
+
+
+def cheetah_rate(physics: Physics) -> RewardRate:
+    """``Cheetah.get_reward`` now: the torso subtree's forward speed, linear up to 10 m/s."""
+    sensor = _index(physics, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
+    column = int(physics.model.sensor_adr[sensor])
+    sensordata = physics.data.sensordata
+
+    def rate() -> float:
+        speed = float(sensordata[column])
+        if speed >= RUN_SPEED:
+            return 1.0
+        below = (RUN_SPEED - speed) / RUN_SPEED
+        return 1.0 - below if abs(below) < 1.0 else 0.0
+
+    return rate
+
+
+def ball_in_cup_rate(physics: Physics) -> RewardRate:
+    """``BallInCup.get_reward`` now: 1 while the ball is inside the cup (x and z), else 0."""
+    target = _index(physics, mujoco.mjtObj.mjOBJ_SITE, "target")
+    ball = _index(physics, mujoco.mjtObj.mjOBJ_BODY, "ball")
+    site_xpos, xpos = physics.data.site_xpos, physics.data.xpos
+    room = (
+        physics.named.model.site_size["target", [0, 2]] - physics.named.model.geom_size["ball", 0]
+    ).tolist()
+
+    def rate() -> float:
+        tx, _, tz = site_xpos[target].tolist()
+        bx, _, bz = xpos[ball].tolist()
+        return float(abs(tx - bx) < room[0] and abs(tz - bz) < room[1])
+
+    return rate

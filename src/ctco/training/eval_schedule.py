@@ -26,6 +26,8 @@ class EvalSchedule:
     def due(self, reached: np.ndarray, caught_up: np.ndarray) -> list[tuple[int, float]]:
         """The seeds (index, time of the evaluation) that are caught up with their updates and
         whose next evaluation has come, given the task seconds each has ``reached``."""
+        if reached.max() < self.next_eval.min():  # the common case, in two reductions
+            return []
         seconds = np.minimum(reached, self.budget)
         due = caught_up & (seconds >= self.next_eval)
         return [(int(s), float(seconds[s])) for s in np.flatnonzero(due)]

@@ -206,7 +206,11 @@ class _Loop:
             self._evaluate_due(owed == 0)
             if self.stop_requested:
                 return
-            if active.any() and np.min(seconds[active]) >= self.next_checkpoint:
+            if (
+                seconds.max() >= self.next_checkpoint  # first the cheap test
+                and active.any()
+                and np.min(seconds[active]) >= self.next_checkpoint
+            ):
                 self.next_checkpoint += self.checkpoint_every or np.inf
                 self._checkpoint()
             deciding = active & (owed == 0)

@@ -6,6 +6,9 @@ import sys
 import time
 from collections.abc import Callable
 
+MOVE_EVERY = 0.1
+"""Wall seconds between two moves of the bar (tqdm draws at most once a second anyway)."""
+
 
 class ProgressBar:
     def __init__(self, total: float, enabled: bool) -> None:
@@ -22,13 +25,20 @@ class ProgressBar:
                 "[{elapsed}<{remaining}] {postfix}",
             )
         self.last_postfix = 0.0
+        self.last_move = 0.0
+        self.done: Callable[[], float] | None = None
 
     def update(self, done: Callable[[], float], postfix: Callable[[], str]) -> None:
-        """Moves the bar to ``done()`` task seconds; ``postfix()`` at most once a second (both
-        are called only where there is a bar: a run at 500 Hz calls this 500 times a second)."""
+        """Moves the bar to ``done()`` task seconds at most every `MOVE_EVERY` wall seconds,
+        ``postfix()`` at most once a second (both are called only where there is a bar and
+        then: a run at 500 Hz calls this 500 times a second); `close` moves it to the end."""
         if self.bar is None:
             return
+        self.done = done
         now = time.perf_counter()
+        if now - self.last_move < MOVE_EVERY:
+            return
+        self.last_move = now
         if now - self.last_postfix > 1.0:
             self.bar.set_postfix_str(postfix(), refresh=False)
             self.last_postfix = now
@@ -36,4 +46,6 @@ class ProgressBar:
 
     def close(self) -> None:
         if self.bar is not None:
+            if self.done is not None:
+                self.bar.update(round(self.done(), 3) - self.bar.n)
             self.bar.close()
