@@ -35,9 +35,10 @@ if TYPE_CHECKING:
     from ctco.envs.control_task import ControlTask
 
 FAST_PATH_MIN_STEPS = 2
-"""Shorter decisions go through ``env.step``: for one base step its fixed cost is lower
-(measured with ``benchmarks/task_speed.py``: about 0.6x the step path's rate at one step, 1.3x
-at two, 3-4x at eight on the 500 Hz tasks)."""
+"""Shorter decisions go through ``env.step``: for one base step its fixed cost is lower.
+Since ``env.step`` became lean on the fast-path tasks the crossover is at 4-8 steps
+(docs/tasks.md); the value stays 2 because moving it changes the rewards of 2-7-step options
+in the 16th digit, and so every run that has them."""
 
 
 @dataclass(frozen=True)
