@@ -32,6 +32,7 @@ _INVALID_STATE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
 )
+_INVALID_STATE_INDICES = np.array([int(w) for w in _INVALID_STATE_WARNINGS])
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,7 @@ class OpenLoopPhysics:
         )
 
     def _warnings(self) -> NDArray[np.int64]:
-        return np.array([self.data.warning[int(w)].number for w in _INVALID_STATE_WARNINGS])
+        return self._warning_counts[_INVALID_STATE_INDICES]
 
 
 class AffinePoints:
