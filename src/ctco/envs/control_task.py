@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
+from dm_control.suite import base as suite_base
 from numpy.typing import NDArray
 
 from ctco.core.timing import dt_from_hz, whole_steps
@@ -38,6 +39,17 @@ Observation = NDArray[np.float64] | dict[str, NDArray[Any]]
 """A flat vector, or for a task with an image ``{"image": uint8 (H, W, C), "proprio": float32}``."""
 
 IMAGE_KEY, PROPRIO_KEY = "image", "proprio"
+
+
+def _steps_plainly(task: control.Task) -> bool:
+    """Whether the task's ``before_step`` only sets the controls and its ``after_step`` does
+    nothing (dm_control's own, without ``visualize_reward``): what the lean `step` skips."""
+    kind = type(task)
+    return (
+        kind.before_step is suite_base.Task.before_step
+        and kind.after_step is suite_base.Task.after_step
+        and not getattr(task, "visualize_reward", False)
+    )
 
 
 def _may_terminate(task: control.Task) -> bool:
@@ -137,7 +149,9 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             else None
         )
         self._reward_rate = reward_rate
-        self.lean_step = self._open_loop is not None and reward_rate is not None
+        self.lean_step = (
+            self._open_loop is not None and reward_rate is not None and _steps_plainly(task)
+        )
         """Whether `step` makes MuJoCo's calls itself and uses ``reward_rate`` (set it False
         for dm_control's own path, the reference the tests compare it with)."""
 

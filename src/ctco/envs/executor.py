@@ -70,6 +70,20 @@ class Segment:
     def episode_over(self) -> bool:
         return self.terminated or self.truncated
 
+    def with_observation(self, observation: Any) -> Segment:
+        """The same segment with another ``observation`` (``dataclasses.replace``, without its
+        field-by-field introspection: the loop calls it at every decision)."""
+        return Segment(
+            observation,
+            self.reward,
+            self.reward_sum,
+            self.steps,
+            self.terminated,
+            self.truncated,
+            self.info,
+            self.interrupted,
+        )
+
     @classmethod
     def of_rewards(
         cls,

@@ -22,7 +22,7 @@ from __future__ import annotations
 import pathlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -227,20 +227,20 @@ class _Loop:
 
     def _decide_and_execute(self, deciding: np.ndarray) -> None:
         decisions = self.agent.decide(self.obs, self.base_steps * self.dt, deciding)
-        for s in np.flatnonzero(deciding):
+        for s in np.flatnonzero(deciding).tolist():
             decision = decisions[s]
             assert decision is not None
-            check = self.agent.interruption(int(s), decision)
+            check = self.agent.interruption(s, decision)
             segment = execute(self.envs[s], decision, self.gamma, check=check)
-            segment = replace(segment, observation=self.agent.layout.flatten(segment.observation))
-            self.agent.observe(int(s), self.obs[s], decision, segment)
+            segment = segment.with_observation(self.agent.layout.flatten(segment.observation))
+            self.agent.observe(s, self.obs[s], decision, segment)
             self.tallies[s].add(segment, self.dt, self.gamma, decision.steps)
             self.base_steps[s] += segment.steps
             self.obs[s] = segment.observation
             if self.callback is not None:
-                self._notify("decision", self._decision_row(int(s), decision, segment))
+                self._notify("decision", self._decision_row(s, decision, segment))
             if segment.episode_over:
-                self._end_episode(int(s))
+                self._end_episode(s)
                 self.obs[s] = self.agent.layout.flatten(self.envs[s].reset()[0])
 
     def _decision_row(self, s: int, decision: Decision, segment: Any) -> dict[str, Any]:
