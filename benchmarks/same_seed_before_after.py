@@ -39,6 +39,11 @@ def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds
     result = train(agent, task_seconds, None, eval_every=None, progress=False)
     named = jax.tree_util.tree_flatten_with_path(agent.state)[0]
     leaves = {f"leaf:{leaf_name(path)}": np.asarray(leaf) for path, leaf in named}
+    if "discounted_return" not in result.episodes:
+        raise SystemExit(
+            f"{task}: no episode ended within --task-seconds {task_seconds:g}; give at least "
+            "one episode's length (20 s for point_mass and ball_in_cup, 10 s for cheetah)"
+        )
     returns = np.asarray(result.episodes["discounted_return"], dtype=np.float64)
     updates = np.asarray(agent.updates).sum()
     np.savez(
