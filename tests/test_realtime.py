@@ -134,22 +134,25 @@ def test_a_checkpoint_holds_where_the_run_stands_and_older_real_time_runs_still_
 
 
 def test_a_slow_learner_never_delays_the_actor():
-    calls = []
+    calls, cycles_during = [], []
 
     def slow(updates):
         calls.append(updates)
+        before = runner.steps
         time.sleep(0.5)
+        cycles_during.append(runner.steps - before)
 
     agent = make_agent(update_rate=50.0)
-    result = RealTimeRunner(agent, paced(), learner_fault=slow).run(4.0)
-    s = result.summary
+    runner = RealTimeRunner(agent, paced(), learner_fault=slow)
+    s = runner.run(4.0).summary
     # the learner really was slow: half a second a call, over the run's wall time
     assert 2 <= len(calls) <= s["wall_seconds"] / 0.5 + 1
     assert s["cycles"] == 4 * HZ
-    # a learner that held the actor up would cost 12 cycles per 0.5-s call (about 100 in all);
-    # the rest are the machine's own stalls: a bare sleep wakes up to 40-100 ms late here, and
-    # 28 were missed with four busy processes on 2 cores (the suite beside two training runs)
-    assert s["missed_deadlines"] <= 50
+    # the actor went on acting through every slow call (a learner that held it up would leave
+    # 0 cycles in each); not the missed deadlines, which the machine's own stalls also make
+    # (28 with four busy processes on 2 cores; 188 once in the full suite beside a sweep run)
+    finished = cycles_during[:-1]  # the last call may outlast the run
+    assert finished and min(finished) > 0
     assert s["wall_seconds"] < 4.0 * 1.5  # a blocking learner would add about 4 s
 
 
