@@ -252,10 +252,15 @@ RUN_SPEED = 10.0
 """cheetah/run's target speed (m/s): the reward rises linearly from 0 at rest to 1 at it."""
 
 
+def _torso_speed_column(physics: Physics) -> int:
+    """The ``sensordata`` column of the torso subtree's forward speed (cheetah's reward)."""
+    sensor = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
+    return int(physics.model.sensor_adr[sensor])
+
+
 def cheetah_rates(physics: Physics) -> RewardRates:
     """``Cheetah.get_reward``: the torso subtree's forward speed, linear up to 10 m/s."""
-    sensor = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
-    column = int(physics.model.sensor_adr[sensor])
+    column = _torso_speed_column(physics)
 
     def rates(trajectory: Trajectory) -> FloatArray:
         speed = trajectory.sensordata[:, column]
@@ -297,7 +302,8 @@ def _index(physics: Physics, kind: mujoco.mjtObj, name: str) -> int:
 
 
 def _geom_distance(physics: Physics, a: str, b: str) -> Callable[[], float]:
-    """The distance between two geoms' centres now (``np.linalg.norm`` of their offset)."""
+    """The distance between two geoms' centres now: the square root of the summed squares of
+    their offset (what dm_control's ``np.linalg.norm`` gives, bit for bit on the tested CPU)."""
     xpos = physics.data.geom_xpos  # a view: it follows the state
     i, j = (_index(physics, mujoco.mjtObj.mjOBJ_GEOM, name) for name in (a, b))
 
@@ -334,8 +340,7 @@ def point_mass_dense_rate(physics: Physics) -> RewardRate:
 
 def cheetah_rate(physics: Physics) -> RewardRate:
     """``Cheetah.get_reward`` now: the torso subtree's forward speed, linear up to 10 m/s."""
-    sensor = _index(physics, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
-    column = int(physics.model.sensor_adr[sensor])
+    column = _torso_speed_column(physics)
     sensordata = physics.data.sensordata
 
     def rate() -> float:
