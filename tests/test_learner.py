@@ -4,7 +4,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size, lanes
+from ctco.agents.learner import (
+    CHUNKS,
+    PopulationLearner,
+    chunk_size,
+    lanes,
+    over_seeds,
+)
 
 
 def counting_step(state, batch):
@@ -34,6 +40,85 @@ def test_a_full_population_and_a_member_alone_give_the_same_result():
     together, _ = learner.update(population(3), {"x": x}, np.arange(3), 3)
     alone, _ = learner.update(population(3), {"x": x[:, 2:]}, np.array([2]), 3)
     assert float(together["w"][2]) == float(alone["w"][2])
+
+
+def batch_dimensions_of_products(fn, *args):
+    """The batch dimensions of every matrix product in ``fn``'s traced program (inside loops
+    and gradients too)."""
+
+    def products(jaxpr):
+        for eqn in jaxpr.eqns:
+            if eqn.primitive.name == "dot_general":
+                yield eqn.params["dimension_numbers"][1]
+            for param in eqn.params.values():
+                inner = getattr(param, "jaxpr", param)
+                if hasattr(inner, "eqns"):
+                    yield from products(inner)
+
+    return list(products(jax.make_jaxpr(fn)(*args).jaxpr))
+
+
+def test_one_seed_runs_its_own_products_and_a_population_the_vmapped_ones():
+    def layer(w, x):
+        return {"y": jnp.tanh(x @ w), "norm": jnp.sum(w**2)}
+
+    rng = np.random.default_rng(0)
+    w, x = rng.normal(size=(3, 4, 5)).astype(np.float32), rng.normal(size=(3, 8, 4))
+    x = x.astype(np.float32)
+    for seeds in (1, 3):
+        ours, vmapped = (
+            over_seeds(layer)(w[:seeds], x[:seeds]),
+            jax.vmap(layer)(w[:seeds], x[:seeds]),
+        )
+        for name in ("y", "norm"):
+            assert ours[name].shape == vmapped[name].shape
+            np.testing.assert_allclose(ours[name], vmapped[name], rtol=1e-6)
+    assert batch_dimensions_of_products(over_seeds(layer), w[:1], x[:1]) == [((), ())]
+    assert batch_dimensions_of_products(over_seeds(layer), w, x) == [((0,), (0,))]
+
+
+def regression_step(state, batch):
+    """A gradient step of least squares: a matrix product per update, as in a real learner."""
+    grad = jax.grad(lambda w: jnp.mean((batch["x"] @ w - batch["y"]) ** 2))(state["w"])
+    new = {"w": state["w"] - 0.1 * grad, "n": state["n"] + 1}
+    return new, {"w_norm": jnp.sum(new["w"] ** 2)}
+
+
+def test_a_seed_alone_learns_as_in_a_vmapped_scan_without_batched_products():
+    rng = np.random.default_rng(1)
+    state = {
+        "w": jnp.asarray(rng.normal(size=(1, 4, 2)), jnp.float32),
+        "n": jnp.zeros(1, jnp.int32),
+    }
+    x = rng.normal(size=(16, 1, 32, 4)).astype(np.float32)
+    batches = {"x": x, "y": (x @ np.ones((4, 2), np.float32)).astype(np.float32)}
+    reference = jax.jit(lambda s, b: jax.lax.scan(jax.vmap(regression_step), s, b))(state, batches)
+    learner = PopulationLearner(regression_step)
+    products = batch_dimensions_of_products(learner._run_all, state, batches, np.int32(16))
+    assert len(products) == 2 and all(dims == ((), ()) for dims in products)  # forward, gradient
+    vmapped = batch_dimensions_of_products(
+        lambda s, b: jax.lax.scan(jax.vmap(regression_step), s, b), state, batches
+    )
+    assert len(vmapped) == 2 and all(dims[0] != () for dims in vmapped)
+    learned, metrics = learner.update(state, batches, np.array([0]), 1)
+    np.testing.assert_allclose(learned["w"], reference[0]["w"], rtol=1e-5)
+    np.testing.assert_array_equal(learned["n"], [16])
+    np.testing.assert_allclose(metrics["w_norm"], reference[1]["w_norm"].mean(0), rtol=1e-5)
+
+
+def test_a_seed_alone_learns_the_same_bits_in_calls_of_one_update_as_in_one_call():
+    from ctco.experiments.speed import filled_agent
+
+    agent = filled_agent("sac", "point_mass", 50, 1, rows=100, batch=64, hidden=(32, 32))
+    batches = agent.replay.sample(np.array([0]), agent.seeds, agent.updates, 4, 64)
+    start = jax.tree.map(np.array, agent.state)
+    together, _ = agent.learner.update(jax.tree.map(jnp.array, start), batches, np.array([0]), 1)
+    apart = jax.tree.map(jnp.array, start)
+    for i in range(4):
+        one = {k: v[i : i + 1] for k, v in batches.items()}
+        apart, _ = agent.learner.update(apart, one, np.array([0]), 1)
+    for a, b in zip(jax.tree.leaves(together), jax.tree.leaves(apart), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
 def test_chunks_are_the_largest_allowed_length_not_above_the_debt():

@@ -42,6 +42,7 @@ from flax import struct
 
 from ctco.agents import networks
 from ctco.agents.base import Agent, EnvLike, population_keys
+from ctco.agents.learner import over_seeds
 from ctco.agents.networks import normal_log_prob
 from ctco.core.config import (
     field,
@@ -213,7 +214,7 @@ class DAC(Agent):
             jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, None)), static_argnums=8
         )
         self._value = jax.jit(jax.vmap(jax.vmap(self._value_one, in_axes=(None, None, None, 0, 0))))
-        self._update = jax.jit(jax.vmap(self._update_one), donate_argnums=0)
+        self._update = jax.jit(over_seeds(self._update_one), donate_argnums=0)
 
     # ------------------------------------------------------------------------------ networks
     def _init_state(self, key: jax.Array) -> PPOState:

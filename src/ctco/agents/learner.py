@@ -11,7 +11,8 @@ batch, so they compute what it computes, and are dropped), so a population compi
 ``len(CHUNKS) * (log2(S) + 2)`` programs (only the pairs that occur: 28 for S = 30, where one
 program per member count could be 120). Each seed's result does not depend on how its updates
 were chunked or on which other seeds shared a call (up to float rounding: XLA may choose other
-kernels for another number of lanes).
+kernels for another number of lanes). A call of one lane (a seed alone, or one member of a
+population) runs the seed's own update without ``vmap``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from collections.abc import Callable
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 State = Any
@@ -42,16 +44,73 @@ def chunk_size(owed: int) -> int:
     return next(c for c in CHUNKS if c <= max(owed, 1))
 
 
+def over_seeds(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``jax.vmap(fn)`` over the leading (seed) axis of every argument and result, except that
+    one seed runs ``fn`` itself on its arguments without that axis. Vmapped over one seed, the
+    matrix products become batched products of batch 1, and XLA's CPU backend compiled SAC's
+    update with 14 transposes and 2.55 MB of copies per update, the seed's own update with none
+    and 0.83 MB: about 8% of its time. Results agree with the vmapped ones to float rounding
+    (other kernels)."""
+    batched = jax.vmap(fn)
+
+    def call(*args: Any) -> Any:
+        if _axis_size(args[0], 0) != 1:
+            return batched(*args)
+        return _expanded(fn(*_squeezed(args, 0)), 0)
+
+    return call
+
+
+def _axis_size(tree: Any, axis: int) -> int:
+    """The size of ``axis`` of the first leaf of ``tree`` (every leaf has the same)."""
+    return int(jax.tree.leaves(tree)[0].shape[axis])
+
+
+def _squeezed(tree: Any, axis: int) -> Any:
+    return jax.tree.map(lambda x: jnp.squeeze(x, axis), tree)
+
+
+def _expanded(tree: Any, axis: int) -> Any:
+    return jax.tree.map(lambda x: jnp.expand_dims(x, axis), tree)
+
+
 class PopulationLearner:
     """Runs vmapped, scanned updates of some seeds of a stacked population state."""
 
     def __init__(self, update_step: UpdateStep) -> None:
-        def run(state: State, batches: Batch) -> tuple[State, Any]:
-            return jax.lax.scan(jax.vmap(update_step), state, batches)
+        def run(state: State, batches: Batch, length: jax.Array) -> tuple[State, Any]:
+            if _axis_size(state, 0) != 1:
+                return jax.lax.scan(jax.vmap(update_step), state, batches)
+            # one seed without vmap (see `over_seeds`): batches (L, 1, B, ...), metrics (L, 1)
+            seed, metrics = loop_of_updates(_squeezed(state, 0), _squeezed(batches, 1), length)
+            return _expanded(seed, 0), _expanded(metrics, 1)
 
-        def run_some(state: State, batches: Batch, members: jax.Array) -> tuple[State, Any]:
+        def loop_of_updates(state: State, batches: Batch, length: jax.Array) -> tuple[State, Any]:
+            """``scan(update_step, state, batches)`` as a loop of ``length`` (= L) steps, a
+            number XLA does not see: it would inline a loop of one step, whose update then
+            compiles with other fusions than inside a longer loop and rounds differently, and a
+            run's results would depend on how its updates were chunked."""
+            first = jax.tree.map(lambda x: x[0], batches)
+            shapes = jax.eval_shape(update_step, state, first)[1]
+            steps = _axis_size(batches, 0)
+            metrics = jax.tree.map(lambda m: jnp.zeros((steps, *m.shape), m.dtype), shapes)
+
+            def step(i: jax.Array, carry: tuple[State, Any]) -> tuple[State, Any]:
+                state, metrics = carry
+                batch = jax.tree.map(
+                    lambda x: jax.lax.dynamic_index_in_dim(x, i, 0, False), batches
+                )
+                state, new = update_step(state, batch)
+                put = lambda buf, v: jax.lax.dynamic_update_index_in_dim(buf, v, i, 0)  # noqa: E731
+                return state, jax.tree.map(put, metrics, new)
+
+            return jax.lax.fori_loop(0, length, step, (state, metrics))
+
+        def run_some(
+            state: State, batches: Batch, length: jax.Array, members: jax.Array
+        ) -> tuple[State, Any]:
             some = jax.tree.map(lambda x: x[members], state)
-            some, metrics = run(some, batches)
+            some, metrics = run(some, batches, length)
             return jax.tree.map(lambda x, y: x.at[members].set(y), state, some), metrics
 
         self._run_all = jax.jit(run, donate_argnums=0)
@@ -68,15 +127,16 @@ class PopulationLearner:
         """
         members = np.asarray(members, dtype=np.int64)
         count = len(members)
+        length = np.int32(_axis_size(batches, 0))
         if count == population:
-            state, metrics = self._run_all(state, batches)
+            state, metrics = self._run_all(state, batches, length)
         else:
             width = lanes(count, population)
             if width > count:  # repeat the first member in the extra lanes
                 repeat = np.concatenate([np.arange(count), np.zeros(width - count, np.int64)])
                 members = members[repeat]
                 batches = {k: np.asarray(v)[:, repeat] for k, v in batches.items()}
-            state, metrics = self._run_some(state, batches, members)
+            state, metrics = self._run_some(state, batches, length, members)
         summary = {}
         for name, values in metrics.items():
             summary[name] = np.full(population, np.nan)
@@ -86,7 +146,8 @@ class PopulationLearner:
     def compile_all(self, state: State, batches: Batch) -> None:
         """Compiles, without running, the program that `update` runs for the whole
         population on ``batches`` of these shapes (arrays or `jax.ShapeDtypeStruct`)."""
-        self._run_all.lower(state, batches).compile()
+        length = jax.ShapeDtypeStruct((), np.int32)
+        self._run_all.lower(state, batches, length).compile()
 
     def programs(self) -> int:
         """How many programs the learner has compiled so far."""
