@@ -39,6 +39,8 @@ def test_a_full_population_and_a_member_alone_give_the_same_result():
     x = np.random.default_rng(0).normal(size=(1, 3, 8)).astype(np.float32)
     together, _ = learner.update(population(3), {"x": x}, np.arange(3), 3)
     alone, _ = learner.update(population(3), {"x": x[:, 2:]}, np.array([2]), 3)
+    # exact only because the toy step is one addition: a real update alone (no vmap) rounds
+    # differently from the same update among others
     assert float(together["w"][2]) == float(alone["w"][2])
 
 

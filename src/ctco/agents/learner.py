@@ -1,4 +1,5 @@
-"""Gradient updates for a population of seeds: ``vmap`` over seeds, ``scan`` over updates.
+"""Gradient updates for a population of seeds: ``vmap`` over seeds, ``scan`` over updates (one
+lane: the seed's own update in a loop).
 
 An agent supplies a pure single-seed ``update_step(state, batch) -> (state, metrics)``. This
 module turns it into one jit-compiled call that runs ``L`` consecutive updates for the seeds of
@@ -10,9 +11,10 @@ rounded up to a power of two (or ``S``; the extra lanes repeat the first member'
 batch, so they compute what it computes, and are dropped), so a population compiles at most
 ``len(CHUNKS) * (log2(S) + 2)`` programs (only the pairs that occur: 28 for S = 30, where one
 program per member count could be 120). Each seed's result does not depend on how its updates
-were chunked or on which other seeds shared a call (up to float rounding: XLA may choose other
-kernels for another number of lanes). A call of one lane (a seed alone, or one member of a
-population) runs the seed's own update without ``vmap``.
+were chunked (bit for bit), nor on which other seeds shared a call up to float rounding: XLA
+may choose other kernels for another number of lanes, and a call of one lane (a seed alone, or
+one member of a population) runs the seed's own update without ``vmap``, which as a rule rounds
+differently from the same seed's update among others.
 """
 
 from __future__ import annotations
@@ -75,7 +77,8 @@ def _expanded(tree: Any, axis: int) -> Any:
 
 
 class PopulationLearner:
-    """Runs vmapped, scanned updates of some seeds of a stacked population state."""
+    """Runs vmapped, scanned updates of some seeds of a stacked population state (of one seed:
+    its own update in a loop)."""
 
     def __init__(self, update_step: UpdateStep) -> None:
         def run(state: State, batches: Batch, length: jax.Array) -> tuple[State, Any]:
@@ -92,7 +95,7 @@ class PopulationLearner:
             run's results would depend on how its updates were chunked."""
             first = jax.tree.map(lambda x: x[0], batches)
             shapes = jax.eval_shape(update_step, state, first)[1]
-            steps = _axis_size(batches, 0)
+            steps = _axis_size(batches, 0)  # = length (`update` passes it), static here
             metrics = jax.tree.map(lambda m: jnp.zeros((steps, *m.shape), m.dtype), shapes)
 
             def step(i: jax.Array, carry: tuple[State, Any]) -> tuple[State, Any]:
