@@ -254,7 +254,7 @@ RUN_SPEED = 10.0
 
 def _torso_speed_column(physics: Physics) -> int:
     """The ``sensordata`` column of the torso subtree's forward speed (cheetah's reward)."""
-    sensor = mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
+    sensor = _index(physics, mujoco.mjtObj.mjOBJ_SENSOR, "torso_subtreelinvel")
     return int(physics.model.sensor_adr[sensor])
 
 
