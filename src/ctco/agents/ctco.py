@@ -72,7 +72,7 @@ class CTCOConfig(SoftActorCriticConfig):
         "with beta_h='auto': the decision rate beta_h is tuned to",
     )
     beta_h_lr: float = field(
-        2e-4,
+        1e-3,
         positive,
         "a number > 0",
         "with beta_h='auto': the step of log beta_h per update, per unit of log(rate / target)",
