@@ -1,8 +1,9 @@
 """`ControlTask.step`'s lean path equals dm_control's own path, bit for bit.
 
 Tasks with a fast path step their physics with MuJoCo's calls directly and take their reward
-from the task's ``reward_rate`` (`ctco.envs.suite`); ``lean_step = False`` gives dm_control's
-``before_step``, ``Physics.step``, ``after_step`` and ``get_reward``, the reference here.
+from the task's ``reward_rate`` and their observation from its ``observation`` builder
+(`ctco.envs.suite`); ``lean_step = False`` gives dm_control's ``before_step``,
+``Physics.step``, ``after_step``, ``get_reward`` and ``get_observation``, the reference here.
 """
 
 import mujoco
@@ -37,6 +38,7 @@ def test_lean_step_equals_dm_controls_step(name, hz):
     for action in random_actions(lean, steps, seed=hz):
         got, expected = lean.step(action), reference.step(action)
         np.testing.assert_array_equal(got[0], expected[0])
+        assert got[0].dtype == expected[0].dtype == np.float64
         assert got[1:] == expected[1:]  # reward, terminated, truncated, info: exactly
         rewards.append(got[1])
         if got[3]:
@@ -46,6 +48,23 @@ def test_lean_step_equals_dm_controls_step(name, hz):
     )
     sparse = name in ("point_mass", "ball_in_cup")  # random actions rarely earn their reward;
     assert len(set(rewards)) > 1 or sparse  # the next test covers its whole range
+
+
+@pytest.mark.parametrize("name", FAST_TASKS)
+def test_state_observation_is_dm_controls_observation_flattened(name):
+    env = ctco.make(name, hz=50, seed=0)
+    env.reset(seed=1)
+    observe = ctco.envs.task_spec(name).observation(env.physics)
+    qpos, qvel = states_that_earn_reward(name, env)
+    for p, v in zip(qpos, qvel, strict=True):
+        env.physics.data.qpos[:], env.physics.data.qvel[:] = p, v
+        mujoco.mj_forward(env.physics.model.ptr, env.physics.data.ptr)
+        expected = np.concatenate(
+            [np.ravel(x) for x in env.task.get_observation(env.physics).values()]
+        )
+        got = observe()
+        np.testing.assert_array_equal(got, expected)
+        assert got.dtype == np.float64 and got.shape == env.observation_space.shape
 
 
 @pytest.mark.parametrize("name", FAST_TASKS)

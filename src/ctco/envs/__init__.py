@@ -39,7 +39,7 @@ from ctco.envs.gymnasium_tasks import GYMNASIUM_TASKS
 
 if TYPE_CHECKING:
     from ctco.envs.control_task import ControlTask
-    from ctco.envs.open_loop import RewardRate, RewardRates
+    from ctco.envs.open_loop import RewardRate, RewardRates, StateObservation
 
 DEFAULT_PHYSICS_TIMESTEP = 0.002
 
@@ -74,6 +74,9 @@ class TaskSpec:
     rate: Callable[[Any], RewardRate] | None = None
     """Builds the task's reward of the current state for `ControlTask.step` (with ``rates``:
     a task with a fast path steps its physics lean too); None: dm_control's ``get_reward``."""
+    observation: Callable[[Any], StateObservation] | None = None
+    """Builds the task's flat observation of the current state for the lean `ControlTask.step`
+    and the fast path; None: dm_control's ``get_observation``, flattened."""
 
 
 TASKS: dict[str, TaskSpec] = {
@@ -85,6 +88,7 @@ TASKS: dict[str, TaskSpec] = {
         build=_deferred("suite", "point_mass"),
         rates=_deferred("suite", "point_mass_rates"),
         rate=_deferred("suite", "point_mass_rate"),
+        observation=_deferred("suite", "position_velocity_observation"),
     ),
     "point_mass_dense": TaskSpec(
         "point_mass_dense",
@@ -94,6 +98,7 @@ TASKS: dict[str, TaskSpec] = {
         build=_deferred("suite", "point_mass_dense"),
         rates=_deferred("suite", "point_mass_dense_rates"),
         rate=_deferred("suite", "point_mass_dense_rate"),
+        observation=_deferred("suite", "position_velocity_observation"),
     ),
     "cheetah": TaskSpec(
         "cheetah",
@@ -103,6 +108,7 @@ TASKS: dict[str, TaskSpec] = {
         build=_deferred("suite", "cheetah_run"),
         rates=_deferred("suite", "cheetah_rates"),
         rate=_deferred("suite", "cheetah_rate"),
+        observation=_deferred("suite", "cheetah_observation"),
     ),
     "ball_in_cup": TaskSpec(
         "ball_in_cup",
@@ -112,6 +118,7 @@ TASKS: dict[str, TaskSpec] = {
         build=_deferred("suite", "ball_in_cup"),
         rates=_deferred("suite", "ball_in_cup_rates"),
         rate=_deferred("suite", "ball_in_cup_rate"),
+        observation=_deferred("suite", "position_velocity_observation"),
     ),
     "point_mass_obstacle": TaskSpec(
         "point_mass_obstacle",
@@ -234,6 +241,7 @@ def make(
         options=options,
         reward_rates=spec.rates(physics) if spec.rates else None,
         reward_rate=spec.rate(physics) if spec.rate else None,
+        state_observation=spec.observation(physics) if spec.observation else None,
     )
 
 

@@ -32,7 +32,7 @@ from dm_control.suite import base as suite_base
 from numpy.typing import NDArray
 
 from ctco.core.timing import dt_from_hz, whole_steps
-from ctco.envs.open_loop import OpenLoopPhysics, RewardRate, RewardRates
+from ctco.envs.open_loop import OpenLoopPhysics, RewardRate, RewardRates, StateObservation
 from ctco.envs.timed_env import checked_action
 
 Observation = NDArray[np.float64] | dict[str, NDArray[Any]]
@@ -110,6 +110,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         options: dict[str, Any] | None = None,
         reward_rates: RewardRates | None = None,
         reward_rate: RewardRate | None = None,
+        state_observation: StateObservation | None = None,
     ) -> None:
         if reward_rates is not None and _may_terminate(task):
             raise ValueError(
@@ -149,6 +150,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
             else None
         )
         self._reward_rate = reward_rate
+        self._state_observation = state_observation
         self.lean_step = (
             self._open_loop is not None and reward_rate is not None and _steps_plainly(task)
         )
@@ -200,7 +202,14 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         truncated = self._steps >= self.episode_steps
         self._needs_reset = truncated
         info = {"task_reward": rate, "task_time": self._steps * self.dt}
-        return task_observation(self.task, self.physics), rate * self.dt, False, truncated, info
+        return self._observation(), rate * self.dt, False, truncated, info
+
+    def _observation(self) -> Observation:
+        """The observation now: the task's `StateObservation` where it has one (the same
+        numbers), else dm_control's `get_observation` flattened (`task_observation`)."""
+        if self._state_observation is not None:
+            return self._state_observation()
+        return task_observation(self.task, self.physics)
 
     @property
     def has_fast_path(self) -> bool:
@@ -234,8 +243,7 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         truncated = self._steps >= self.episode_steps
         self._needs_reset = truncated
         info = {"task_reward": float(rates[-1]), "task_time": self._steps * self.dt}
-        obs = task_observation(self.task, self.physics)
-        return obs, rates * self.dt, False, truncated, info
+        return self._observation(), rates * self.dt, False, truncated, info
 
     # ---------------------------------------------------------------------------------- helpers
     @property

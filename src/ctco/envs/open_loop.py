@@ -57,6 +57,9 @@ RewardRates = Callable[[Trajectory], FloatArray]
 RewardRate = Callable[[], float]
 """The task's reward rate of the physics' current state (bound to its physics)."""
 
+StateObservation = Callable[[], FloatArray]
+"""The task's flat observation of the physics' current state (bound to its physics)."""
+
 
 class OpenLoopPhysics:
     """Runs base steps of ``n_sub_steps`` physics steps each on ``model``/``data`` in one call.

@@ -9,7 +9,9 @@ same formula dm_control evaluates per step, vectorized over a recorded `Trajecto
 against dm_control's own ``get_reward`` on the same states); and a ``*_rate(physics)``
 builder: the reward rate of the current state for `ControlTask.step`, dm_control's own
 arithmetic in the same order on plain floats, without its named lookups and array wrappers
-(about 5 us instead of 15-60 per step; equal to ``get_reward`` bit for bit, tested).
+(about 5 us instead of 15-60 per step; equal to ``get_reward`` bit for bit, tested); and a
+``*_observation(physics)`` builder: the flat observation dm_control's ``get_observation``
+gives, read from the state without building its dict (about 1 us instead of 5-8).
 """
 
 from __future__ import annotations
@@ -27,7 +29,14 @@ from dm_control.suite import cheetah
 from dm_control.suite import point_mass as dm_point_mass
 from dm_control.utils import rewards
 
-from ctco.envs.open_loop import AffinePoints, FloatArray, RewardRate, RewardRates, Trajectory
+from ctco.envs.open_loop import (
+    AffinePoints,
+    FloatArray,
+    RewardRate,
+    RewardRates,
+    StateObservation,
+    Trajectory,
+)
 
 CHEETAH_SETTLE_SECONDS = 2.0
 """dm_control lets the cheetah settle for 200 physics steps before an episode: 2 s at its native
@@ -368,3 +377,18 @@ def ball_in_cup_rate(physics: Physics) -> RewardRate:
         return float(abs(tx - bx) < room[0] and abs(tz - bz) < room[1])
 
     return rate
+
+
+# ---------------------------------------------------- observations of the state (lean step)
+def position_velocity_observation(physics: Physics) -> StateObservation:
+    """``get_observation`` of point_mass and ball_in_cup flattened: ``position`` (qpos), then
+    ``velocity`` (qvel)."""
+    qpos, qvel = physics.data.qpos, physics.data.qvel  # views: they follow the state
+    return lambda: np.concatenate((qpos, qvel))
+
+
+def cheetah_observation(physics: Physics) -> StateObservation:
+    """``get_observation`` of cheetah flattened: ``position`` without the horizontal position
+    (qpos[1:]), then ``velocity`` (qvel)."""
+    position, qvel = physics.data.qpos[1:], physics.data.qvel
+    return lambda: np.concatenate((position, qvel))

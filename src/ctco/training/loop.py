@@ -199,10 +199,11 @@ class _Loop:
 
     def _rounds(self, bar: ProgressBar) -> None:
         agent = self.agent
+        # what the seeds owe changes only when they step or learn: asked once after each
+        seconds = self.base_steps * self.dt
+        owed = agent.updates_owed(seconds, self.budget)
         while True:
-            seconds = self.base_steps * self.dt
             active = seconds < self.budget
-            owed = agent.updates_owed(seconds, self.budget)
             self._evaluate_due(owed == 0)
             if self.stop_requested:
                 return
@@ -223,12 +224,14 @@ class _Loop:
                 owed = agent.updates_owed(seconds, self.budget)
             if owed.any():
                 self.log.updates(agent.update(owed), owed > 0)
+                owed = agent.updates_owed(seconds, self.budget)
             bar.update(self._mean_seconds_done, self._postfix)
 
     def _decide_and_execute(self, deciding: np.ndarray) -> None:
         decisions = self.agent.decide(self.obs, self.base_steps * self.dt, deciding)
-        for s in np.flatnonzero(deciding).tolist():
-            decision = decisions[s]
+        for s, (decides, decision) in enumerate(zip(deciding.tolist(), decisions, strict=True)):
+            if not decides:
+                continue
             assert decision is not None
             check = self.agent.interruption(s, decision)
             segment = execute(self.envs[s], decision, self.gamma, check=check)
