@@ -22,17 +22,19 @@ from ctco.experiments.tables import (
 from ctco.training.run_log import EPISODE_COLUMNS
 
 
-def fake_sweep(root, finals, minutes=1.0):
-    """One CTCO run (Table 5.1's beta_h 0.005, N_RBF 3 at 50 Hz) whose seeds end with the given
-    returns; earlier episodes return 9.0, outside the final 10% and so never counted."""
+def fake_sweep(root, finals, minutes=1.0, settings=None):
+    """One CTCO run (Table 5.1's beta_h 0.005, N_RBF 3 at 50 Hz, or ``settings``) whose seeds
+    end with the given returns; earlier episodes return 9.0, outside the final 10% and so
+    never counted."""
+    settings = settings or (("beta_h", 0.005), ("n_rbf", 3))
     spec = RunSpec(
         "ctco",
         "point_mass",
         50.0,
         tuple(range(len(finals))),
         minutes,
-        (("beta_h", 0.005), ("n_rbf", 3)),
-        "ctco beta_h=0.005 N_RBF=3",
+        settings,
+        "ctco " + " ".join(f"{k}={v}" for k, v in settings),
     )
     (root / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
     folder = root / spec.folder
@@ -110,6 +112,15 @@ def test_the_report_has_tables_and_figures(tmp_path):
     for name in ("final_vs_frequency", "learning_curves"):
         assert (tmp_path / f"{name}.png").stat().st_size > 1000
         assert (tmp_path / f"{name}.pdf").stat().st_size > 1000
+
+
+def test_a_learned_beta_h_is_reported_but_left_out_of_the_thesis_tables(tmp_path):
+    auto = (("beta_h", "auto"), ("target_decision_rate", 4.0), ("n_rbf", 3))
+    fake_sweep(tmp_path, [0.3, 0.5, 0.4], settings=auto)
+    results = load_results(tmp_path)
+    assert sensitivity_cells(results) == {} and sensitivity_tables(results) == []
+    text = write_report(tmp_path).read_text()  # the decision_cost sweep's report crashed here
+    assert "| ctco beta_h=auto target_decision_rate=4.0 n_rbf=3 | 0.40 +- 0.25 |" in text
 
 
 def test_a_folder_without_a_sweep_is_refused(tmp_path):

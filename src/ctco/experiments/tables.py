@@ -55,11 +55,14 @@ Cell = tuple[float, int, float]
 
 
 def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunResult]]:
-    """The CTCO runs of the thesis' table tasks, per task, by their cell."""
+    """The CTCO runs of the thesis' table tasks, per task, by their cell; runs with a learned
+    beta_h (``beta_h="auto"``) are no cell of those fixed-beta_h tables and are left out."""
     cells: dict[str, dict[Cell, RunResult]] = {}
     for r in results:
         if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS:
             settings = {**_ctco_defaults(), **dict(r.spec.settings)}
+            if isinstance(settings["beta_h"], str):
+                continue
             cell = (settings["beta_h"], settings["n_rbf"], r.spec.hz)
             cells.setdefault(r.spec.task, {})[cell] = r
     return dict(sorted(cells.items()))
