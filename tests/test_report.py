@@ -26,16 +26,10 @@ def fake_sweep(root, finals, minutes=1.0, settings=None):
     """One CTCO run (Table 5.1's beta_h 0.005, N_RBF 3 at 50 Hz, or ``settings``) whose seeds
     end with the given returns; earlier episodes return 9.0, outside the final 10% and so
     never counted."""
-    settings = settings or (("beta_h", 0.005), ("n_rbf", 3))
-    spec = RunSpec(
-        "ctco",
-        "point_mass",
-        50.0,
-        tuple(range(len(finals))),
-        minutes,
-        settings,
-        "ctco " + " ".join(f"{k}={v}" for k, v in settings),
-    )
+    label = "ctco " + " ".join(f"{k}={v}" for k, v in settings or ())
+    if settings is None:
+        settings, label = (("beta_h", 0.005), ("n_rbf", 3)), "ctco beta_h=0.005 N_RBF=3"
+    spec = RunSpec("ctco", "point_mass", 50.0, tuple(range(len(finals))), minutes, settings, label)
     (root / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
     folder = root / spec.folder
     folder.mkdir()
