@@ -199,7 +199,7 @@ class _Loop:
 
     def _rounds(self, bar: ProgressBar) -> None:
         agent = self.agent
-        # what the seeds owe changes only when they step or learn: asked once after each
+        # what the seeds owe changes only when they step or learn: asked after each of those
         seconds = self.base_steps * self.dt
         owed = agent.updates_owed(seconds, self.budget)
         while True:
