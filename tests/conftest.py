@@ -1,11 +1,26 @@
-"""Shared test set-up: one JAX compilation cache for the whole run (agents built with the same
-settings in several tests then compile once), shared by pytest-xdist's worker processes."""
+"""Shared test set-up:
+
+- XLA's backend optimisations off (``--xla_backend_optimization_level=0``, added to XLA_FLAGS
+  before JAX starts, and so in every subprocess a test starts). The tests' networks are small
+  (32 x 32), so most of a test's time was compiling: a two-seed CTCO training of 30 task-seconds
+  compiled its programs in 57 s of its 72, 21 s of its 42 with the flag, and the warm run took
+  the same time either way (27.0 s and 26.7 s). Not for real runs: the default 256 x 256 CTCO
+  trained 1.26 times slower with it. ``CTCO_TESTS_FULL_XLA=1`` keeps XLA's default.
+- One JAX compilation cache for the whole run (agents built with the same settings in several
+  tests then compile once), shared by pytest-xdist's worker processes.
+"""
 
 import os
 
 import pytest
 
-from ctco.core.jax_cache import enable_compilation_cache
+TEST_XLA_FLAG = "--xla_backend_optimization_level=0"
+if os.environ.get("CTCO_TESTS_FULL_XLA") != "1" and TEST_XLA_FLAG not in os.environ.get(
+    "XLA_FLAGS", ""
+):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAG}".strip()
+
+from ctco.core.jax_cache import enable_compilation_cache  # noqa: E402 (after XLA_FLAGS)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -22,10 +22,11 @@ from ctco.experiments.tables import (
 from ctco.training.run_log import EPISODE_COLUMNS
 
 
-def fake_sweep(root, finals, minutes=1.0, settings=None):
+def fake_sweep(root, finals, minutes=1.0, settings=None, beta_h_ends=None):
     """One CTCO run (Table 5.1's beta_h 0.005, N_RBF 3 at 50 Hz, or ``settings``) whose seeds
     end with the given returns; earlier episodes return 9.0, outside the final 10% and so
-    never counted."""
+    never counted. ``beta_h_ends``: a learned beta_h's column, 0.005 until each seed's last
+    episode, then its value there."""
     label = "ctco " + " ".join(f"{k}={v}" for k, v in settings or ())
     if settings is None:
         settings, label = (("beta_h", 0.005), ("n_rbf", 3)), "ctco beta_h=0.005 N_RBF=3"
@@ -33,12 +34,13 @@ def fake_sweep(root, finals, minutes=1.0, settings=None):
     (root / "sweep.json").write_text(json.dumps({spec.folder: spec.as_dict()}))
     folder = root / spec.folder
     folder.mkdir()
+    columns = [*EPISODE_COLUMNS, *(["beta_h"] if beta_h_ends else [])]
     with open(folder / "metrics.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, EPISODE_COLUMNS)
+        writer = csv.DictWriter(f, columns)
         writer.writeheader()
         for seed, final in enumerate(finals):
             for episode, t in enumerate((20.0, 40.0, 60.0 * minutes)):
-                row = dict.fromkeys(EPISODE_COLUMNS, 0.0)
+                row = dict.fromkeys(columns, 0.0)
                 row.update(
                     seed=seed,
                     episode=episode,
@@ -48,6 +50,8 @@ def fake_sweep(root, finals, minutes=1.0, settings=None):
                     duration_mean=0.5 if t == 60.0 * minutes else 0.02,
                     wall_seconds=t / 2,  # the population runs at twice real time
                 )
+                if beta_h_ends:
+                    row["beta_h"] = beta_h_ends[seed] if t == 60.0 * minutes else 0.005
                 writer.writerow(row)
     return spec
 
@@ -110,11 +114,21 @@ def test_the_report_has_tables_and_figures(tmp_path):
 
 def test_a_learned_beta_h_is_reported_but_left_out_of_the_thesis_tables(tmp_path):
     auto = (("beta_h", "auto"), ("target_decision_rate", 4.0), ("n_rbf", 3))
-    fake_sweep(tmp_path, [0.3, 0.5, 0.4], settings=auto)
+    fake_sweep(tmp_path, [0.3, 0.5, 0.4], settings=auto, beta_h_ends=[1e-6, 2e-6, 6e-6])
     results = load_results(tmp_path)
     assert sensitivity_cells(results) == {} and sensitivity_tables(results) == []
     text = write_report(tmp_path).read_text()  # the decision_cost sweep's report crashed here
     assert "| ctco beta_h=auto target_decision_rate=4.0 n_rbf=3 | 0.40 +- 0.25 |" in text
+    # the rate it reached against its target (2 of 4 per second), and where beta_h ended
+    row = "| ctco beta_h=auto target_decision_rate=4.0 n_rbf=3 | 50 Hz | 3 | 4 | 2.00 +- 0.00 "
+    assert f"{row}| -50% | 3e-06; 1e-06 - 6e-06 |" in text
+    assert (tmp_path / "learned_beta_h.png").stat().st_size > 1000
+
+
+def test_a_fixed_beta_h_draws_no_beta_h_path(tmp_path):
+    fake_sweep(tmp_path, [0.3, 0.5, 0.4])
+    text = write_report(tmp_path).read_text()
+    assert "learned beta_h" not in text and not (tmp_path / "learned_beta_h.png").exists()
 
 
 def test_a_folder_without_a_sweep_is_refused(tmp_path):

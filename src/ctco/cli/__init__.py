@@ -23,12 +23,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, name, None) == []:
             parser.error(f"the argument {name.upper()} is missing (a `--` is not one)")
     if getattr(args, "realtime", False) or args.command == "bench":
-        import os
-
-        from ctco.core.jax_cache import SINGLE_THREADED_XLA
+        from ctco.core.jax_cache import use_single_threaded_xla
 
         # before JAX's first computation; bench: every library on one thread (torch too)
-        os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
+        use_single_threaded_xla()
     if args.command in ("train", "eval", "bench", "demo"):  # a sweep's runs: in their processes
         from ctco.core.jax_cache import configure_jax
 

@@ -23,6 +23,15 @@ SINGLE_THREADED_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_t
 run per core, or a real-time learner that leaves the other cores to the actor and the arm."""
 
 
+def use_single_threaded_xla() -> None:
+    """Adds `SINGLE_THREADED_XLA` to XLA_FLAGS, before JAX's first computation, unless XLA_FLAGS
+    already chooses the threading (other flags there, a dump folder say, are kept)."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_cpu_multi_thread_eigen" in flags or "intra_op_parallelism_threads" in flags:
+        return
+    os.environ["XLA_FLAGS"] = f"{flags} {SINGLE_THREADED_XLA}".strip()
+
+
 def default_cache_dir() -> pathlib.Path:
     base = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"
     return pathlib.Path(base) / "ctco" / "jax"

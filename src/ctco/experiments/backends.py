@@ -17,7 +17,7 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any, cast
 
-from ctco.core.jax_cache import SINGLE_THREADED_XLA
+from ctco.core.jax_cache import use_single_threaded_xla
 from ctco.experiments.progress import Progress
 from ctco.experiments.run_status import CHECKPOINT_EVERY, RunStatus, other_run, shorter_run
 from ctco.experiments.specs import RunSpec
@@ -221,7 +221,7 @@ def run_ray(
 
 def _single_threaded_xla() -> None:
     """One run per core: with XLA's own thread pool every run would use every core."""
-    os.environ.setdefault("XLA_FLAGS", SINGLE_THREADED_XLA)
+    use_single_threaded_xla()
 
 
 def _train_run_single_threaded(

@@ -12,7 +12,7 @@ import numpy as np
 
 from ctco.core.statistics import half_width
 from ctco.experiments.results import RunResult
-from ctco.experiments.tables import Cell, budget_note, sensitivity_cells
+from ctco.experiments.tables import Cell, budget_note, learned_beta_h, sensitivity_cells
 from ctco.experiments.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 from ctco.training.run_dir import RunDir
 
@@ -141,6 +141,42 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7)
     return _save(fig, out / "learning_curves")
+
+
+def plot_learned_beta_h(results: Sequence[RunResult], out: pathlib.Path) -> list[pathlib.Path]:
+    """The runs with a learned beta_h, one column per task and frequency: beta_h at the end of
+    each training episode against task minutes, one line per seed (top, log scale), and the
+    decisions per task second of those episodes against the target (bottom). Nothing is drawn
+    if no run learns beta_h."""
+    learned = [r for r in results if learned_beta_h(r)]
+    if not learned:
+        return []
+    plt = _pyplot()
+    panels = sorted({(r.spec.task, r.spec.hz) for r in learned})
+    fig, axes = plt.subplots(
+        2, len(panels), figsize=(4.5 * len(panels), 6.5), squeeze=False, sharex="col"
+    )
+    for column, (task, hz) in enumerate(panels):
+        cost, rate = axes[0][column], axes[1][column]
+        for r in (r for r in learned if (r.spec.task, r.spec.hz) == (task, hz)):
+            e = r.episodes
+            for seed in r.seeds_with_values:
+                mine = e["seed"] == seed
+                minutes = e["task_seconds"][mine] / 60.0
+                cost.plot(minutes, e["beta_h"][mine], lw=1, label=f"seed {seed}")
+                rate.plot(minutes, e["decisions_per_second"][mine], lw=0.8, alpha=0.8)
+            target = float(dict(r.spec.settings)["target_decision_rate"])
+            rate.axhline(target, color="k", ls="--", lw=1, label=f"target {target:g}/s")
+        cost.set_yscale("log")
+        cost.set_title(f"{task}, {hz:g} Hz")
+        cost.set_ylabel("learned beta_h")
+        rate.set_ylabel("decisions per task second")
+        rate.set_xlabel("task time (minutes)")
+        for ax in (cost, rate):
+            ax.grid(alpha=0.3)
+        rate.legend(fontsize=7)
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, out / "learned_beta_h")
 
 
 def _model(result: RunResult, root: pathlib.Path) -> pathlib.Path | None:

@@ -11,8 +11,10 @@ stratified-bootstrap interval from rliable (``pip install 'ctco[stats]'``).
 
 Outputs in the sweep folder: ``report.md`` (the tables; for Tables 5.1-5.3 each cell next to
 the thesis' value, marked where the two agree within the interval of their difference),
-``final_vs_frequency.png/.pdf`` (final performance against F per configuration and task) and
-``learning_curves.png/.pdf``.
+``final_vs_frequency.png/.pdf`` (final performance against F per configuration and task),
+``learning_curves.png/.pdf`` and, for runs that learn beta_h towards a target decision rate,
+``learned_beta_h.png/.pdf`` (beta_h's path and the decision rate against the target) with a
+table of the rate each reached.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from ctco.experiments.plots import (
     TRAJECTORY_LABELS,
     binned_curve,
     plot_final_vs_frequency,
+    plot_learned_beta_h,
     plot_learning_curves,
     plot_rbf_basis,
     plot_sensitivity_grid,
@@ -43,6 +46,7 @@ from ctco.experiments.tables import (
     budget_note,
     comparison_tables,
     cost_tables,
+    decision_rate_tables,
     iqm_interval,
     iqm_tables,
     means_agree,
@@ -94,13 +98,13 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     if not results:
         raise ValueError(f"{root}: no run has finished an episode yet")
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
-    figures += plot_sensitivity_grid(results, root)
+    figures += plot_sensitivity_grid(results, root) + plot_learned_beta_h(results, root)
     figures += plot_trajectories(results, root, root)
     write_seed_table(results, root)
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     tables += paired_tables(results)
-    tables += cost_tables(results)
+    tables += cost_tables(results) + decision_rate_tables(results)
     return tables, figures
 
 
@@ -132,6 +136,7 @@ __all__ = [  # the report's own calls, and what it was one module with (results,
     "budget_note",
     "comparison_tables",
     "cost_tables",
+    "decision_rate_tables",
     "iqm_interval",
     "iqm_tables",
     "load_results",
@@ -139,6 +144,7 @@ __all__ = [  # the report's own calls, and what it was one module with (results,
     "paired_difference",
     "paired_tables",
     "plot_final_vs_frequency",
+    "plot_learned_beta_h",
     "plot_learning_curves",
     "plot_rbf_basis",
     "plot_sensitivity_grid",

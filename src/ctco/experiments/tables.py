@@ -248,6 +248,50 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
+def learned_beta_h(r: RunResult) -> bool:
+    """Whether the run learns beta_h towards a target decision rate (``beta_h="auto"``)."""
+    return dict(r.spec.settings).get("beta_h") == "auto" and "beta_h" in r.episodes
+
+
+def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task, the runs with a learned beta_h: the target decision rate, the rate each seed
+    measured in the final 10% of the budget (mean over seeds +- 95%), how far off the target
+    that is (the constraint is "at most the target": a rate below it with beta_h near its floor
+    is a slack constraint, not a miss), and where beta_h ended (mean over seeds, lowest and
+    highest)."""
+    learned = [r for r in results if learned_beta_h(r)]
+    tables = []
+    for task in sorted({r.spec.task for r in learned}):
+        lines = [
+            f"### {task}: the learned beta_h against its target decision rate",
+            "",
+            "| configuration | F | seeds | target (decisions per task second) "
+            "| measured, final 10% (mean +- 95%) | off the target (below: slack) "
+            "| beta_h at the end (mean; lowest - highest) |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in sorted((r for r in learned if r.spec.task == task), key=_by_label_and_hz):
+            target = float(dict(r.spec.settings)["target_decision_rate"])
+            rates, ends = [], []
+            for seed in r.seeds_with_values:
+                late = final_episodes(r.episodes, seed, 60.0 * r.minutes)
+                rates.append(float(r.episodes["decisions_per_second"][late].mean()))
+                ends.append(float(r.episodes["beta_h"][late][-1]))
+            mean, ci = mean_and_interval(rates)
+            interval = "" if np.isnan(ci) else f" +- {ci:.2f}"
+            lines.append(
+                f"| {_label(r)} | {r.spec.hz:g} Hz | {len(rates)} | {target:g} "
+                f"| {mean:.2f}{interval} | {100.0 * (mean / target - 1.0):+.0f}% "
+                f"| {np.mean(ends):.2g}; {min(ends):.2g} - {max(ends):.2g} |"
+            )
+        tables.append("\n".join(lines))
+    return tables
+
+
+def _by_label_and_hz(r: RunResult) -> tuple[str, float]:
+    return _label(r), r.spec.hz
+
+
 SEED_COLUMNS = (
     "configuration",
     "task",

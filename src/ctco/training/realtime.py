@@ -22,8 +22,9 @@ lock. A thread and not a process: a compiled JAX update releases the GIL, so the
 Python runs while the learner computes; the cost in lateness was measured (docs/realtime.md).
 
 ``ctco train --realtime`` runs XLA on one thread per computation (`SINGLE_THREADED_XLA`,
-unless XLA_FLAGS is set): with XLA's default pool the learner's updates take every core and
-the actor's inference and the arm process wait behind them (measured in docs/realtime.md).
+unless XLA_FLAGS sets the threading): with XLA's default pool the learner's updates take every
+core and the actor's inference and the arm process wait behind them (measured in
+docs/realtime.md).
 
 Faults: a learner that raises is reported, the actor goes on with the last weights, and the run
 is checkpointed; a task that raises (a robot that stops answering) ends the run after the learner
