@@ -29,7 +29,7 @@ their spread means the same on a box of +-0.29 m as on one of +-1.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -44,6 +44,7 @@ from ctco.agents import networks
 from ctco.agents.base import Agent, EnvLike, population_keys
 from ctco.agents.learner import over_seeds
 from ctco.agents.networks import normal_log_prob
+from ctco.agents.programs import shared_programs
 from ctco.core.config import (
     field,
     fraction,
@@ -165,6 +166,27 @@ def ppo_policy_loss(
 EXTRA = ("option", "prev_option", "initial", "log_p_hat", "log_p_bar", "v_hat", "v_bar")
 
 
+@dataclass(frozen=True)
+class Programs:
+    """DAC-PPO's jit-compiled functions (shared by the agents of one configuration,
+    `ctco.agents.programs`)."""
+
+    init: Callable[[jax.Array], PPOState]
+    act: Callable[..., jax.Array]
+    value: Callable[..., jax.Array]
+    update: Callable[..., Any]
+
+
+def _programs(owner: DAC) -> Programs:
+    act = jax.vmap(owner._act_one, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, None))
+    return Programs(
+        init=jax.jit(jax.vmap(owner._init_state)),
+        act=jax.jit(act, static_argnums=8),
+        value=jax.jit(jax.vmap(jax.vmap(owner._value_one, in_axes=(None, None, None, 0, 0)))),
+        update=jax.jit(over_seeds(owner._update_one), donate_argnums=0),
+    )
+
+
 class DAC(Agent):
     """DAC-PPO. ``predict(obs)`` returns the action of an episode's first step."""
 
@@ -186,14 +208,16 @@ class DAC(Agent):
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.lr, eps=1e-5)
         )
-        init_keys, self._act_keys, self._predict_keys = population_keys(self.seeds)
-        self.state = jax.jit(jax.vmap(self._init_state))(init_keys)
-        self.norm_count = np.full(S, 1e-4)
-        self.norm_mean = np.zeros((S, self.obs_dim))
-        self.norm_var = np.ones((S, self.obs_dim))
         self.rollout_steps = max(1, round(cfg.rollout_seconds / self.dt))
         self.gamma = self.gamma_step
         self.lam = math.exp(-self.dt / cfg.gae_seconds)
+        programs = shared_programs(self, _programs)
+        self._act, self._value, self._update = programs.act, programs.value, programs.update
+        init_keys, self._act_keys, self._predict_keys = population_keys(self.seeds)
+        self.state = programs.init(init_keys)
+        self.norm_count = np.full(S, 1e-4)
+        self.norm_mean = np.zeros((S, self.obs_dim))
+        self.norm_var = np.ones((S, self.obs_dim))
         self.prev_option = np.zeros(S, dtype=np.int64)
         self.initial = np.ones(S, dtype=bool)
         self.decisions = np.zeros(S, dtype=np.int64)
@@ -210,11 +234,6 @@ class DAC(Agent):
             "episode_end": np.zeros((S, n), np.float32),
         }
         self.filled = np.zeros(S, dtype=np.int64)
-        self._act = jax.jit(
-            jax.vmap(self._act_one, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, None)), static_argnums=8
-        )
-        self._value = jax.jit(jax.vmap(jax.vmap(self._value_one, in_axes=(None, None, None, 0, 0))))
-        self._update = jax.jit(over_seeds(self._update_one), donate_argnums=0)
 
     # ------------------------------------------------------------------------------ networks
     def _init_state(self, key: jax.Array) -> PPOState:

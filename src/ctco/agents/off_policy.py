@@ -3,9 +3,7 @@ update budget in task time (``update_rate`` updates per task second, after a war
 
 from __future__ import annotations
 
-import copy
 from abc import abstractmethod
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -19,6 +17,7 @@ from flax import serialization
 from ctco.agents.base import Agent, EnvLike, population_keys
 from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size
 from ctco.agents.networks import ImageObservation
+from ctco.agents.programs import shared_programs
 from ctco.agents.replay import Fields, Replay
 from ctco.agents.saving import restore_learner_state
 from ctco.core.decision import Decision
@@ -28,51 +27,20 @@ from ctco.envs.executor import Segment
 
 @dataclass(frozen=True)
 class Programs:
-    """An agent's jit-compiled functions: initialisation (one program: op by op it costs
-    seconds in a new process), acting and the population learner."""
+    """An off-policy agent's jit-compiled functions: initialisation (one program: op by op it
+    costs seconds in a new process), acting and the population learner."""
 
     init: Callable[[jax.Array], Any]
     act: Callable[..., jax.Array]
     learner: PopulationLearner
 
 
-SHARED_PROGRAMS = 16
-"""How many configurations' programs a process keeps for later agents (the oldest goes)."""
-
-_programs: OrderedDict[tuple[Any, ...], Programs] = OrderedDict()
-
-
-def program_key(agent: OffPolicyAgent) -> tuple[Any, ...]:
-    """What an agent's programs are made of: its class and settings, and its task's rate,
-    observation layout and action box (the networks, optimisers and bounds the programs trace
-    are built from these alone in `OffPolicyAgent.__init__`, before any state or replay)."""
-    bounds = (agent.action_low.shape, agent.action_low.tobytes(), agent.action_high.tobytes())
-    return (type(agent), repr(agent.config), float(agent.dt), repr(agent.layout), bounds)
-
-
-def shared_programs(agent: OffPolicyAgent) -> Programs:
-    """The programs of ``agent``'s configuration, made for the first agent of it in this
-    process and shared by the later ones. Each new jitted function is traced, lowered and
-    loaded from the compilation cache again (3-4 s for a small CTCO); shared, a later agent of
-    the same configuration (a resumed run, an evaluation, a test) starts at once. They are
-    traced on a copy of the agent made before its state, replay and tasks exist (so the copy
-    holds none of them, and a traced function that read one would fail, not go stale)."""
-    key = program_key(agent)
-    if key in _programs:
-        _programs.move_to_end(key)
-        return _programs[key]
-    owner = copy.copy(agent)
-    del owner.envs, owner._env_factory
-    act = jax.vmap(owner._act_one, in_axes=(0, 0, 0, 0, None))
-    programs = Programs(
+def _programs(owner: OffPolicyAgent) -> Programs:
+    return Programs(
         init=jax.jit(jax.vmap(owner.init_state)),
-        act=jax.jit(act, static_argnums=4),
+        act=jax.jit(jax.vmap(owner._act_one, in_axes=(0, 0, 0, 0, None)), static_argnums=4),
         learner=PopulationLearner(owner._update_from_replay),
     )
-    _programs[key] = programs
-    while len(_programs) > SHARED_PROGRAMS:
-        _programs.popitem(last=False)
-    return programs
 
 
 class OffPolicyAgent(Agent):
@@ -89,7 +57,7 @@ class OffPolicyAgent(Agent):
         super().__init__(env, seed, **kwargs)
         cfg = self.config
         self.build_networks()
-        programs = shared_programs(self)
+        programs = shared_programs(self, _programs)
         self.learner, self._act = programs.learner, programs.act
         init_keys, self._act_keys, self._predict_keys = population_keys(self.seeds)
         self.state = programs.init(init_keys)
