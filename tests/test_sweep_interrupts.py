@@ -322,7 +322,9 @@ def kill_the_sweep_alone(root, runs, workers):
         time.sleep(0.5)
     killed = time.time()
     os.kill(sweep.pid, signal.SIGKILL)
-    output, _ = sweep.communicate(timeout=60)
+    # EOF once every run has checkpointed and exited (they hold the pipe): on a busy machine
+    # that took more than a minute once (2026-12-21, two test workers beside a sweep)
+    output, _ = sweep.communicate(timeout=240)
     summaries = [root / r.folder / "summary.json" for r in runs]
     while time.monotonic() < deadline + 120 and not all(
         s.exists() and s.stat().st_mtime > killed for s in summaries
