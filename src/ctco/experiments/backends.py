@@ -132,7 +132,7 @@ def run_in_child(
     and ends, rather than training on beside the next sweep that resumes it."""
     remember_ctrl_c()  # Ctrl-C while the run starts: it stops at its loop's first round
     stop_when_parent_dies()
-    _single_threaded_xla()
+    use_single_threaded_xla()  # one run per core: XLA's own pool would take every core
     try:
         outcome = train_run(spec_dict, folder, extend, checkpoint_every)
     except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, its checkpoint kept
@@ -219,13 +219,8 @@ def run_ray(
         yield status, outcome
 
 
-def _single_threaded_xla() -> None:
-    """One run per core: with XLA's own thread pool every run would use every core."""
-    use_single_threaded_xla()
-
-
 def _train_run_single_threaded(
     spec_dict: dict[str, Any], folder: str, extend: bool, checkpoint_every: float | None
 ) -> dict[str, Any]:
-    _single_threaded_xla()  # before this worker process first uses JAX
+    use_single_threaded_xla()  # one run per core, before this worker process first uses JAX
     return train_run(spec_dict, folder, extend, checkpoint_every)

@@ -223,18 +223,13 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     parts adds up its parts' wall times, as one core would spend them); decisions per task second
     and the mean executed duration are over the episodes of the final 10% of the budget."""
     tables = []
-    for task in sorted({r.spec.task for r in results}):
-        lines = [
-            f"### {task}: wall time and decisions",
-            "",
-            "| configuration | F | seeds | task-minutes | wall s per task-minute "
-            "| decisions per task second | mean duration (s) |",
-            "|---|---:|---:|---:|---:|---:|---:|",
-        ]
-        mine = [r for r in results if r.spec.task == task]
-        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
-        mine.sort(key=lambda r: (labels.index(r.spec.label or r.spec.agent), r.spec.hz))
-        for r in mine:  # configurations as given, each from the lowest rate to the highest
+    for task, mine in _by_task(results):
+        lines = _table_head(
+            f"{task}: wall time and decisions",
+            "configuration | F | seeds | task-minutes | wall s per task-minute "
+            "| decisions per task second | mean duration (s)",
+        )
+        for r in mine:
             e = r.episodes
             late = final_window(e["task_seconds"], 60.0 * r.minutes)
             late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
@@ -259,18 +254,15 @@ def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
     that is (the constraint is "at most the target": a rate below it with beta_h near its floor
     is a slack constraint, not a miss), and where beta_h ended (mean over seeds, lowest and
     highest)."""
-    learned = [r for r in results if learned_beta_h(r)]
     tables = []
-    for task in sorted({r.spec.task for r in learned}):
-        lines = [
-            f"### {task}: the learned beta_h against its target decision rate",
-            "",
-            "| configuration | F | seeds | target (decisions per task second) "
+    for task, mine in _by_task([r for r in results if learned_beta_h(r)]):
+        lines = _table_head(
+            f"{task}: the learned beta_h against its target decision rate",
+            "configuration | F | seeds | target (decisions per task second) "
             "| measured, final 10% (mean +- 95%) | off the target (below: slack) "
-            "| beta_h at the end (mean; lowest - highest) |",
-            "|---|---:|---:|---:|---:|---:|---:|",
-        ]
-        for r in sorted((r for r in learned if r.spec.task == task), key=_by_label_and_hz):
+            "| beta_h at the end (mean; lowest - highest)",
+        )
+        for r in mine:
             target = float(dict(r.spec.settings)["target_decision_rate"])
             rates, ends = [], []
             for seed in r.seeds_with_values:
@@ -288,8 +280,22 @@ def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
-def _by_label_and_hz(r: RunResult) -> tuple[str, float]:
-    return _label(r), r.spec.hz
+def _by_task(results: Sequence[RunResult]) -> list[tuple[str, list[RunResult]]]:
+    """Per task (sorted), its runs: configurations in the order given, each from the lowest
+    rate to the highest."""
+    out = []
+    for task in sorted({r.spec.task for r in results}):
+        mine = [r for r in results if r.spec.task == task]
+        labels = list(dict.fromkeys(_label(r) for r in mine))
+        out.append((task, sorted(mine, key=lambda r: (labels.index(_label(r)), r.spec.hz))))
+    return out
+
+
+def _table_head(title: str, columns: str) -> list[str]:
+    """A report table's heading and header rows: ``columns`` as ``a | b | c``, the first
+    left-aligned and the others right-aligned."""
+    count = columns.count("|") + 1
+    return [f"### {title}", "", f"| {columns} |", "|---|" + "---:|" * (count - 1)]
 
 
 SEED_COLUMNS = (
