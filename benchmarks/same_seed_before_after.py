@@ -28,14 +28,16 @@ from _commits import sources
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds: float) -> None:
+def train_and_dump(
+    out: str, agent_name: str, task: str, hz: float, task_seconds: float, seeds: int
+) -> None:
     """In a child process: train, then save the episode returns and the learner's state."""
     import jax
     from ctco.loop import train  # the old path, which every commit (and today's alias) has
 
     from ctco.agents import AGENTS
 
-    agent = AGENTS[agent_name](task, hz=hz, seed=0)
+    agent = AGENTS[agent_name](task, hz=hz, seeds=list(range(seeds)))
     result = train(agent, task_seconds, None, eval_every=None, progress=False)
     named = jax.tree_util.tree_flatten_with_path(agent.state)[0]
     leaves = {f"leaf:{leaf_name(path)}": np.asarray(leaf) for path, leaf in named}
@@ -54,6 +56,10 @@ def train_and_dump(out: str, agent_name: str, task: str, hz: float, task_seconds
     )
 
 
+def seeds_text(seeds: int) -> str:
+    return "seed 0" if seeds == 1 else f"a population of seeds 0-{seeds - 1}"
+
+
 def leaf_name(path: tuple) -> str:
     """A leaf's path as names (``actor.params.Dense_0.kernel``), the same whether the state is
     a dict (before 2026-12-18) or a typed state (after)."""
@@ -67,13 +73,14 @@ def leaf_name(path: tuple) -> str:
 
 
 def run_child(
-    out: Path, src: Path | None, agent: str, task: str, hz: float, seconds: float
+    out: Path, src: Path | None, agent: str, task: str, hz: float, seconds: float, seeds: int
 ) -> None:
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = str(src)
     args = [sys.executable, __file__, "--child", str(out), "--agents", agent, "--tasks", task]
-    subprocess.run([*args, "--hz", str(hz), "--task-seconds", str(seconds)], env=env, check=True)
+    args += ["--hz", str(hz), "--task-seconds", str(seconds), "--seeds", str(seeds)]
+    subprocess.run(args, env=env, check=True)
 
 
 def compare(old: dict, new: dict) -> tuple[str, str]:
@@ -107,11 +114,16 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["point_mass", "cheetah", "ball_in_cup"])
     parser.add_argument("--hz", type=float, default=50.0)
     parser.add_argument("--task-seconds", type=float, default=60.0)
+    parser.add_argument(
+        "--seeds", type=int, default=1, help="a population of seeds 0..N-1 (default: seed 0)"
+    )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        train_and_dump(args.child, args.agents[0], args.tasks[0], args.hz, args.task_seconds)
+        train_and_dump(
+            args.child, args.agents[0], args.tasks[0], args.hz, args.task_seconds, args.seeds
+        )
         return
     if args.commit is None:
         parser.error("name the commit to compare with")
@@ -120,16 +132,18 @@ def main() -> None:
         for task in args.tasks:
             for agent in args.agents:
                 old, new = tmp / "old.npz", tmp / "new.npz"
-                run_child(old, old_src, agent, task, args.hz, args.task_seconds)
-                run_child(new, new_src, agent, task, args.hz, args.task_seconds)
+                for out, src in ((old, old_src), (new, new_src)):
+                    run_child(out, src, agent, task, args.hz, args.task_seconds, args.seeds)
                 leaves, returns = compare(dict(np.load(old)), dict(np.load(new)))
                 rows.append(f"| {task} | {agent} | {leaves} | {returns} |")
                 print(rows[-1], flush=True)
     table = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()}: default settings, "
-        f"seed 0, {args.hz:g} Hz, {args.task_seconds:g} task-seconds, commit {args.commit} "
+        f"{seeds_text(args.seeds)}, {args.hz:g} Hz, {args.task_seconds:g} task-seconds, "
+        f"commit {args.commit} "
         f"against {args.new or 'the working tree'}. "
-        f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}`.",
+        f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}"
+        f"{f' --seeds {args.seeds}' if args.seeds > 1 else ''}`.",
         "",
         "| task | agent | learner-state leaves bit-identical (by name) "
         "| training episodes' returns | gradient updates (before / after) |",

@@ -3,13 +3,16 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from ctco.agents.learner import (
-    CHUNKS,
+    BUFFERS,
+    MAX_UPDATES_PER_CALL,
     PopulationLearner,
-    chunk_size,
+    buffer_length,
     lanes,
     over_seeds,
+    updates_per_call,
 )
 
 
@@ -108,34 +111,51 @@ def test_a_seed_alone_learns_as_in_a_vmapped_scan_without_batched_products():
     np.testing.assert_allclose(metrics["w_norm"], reference[1]["w_norm"].mean(0), rtol=1e-5)
 
 
-def test_a_seed_alone_learns_the_same_bits_in_calls_of_one_update_as_in_one_call():
+@pytest.mark.parametrize("seeds", [1, 2])
+def test_a_seed_learns_the_same_bits_in_calls_of_one_update_as_in_one_call(seeds):
+    """One call of 7 updates (a buffer of 16, 9 of it padding), 7 calls of one (a buffer of
+    1) and calls of 3 and 4: the same bits, alone and in a population of two."""
     from ctco.experiments.speed import filled_agent
 
-    agent = filled_agent("sac", "point_mass", 50, 1, rows=100, batch=64, hidden=(32, 32))
-    batches = agent.replay.sample(np.array([0]), agent.seeds, agent.updates, 4, 64)
+    agent = filled_agent("sac", "point_mass", 50, seeds, rows=100, batch=64, hidden=(32, 32))
+    members = np.arange(seeds)
+    batches = agent.replay.sample(members, agent.seeds, agent.updates, 7, 64)
     start = jax.tree.map(np.array, agent.state)
-    together, _ = agent.learner.update(jax.tree.map(jnp.array, start), batches, np.array([0]), 1)
-    apart = jax.tree.map(jnp.array, start)
-    for i in range(4):
-        one = {k: v[i : i + 1] for k, v in batches.items()}
-        apart, _ = agent.learner.update(apart, one, np.array([0]), 1)
-    for a, b in zip(jax.tree.leaves(together), jax.tree.leaves(apart), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    programs_before = agent.learner.programs()  # shared with agents of other seed counts
+    results = []
+    for groups in ([7], [1] * 7, [3, 4]):
+        state, done, losses = jax.tree.map(jnp.array, start), 0, []
+        for n in groups:
+            some = {k: v[done : done + n] for k, v in batches.items()}
+            state, metrics = agent.learner.update(state, some, members, seeds)
+            done += n
+            losses.append(metrics["critic_loss"] * n)
+        results.append((state, np.sum(losses, axis=0) / 7))
+    for state, loss in results[1:]:
+        for a, b in zip(jax.tree.leaves(results[0][0]), jax.tree.leaves(state), strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        np.testing.assert_allclose(loss, results[0][1], rtol=1e-6)  # means of the same losses
+    assert agent.learner.programs() - programs_before == 2  # buffers 16 and 1 (3, 4: the 16)
 
 
-def test_chunks_are_the_largest_allowed_length_not_above_the_debt():
-    assert [chunk_size(n) for n in (0, 1, 3, 4, 15, 16, 63, 64, 1000)] == [
-        1,
-        1,
-        1,
-        4,
-        4,
-        16,
-        16,
-        64,
-        64,
-    ]
-    assert tuple(sorted(CHUNKS, reverse=True)) == CHUNKS
+def test_a_call_runs_the_whole_debt_up_to_64_in_the_shortest_buffer_that_holds_it():
+    assert [updates_per_call(n) for n in (0, 1, 3, 7, 16, 17, 64, 1000)] == [
+        1, 1, 3, 7, 16, 17, 64, 64
+    ]  # fmt: skip
+    assert [buffer_length(n) for n in (1, 2, 16, 17, 64)] == [1, 16, 16, 64, 64]
+    assert tuple(sorted(BUFFERS)) == BUFFERS and BUFFERS[-1] == MAX_UPDATES_PER_CALL
+    for bad in (0, 65):
+        with pytest.raises(ValueError, match=f"1 to 64 updates, got {bad}"):
+            buffer_length(bad)
+
+
+def test_the_padding_is_never_read_and_metrics_average_the_updates_run():
+    learner = PopulationLearner(counting_step)
+    x = np.ones((3, 2, 4), np.float32)
+    state, metrics = learner.update(population(2), {"x": x}, np.arange(2), 2)
+    np.testing.assert_array_equal(np.asarray(state["n"]), [3, 3])  # 3 steps in a buffer of 16
+    np.testing.assert_allclose(np.asarray(state["w"]), [3, 4])
+    np.testing.assert_allclose(metrics["w"], [2, 3])  # (1 + 2 + 3) / 3 and (2 + 3 + 4) / 3
 
 
 def test_a_call_for_some_seeds_runs_a_power_of_two_lanes_and_leaves_the_rest_untouched():
@@ -179,7 +199,7 @@ def compile_events(run):
 def test_compiled_ahead_the_first_update_compiles_nothing_and_compiling_ran_nothing():
     learner = PopulationLearner(counting_step)
     state, x = population(3), np.full((4, 3, 2), 2.0, np.float32)
-    shapes = {"x": jax.ShapeDtypeStruct(x.shape, x.dtype)}
+    shapes = {"x": jax.ShapeDtypeStruct((16, 3, 2), x.dtype)}  # 4 updates: a buffer of 16
     assert "/jax/core/compile/backend_compile_duration" in compile_events(
         lambda: learner.compile_all(state, shapes)
     )

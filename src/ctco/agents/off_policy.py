@@ -15,7 +15,13 @@ import numpy as np
 from flax import serialization
 
 from ctco.agents.base import Agent, EnvLike, population_keys
-from ctco.agents.learner import CHUNKS, PopulationLearner, chunk_size
+from ctco.agents.learner import (
+    BUFFERS,
+    MAX_UPDATES_PER_CALL,
+    PopulationLearner,
+    buffer_length,
+    updates_per_call,
+)
 from ctco.agents.networks import ImageObservation
 from ctco.agents.programs import shared_programs
 from ctco.agents.replay import Fields, Replay
@@ -237,16 +243,17 @@ class OffPolicyAgent(Agent):
         return f"learning waits for {cfg.batch_size} decisions{after} ({rows} so far)"
 
     def update(self, counts: np.ndarray) -> dict[str, np.ndarray]:
-        """Runs ``chunk_size(min owed)`` updates for every seed that owes any, and only those.
+        """Runs ``updates_per_call(min owed)`` updates for every seed that owes any, and only
+        those.
 
-        The loop calls it until nothing is owed; taking the chunk from the smallest positive
+        The loop calls it until nothing is owed; taking the count from the smallest positive
         debt means no seed runs more updates than it owes.
         """
         counts = np.asarray(counts, dtype=np.int64)
         members = np.flatnonzero(counts > 0)
         if not len(members):
             return {}
-        length = chunk_size(int(counts[members].min()))
+        length = updates_per_call(int(counts[members].min()))
         batches = self.replay.sample(
             members, self.seeds, self.updates, length, self.config.batch_size
         )
@@ -260,15 +267,16 @@ class OffPolicyAgent(Agent):
         ``(length, len(members))`` (CTCO with a learned beta_h: its measured decision rate)."""
         return {}
 
-    def compile_now(self, max_chunk: int = CHUNKS[0]) -> None:
+    def compile_now(self, max_updates: int = MAX_UPDATES_PER_CALL) -> None:
         """Compiles the acting function and the learner's whole-population programs (one
-        per chunk length up to ``max_chunk``), changing nothing: a real-time run does it
-        before its clock starts. The updates are compiled ahead of time from their shapes,
-        not run (one update of the full-size image learner takes minutes on a CPU)."""
+        per buffer that calls of up to ``max_updates`` updates use), changing nothing: a
+        real-time run does it before its clock starts. The updates are compiled ahead of time
+        from their shapes, not run (one update of the full-size image learner takes minutes on
+        a CPU)."""
         self._policy_params(np.zeros((self.population, self.obs_dim)), False)
         shape = (self.population, self.config.batch_size)
         members = np.arange(self.population)
-        for length in (c for c in CHUNKS if c <= max_chunk):
+        for length in (b for b in BUFFERS if b <= buffer_length(max_updates)):
             batches: dict[str, Any] = {
                 name: jax.ShapeDtypeStruct((length, *shape, *array.shape[2:]), array.dtype)
                 for name, array in self.replay.data.items()

@@ -10,14 +10,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy import special  # Student's t; scipy.stats has the same, but takes 1 s more to import
 
 
 def t_factor(count: Any) -> np.ndarray:
     """t(0.975, n - 1) for each count n (nan where n < 2)."""
     n = np.asarray(count, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        return np.where(n >= 2, stats.t.ppf(0.975, np.maximum(n - 1, 1)), np.nan)
+        return np.where(n >= 2, special.stdtrit(np.maximum(n - 1, 1), 0.975), np.nan)
 
 
 def half_width(std: Any, count: Any) -> np.ndarray:

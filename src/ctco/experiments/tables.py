@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from ctco.core.statistics import mean_and_interval
 from ctco.experiments.results import RunResult
@@ -180,7 +180,7 @@ def paired_difference(low: RunResult, high: RunResult) -> tuple[float, float, fl
         return (float(d.mean()) if d.size else float("nan")), float("nan"), float("nan"), d.size
     mean, half = mean_and_interval(d)
     sd = float(d.std(ddof=1))
-    p = float(2 * stats.t.sf(abs(mean) / (sd / np.sqrt(d.size)), d.size - 1)) if sd > 0 else 0.0
+    p = float(2 * special.stdtr(d.size - 1, -abs(mean) / (sd / np.sqrt(d.size)))) if sd > 0 else 0.0
     return mean, half, p, int(d.size)
 
 

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from ctco.agents.learner import CHUNKS
+from ctco.agents.learner import MAX_UPDATES_PER_CALL
 from ctco.agents.off_policy import OffPolicyAgent
 from ctco.agents.saving import flatten, unflatten
 from ctco.core.decision import Decision
@@ -113,8 +113,15 @@ class RealTimeRunner:
             if checkpoint_every is None
             else check_positive("checkpoint_every", checkpoint_every)
         )
-        if updates_per_call not in CHUNKS:
-            raise ValueError(f"updates_per_call must be one of {CHUNKS}, got {updates_per_call!r}")
+        if not (
+            isinstance(updates_per_call, int | np.integer)
+            and not isinstance(updates_per_call, bool)
+            and 1 <= updates_per_call <= MAX_UPDATES_PER_CALL
+        ):
+            raise ValueError(
+                f"updates_per_call must be a whole number from 1 to {MAX_UPDATES_PER_CALL}, "
+                f"got {updates_per_call!r}"
+            )
         self.updates_per_call = updates_per_call
         self.learner_fault = learner_fault
         self.dir = None if run_dir is None else RunDir(run_dir)
