@@ -8,6 +8,7 @@
   trained 1.26 times slower with it. ``CTCO_TESTS_FULL_XLA=1`` keeps XLA's default.
 - One JAX compilation cache for the whole run (agents built with the same settings in several
   tests then compile once), shared by pytest-xdist's worker processes.
+- The heaviest test files first (`HEAVIEST_FIRST`), so that the two workers finish together.
 """
 
 import os
@@ -32,3 +33,25 @@ def _jax_compilation_cache(tmp_path_factory):
     folder.mkdir(exist_ok=True)
     os.environ["CTCO_JAX_CACHE"] = str(folder)  # subprocesses of tests share it
     enable_compilation_cache(folder)
+
+
+HEAVIEST_FIRST = (
+    "test_loop.py",
+    "test_sweep.py",
+    "test_sweep_interrupts.py",
+    "test_decision_cost.py",
+    "test_timed_env.py",
+    "test_realtime.py",
+    "test_learning.py",
+    "test_cli.py",
+    "test_interruption.py",
+    "test_visual_reacher.py",
+)
+"""The files that take longest (1-4 minutes each on two cores), started first: pytest-xdist
+hands out whole files (``--dist loadfile``) in collection order, and alphabetically the sweep
+files came last, so one worker ran them while the other had nothing left to do."""
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(HEAVIEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: files keep order
