@@ -7,7 +7,7 @@
 
 For each population size S it builds the default CTCO (256x256 twin critics and actor, batch
 256) on point_mass, fills the replay with random decisions, and times the learner's 16-update
-calls (the chunk the loop uses most). The floating-point work of one update comes from XLA's
+calls (a common debt after a decision). The floating-point work of one update comes from XLA's
 own cost analysis of the compiled update; the machine's rate is a float32 matrix multiply of
 the same width measured in the same process, so the ratio is "fraction of what this CPU does
 on dense matmuls of this size" (not of its theoretical peak).

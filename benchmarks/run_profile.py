@@ -23,10 +23,10 @@ compilation, from `jax.monitoring`) is taken out of the part that triggered it.
 - loop: the rest (the schedule, episode tallies, resets).
 
 The floor is the learner's time alone: a run "at the learner's floor" spends no time on
-anything else, so wall / learner is the overhead factor. The learner's own calls come in chunks
-of 1-64 updates (what the seeds owe after each decision); "floor" is the time the run's updates
-take in chunks of 64 for every seed, measured in the same process after the run, so wall / floor
-also counts what small chunks cost (the speed issue's goal: <= 1.15).
+anything else, so wall / learner is the overhead factor. The learner's own calls run 1-64
+updates (what the seeds owe after each decision); "floor" is the time the run's updates take in
+calls of 64 for every seed, measured in the same process after the run, so wall / floor also
+counts what small calls cost (the speed issue's goal: <= 1.15).
 """
 
 from __future__ import annotations

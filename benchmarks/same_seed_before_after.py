@@ -4,10 +4,10 @@
     python benchmarks/same_seed_before_after.py 1a63dab 5e1f0aa --write    # docs/results.md
 
 Checks out ``OLD`` (and ``NEW``, by default the working tree) into temporary git worktrees and
-trains each agent (default settings, one seed) on each task for ``--task-seconds`` with both
-codes, each in a child
-process, then compares every training episode's discounted return and every leaf of the
-learner's state (networks, optimizers, temperatures). "identical" means equal bit for bit.
+trains each agent (default settings, one seed or ``--seeds N``) on each task for
+``--task-seconds`` with both codes, each in a child process, then compares every training
+episode's discounted return and every leaf of the learner's state (networks, optimizers,
+temperatures). "identical" means equal bit for bit.
 Made for the entropy-target fix: on tasks whose action box is [-1, 1] the normalized box is the
 task's own, so nothing may change there.
 """
@@ -127,6 +127,8 @@ def main() -> None:
         return
     if args.commit is None:
         parser.error("name the commit to compare with")
+    if args.seeds < 1:
+        parser.error(f"--seeds must be 1 or more, got {args.seeds}")
     rows = []
     with sources(args.commit, args.new) as (old_src, new_src, tmp):
         for task in args.tasks:
@@ -142,7 +144,8 @@ def main() -> None:
         f"{seeds_text(args.seeds)}, {args.hz:g} Hz, {args.task_seconds:g} task-seconds, "
         f"commit {args.commit} "
         f"against {args.new or 'the working tree'}. "
-        f"`python benchmarks/same_seed_before_after.py {args.commit} {args.new or ''}"
+        f"`python benchmarks/same_seed_before_after.py {args.commit}"
+        f"{f' {args.new}' if args.new else ''}"
         f"{f' --seeds {args.seeds}' if args.seeds > 1 else ''}`.",
         "",
         "| task | agent | learner-state leaves bit-identical (by name) "

@@ -113,29 +113,29 @@ def test_a_seed_alone_learns_as_in_a_vmapped_scan_without_batched_products():
 
 @pytest.mark.parametrize("seeds", [1, 2])
 def test_a_seed_learns_the_same_bits_in_calls_of_one_update_as_in_one_call(seeds):
-    """One call of 7 updates (a buffer of 16, 9 of it padding), 7 calls of one (a buffer of
-    1) and calls of 3 and 4: the same bits, alone and in a population of two."""
+    """One call of 20 updates (a buffer of 64, 44 of it padding), 20 calls of one (a buffer of
+    1) and calls of 4 and 16 (buffers of 16): the same bits, alone and in a population of two."""
     from ctco.experiments.speed import filled_agent
 
     agent = filled_agent("sac", "point_mass", 50, seeds, rows=100, batch=64, hidden=(32, 32))
     members = np.arange(seeds)
-    batches = agent.replay.sample(members, agent.seeds, agent.updates, 7, 64)
+    batches = agent.replay.sample(members, agent.seeds, agent.updates, 20, 64)
     start = jax.tree.map(np.array, agent.state)
     programs_before = agent.learner.programs()  # shared with agents of other seed counts
     results = []
-    for groups in ([7], [1] * 7, [3, 4]):
+    for groups in ([20], [1] * 20, [4, 16]):
         state, done, losses = jax.tree.map(jnp.array, start), 0, []
         for n in groups:
             some = {k: v[done : done + n] for k, v in batches.items()}
             state, metrics = agent.learner.update(state, some, members, seeds)
             done += n
             losses.append(metrics["critic_loss"] * n)
-        results.append((state, np.sum(losses, axis=0) / 7))
+        results.append((state, np.sum(losses, axis=0) / 20))
     for state, loss in results[1:]:
         for a, b in zip(jax.tree.leaves(results[0][0]), jax.tree.leaves(state), strict=True):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         np.testing.assert_allclose(loss, results[0][1], rtol=1e-6)  # means of the same losses
-    assert agent.learner.programs() - programs_before == 2  # buffers 16 and 1 (3, 4: the 16)
+    assert agent.learner.programs() - programs_before == 3  # buffers of 64, 1 and 16
 
 
 def test_a_call_runs_the_whole_debt_up_to_64_in_the_shortest_buffer_that_holds_it():

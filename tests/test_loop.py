@@ -188,7 +188,8 @@ def test_resume_does_not_depend_on_the_order_of_the_stored_settings(tmp_path):
 
 
 def catch_up(agent, target):
-    """Calls ``update`` (one chunk per call) until every seed has had ``target`` updates."""
+    """Calls ``update`` (up to 64 updates per call) until every seed has had ``target``
+    updates."""
     while (owed := target - agent.updates).any():
         agent.update(owed)
 

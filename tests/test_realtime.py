@@ -38,6 +38,14 @@ class FailingTask(PacedTask):
         return super().receive()
 
 
+@pytest.mark.parametrize("bad", [0, 65, 2.5, True])
+def test_updates_per_call_is_a_whole_number_from_1_to_64(bad):
+    with pytest.raises(
+        ValueError, match=f"updates_per_call must be a whole number from 1 to 64, got {bad}"
+    ):
+        RealTimeRunner(make_agent(), paced(), updates_per_call=bad)
+
+
 def test_a_run_keeps_the_cycle_time_stores_every_decision_and_learns(tmp_path):
     agent = make_agent()
     start = time.perf_counter()
@@ -53,11 +61,13 @@ def test_a_run_keeps_the_cycle_time_stores_every_decision_and_learns(tmp_path):
     assert saved.updates[0] == s["updates"]
 
 
-def test_nothing_is_compiled_once_the_clock_runs():
+@pytest.mark.parametrize("updates_per_call", [1, 5])
+def test_nothing_is_compiled_once_the_clock_runs(updates_per_call):
     """The acting and update programs are compiled before the clock starts (ahead of time,
-    from their shapes), so none lands in the learner's thread nor in a cycle."""
+    from their shapes; calls of up to 5 updates use the buffers of 1 and 16), so none lands in
+    the learner's thread nor in a cycle."""
     agent = make_agent(batch_size=12)  # programs no other test compiled first
-    runner = RealTimeRunner(agent, paced())
+    runner = RealTimeRunner(agent, paced(), updates_per_call=updates_per_call)
     compiled = []
 
     def listen(name, seconds, **kwargs):

@@ -116,7 +116,7 @@ class PopulationLearner:
         def run(state: State, batches: Batch, length: jax.Array) -> tuple[State, Any]:
             if _axis_size(state, 0) != 1:
                 return loop_of_updates(some_seeds, state, batches, length)
-            # one seed without vmap (see `over_seeds`): batches (L, 1, B, ...), metrics (L, 1)
+            # one seed without vmap (see `over_seeds`): batches (buffer, 1, B, ...), metrics too
             seed, metrics = loop_of_updates(
                 one_seed, _squeezed(state, 0), _squeezed(batches, 1), length
             )
