@@ -169,16 +169,17 @@ class PopulationLearner:
         members = np.asarray(members, dtype=np.int64)
         count = len(members)
         steps = _axis_size(batches, 0)
-        batches = padded(batches, buffer_length(steps))
         length = np.int32(steps)
         if count == population:
+            batches = padded(batches, buffer_length(steps))
             state, metrics = self._run_all(state, batches, length)
         else:
             width = lanes(count, population)
-            if width > count:  # repeat the first member in the extra lanes
+            if width > count:  # repeat the first member in the extra lanes (before padding)
                 repeat = np.concatenate([np.arange(count), np.zeros(width - count, np.int64)])
                 members = members[repeat]
-                batches = {k: v[:, repeat] for k, v in batches.items()}
+                batches = {k: np.asarray(v)[:, repeat] for k, v in batches.items()}
+            batches = padded(batches, buffer_length(steps))
             state, metrics = self._run_some(state, batches, length, members)
         summary = {}
         for name, values in metrics.items():
