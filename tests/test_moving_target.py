@@ -174,6 +174,8 @@ def test_the_run_logs_the_measure_in_metrics_eval_and_summary_and_nan_without_a_
         np.testing.assert_array_equal(logged, run.episodes["return_after_jump"])
         evaluated = read_csv(folder / "eval.csv")["return_after_jump"]
         summary = json.loads((folder / "summary.json").read_text())["task_measures"]
+        config = json.loads((folder / "config.json").read_text())
+        assert config["task_measures"] == ["return_after_jump"]  # what the report reads
         if np.isfinite(jump_every):
             assert logged.shape == (2,) and np.all((logged >= 0) & (logged <= 1))
             assert summary["return_after_jump"] == pytest.approx(logged[-1])

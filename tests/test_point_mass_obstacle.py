@@ -112,3 +112,48 @@ def test_integral_gain_adds_its_state_to_the_observation():
     assert env.observation_space.shape == (8,)
     with pytest.raises(ValueError, match=r"gains must be three finite numbers >= 0"):
         ctco.make("point_mass_obstacle", gains=(1.0, -1.0, 0.0))
+
+
+@pytest.mark.parametrize("hz", [50, 500])
+def test_the_episode_measures_are_the_shares_of_steps_the_rewards_say(hz):
+    env = ctco.make("point_mass_obstacle", hz=hz, seed=2)
+    obs, _ = env.reset(seed=2)
+    start = obs[:2]
+    assert np.isnan(env.episode_measures()["rejected_share"])  # before the first step
+    rates = [env.step(start + np.array([0.05, 0.0]))[-1]["task_reward"] for _ in range(hz)]
+    _, detour = follow(env, [start, (-0.1, 0.2), (0.1, 0.2), pmo.GOAL], seconds=19.0)
+    rates = np.concatenate([rates, detour])
+    measures = env.episode_measures()
+    # a rejected step's rate is -0.2 (or 0.8 at the goal), a step at the goal's 1 (or 0.8)
+    assert measures["rejected_share"] == np.isin(rates, (-0.2, 0.8)).mean()
+    assert measures["goal_share"] == (rates >= 0.8).mean()
+    assert measures["rejected_share"] == pytest.approx(0.05)  # the first of 20 seconds
+    assert 0.55 < measures["goal_share"] < 0.75  # at the goal from about 6-7 s on, both rates
+    env.reset(seed=2)
+    env.step(start)
+    assert env.episode_measures() == {"rejected_share": 0.0, "goal_share": 0.0}  # a new episode
+
+
+def test_an_episode_restored_mid_way_measures_as_if_never_stopped():
+    env = ctco.make("point_mass_obstacle", hz=100, seed=4)
+    obs, _ = env.reset(seed=4)
+    commands = obs[:2] + np.random.default_rng(0).uniform(-0.06, 0.06, size=(600, 2))
+    for c in commands[:300]:
+        env.step(c)
+    saved = env.get_state()
+    for c in commands[300:]:
+        env.step(c)
+    other = ctco.make("point_mass_obstacle", hz=100, seed=9)
+    other.reset(seed=9)
+    other.set_state(saved)
+    for c in commands[300:]:
+        other.step(c)
+    assert other.episode_measures() == env.episode_measures()
+    assert 0.0 < env.episode_measures()["rejected_share"] < 1.0
+    # a state saved before the measures existed resumes with the counts at zero
+    del saved["task"]
+    other.set_state(saved)
+    other.step(other.physics.data.qpos[:2] + 0.05)
+    assert other.episode_measures() == {"rejected_share": 1.0, "goal_share": 0.0}
+    with pytest.raises(ValueError, match=r"point_mass_obstacle: a saved task state .* got 2"):
+        other.set_state({**saved, "task": np.zeros(2)})

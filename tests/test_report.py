@@ -517,3 +517,44 @@ def test_the_cost_table_lists_each_configuration_from_the_lowest_rate_up():
     assert [label for label, _ in cells] == sorted(
         (label for label, _ in cells), key=labels.index
     )  # each configuration's rows together
+
+
+def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
+    from ctco.experiments.tables import measure_tables
+
+    spec = fake_sweep(tmp_path, [1.0, 1.2, 0.8], minutes=1.0)
+    folder = tmp_path / spec.folder
+    with open(folder / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    shares = {0: 0.2, 1: 0.4, 2: 0.9}
+    for row in rows:  # the final episode has the seed's share, the early ones 0.99
+        late = float(row["task_seconds"]) == 60.0
+        row["rejected_share"] = shares[int(float(row["seed"]))] if late else 0.99
+        row["goal_share"] = "nan" if row["seed"] == "2" or not late else 0.5
+    with open(folder / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (folder / "config.json").write_text(json.dumps({"task_measures": ["rejected_share"]}))
+    # the config names the measures: a column it does not name is no measure
+    (result,) = load_results(tmp_path)
+    assert result.measures == ("rejected_share",)
+    (folder / "config.json").write_text(
+        json.dumps({"task_measures": ["rejected_share", "goal_share", "not_logged"]})
+    )
+    (result,) = load_results(tmp_path)
+    assert result.measures == ("rejected_share", "goal_share")
+    (table,) = measure_tables([result])
+    # goal_share: seeds 0 and 1 (seed 2 has none), 0.5 each
+    half = 4.302653 * np.std([0.2, 0.4, 0.9], ddof=1) / np.sqrt(3)
+    assert "| configuration | F | seeds | rejected_share | goal_share |" in table
+    assert f"| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 0.50 +- {half:.2f} | 0.50 +- 0.00 |" in table
+    write_report(tmp_path)
+    with open(tmp_path / "seeds.csv", newline="") as f:
+        seeds = list(csv.DictReader(f))
+    assert [float(r["rejected_share"]) for r in seeds] == [0.2, 0.4, 0.9]
+    assert [r["goal_share"] for r in seeds] == ["0.5", "0.5", "nan"]
+    assert "the task's own measures, final 10%" in (tmp_path / "report.md").read_text()
+    (folder / "config.json").unlink()  # a run older than the measures: none reported
+    (result,) = load_results(tmp_path)
+    assert result.measures == () and measure_tables([result]) == []

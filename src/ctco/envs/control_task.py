@@ -296,8 +296,8 @@ class ControlTask(gymnasium.Env[Observation, NDArray[np.float64]]):
         )
         mujoco.mj_forward(model, data)
         self.task.random.set_state(state["random"])
-        if hasattr(self.task, "extra_state"):
-            self.task.set_extra_state(self.physics, np.asarray(state["task"]))
+        if hasattr(self.task, "extra_state"):  # a state saved before the task had one: empty
+            self.task.set_extra_state(self.physics, np.asarray(state.get("task", ())))
         self._steps = int(state["steps"])
         self._needs_reset = bool(state["needs_reset"])
 

@@ -100,13 +100,22 @@ def model_xml(gains: tuple[float, float, float] = DEFAULT_GAINS) -> str:
 
 
 class PointMassObstacle(base.Task):
-    """Reach the goal behind the obstacle by commanding nearby desired positions."""
+    """Reach the goal behind the obstacle by commanding nearby desired positions.
+
+    It measures each episode (`episode_measures`): ``rejected_share``, the share of its base
+    steps whose desired position was not executed (penalized), and ``goal_share``, the share
+    that ended with the mass at the goal. Both are shares of task time, so they mean the same
+    at every rate. The counts are the task's state beyond the physics (`extra_state`)."""
+
+    EPISODE_MEASURES = ("rejected_share", "goal_share")
 
     def __init__(self, gains: tuple[float, float, float] = DEFAULT_GAINS, random: Any = None):
         super().__init__(random=random)
         self._integral = gains[1] != 0.0
         self.rejected = False
         """Whether the desired position of the latest base step was not executed."""
+        self.counts = np.zeros(3, dtype=np.int64)
+        """This episode's base steps: taken, rejected, ended at the goal."""
 
     def initialize_episode(self, physics: Physics) -> None:
         start = np.array([self.random.uniform(*START_X), self.random.uniform(*START_Y)])
@@ -114,13 +123,41 @@ class PointMassObstacle(base.Task):
         physics.data.qvel[:2] = 0.0
         physics.data.ctrl[:2] = start
         self.rejected = False
-        super().initialize_episode(physics)
+        super().initialize_episode(physics)  # calls after_step once: the counts start after it
+        self.counts = np.zeros(3, dtype=np.int64)
 
     def before_step(self, action: Any, physics: Physics) -> None:
         desired = np.asarray(action, dtype=np.float64)
         self.rejected = bool(np.linalg.norm(desired - mass_position(physics)) > MAX_LEAD)
         if not self.rejected:
             physics.set_control(desired)
+
+    def after_step(self, physics: Physics) -> None:
+        super().after_step(physics)
+        self.counts += (1, self.rejected, at_goal(physics))
+
+    def episode_measures(self) -> dict[str, float]:
+        """``rejected_share`` and ``goal_share`` of the episode so far (NaN before its first
+        step)."""
+        steps, rejected, goal = (int(c) for c in self.counts)
+        if not steps:
+            return {"rejected_share": float("nan"), "goal_share": float("nan")}
+        return {"rejected_share": rejected / steps, "goal_share": goal / steps}
+
+    def extra_state(self) -> np.ndarray:
+        """``[steps, rejected steps, steps at the goal]`` of the episode so far."""
+        return self.counts.astype(np.float64)
+
+    def set_extra_state(self, physics: Physics, state: np.ndarray) -> None:
+        """Restores `extra_state`; an empty state (saved before the measures existed) resumes
+        with the counts at zero (its episode's measures count the later steps only)."""
+        state = np.asarray(state, dtype=np.float64).ravel()
+        if state.size not in (0, 3):
+            raise ValueError(
+                "point_mass_obstacle: a saved task state is [steps, rejected steps, steps at "
+                f"the goal], got {state.size} numbers"
+            )
+        self.counts = state.astype(np.int64) if state.size else np.zeros(3, dtype=np.int64)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict[str, np.ndarray]:
         obs: collections.OrderedDict[str, np.ndarray] = collections.OrderedDict()
@@ -132,13 +169,17 @@ class PointMassObstacle(base.Task):
         return obs
 
     def get_reward(self, physics: Physics) -> float:
-        at_goal = np.linalg.norm(mass_position(physics) - np.asarray(GOAL)) < GOAL_RADIUS
-        return float(at_goal) + (REJECTION_RATE if self.rejected else 0.0)
+        return float(at_goal(physics)) + (REJECTION_RATE if self.rejected else 0.0)
 
 
 def mass_position(physics: Physics) -> np.ndarray:
     """The mass's (x, y) position in metres."""
     return physics.data.qpos[:2].copy()
+
+
+def at_goal(physics: Physics) -> bool:
+    """Whether the mass is within `GOAL_RADIUS` of the goal (the sparse reward's region)."""
+    return bool(np.linalg.norm(mass_position(physics) - np.asarray(GOAL)) < GOAL_RADIUS)
 
 
 def point_mass_obstacle(

@@ -50,6 +50,7 @@ from ctco.experiments.tables import (
     iqm_interval,
     iqm_tables,
     means_agree,
+    measure_tables,
     paired_difference,
     paired_tables,
     seed_rows,
@@ -104,7 +105,7 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     tables += paired_tables(results)
-    tables += cost_tables(results) + decision_rate_tables(results)
+    tables += cost_tables(results) + decision_rate_tables(results) + measure_tables(results)
     return tables, figures
 
 
@@ -119,7 +120,8 @@ def _method_note(results: Sequence[RunResult]) -> str:
         "than the 95% interval of the difference (sqrt(h^2 + h_thesis^2)); at a budget "
         "below the thesis' 400 minutes that compares an earlier point of learning with its end. "
         "Per seed (final performance, best training episode, latest deterministic evaluation, "
-        "decisions per task second, mean duration): seeds.csv, beside report.md."
+        "decisions per task second, mean duration, the task's own measures): seeds.csv, beside "
+        "report.md."
     )
     if unfinished:
         note += f" Not finished (reported where they are): {', '.join(unfinished)}."
@@ -141,6 +143,7 @@ __all__ = [  # the report's own calls, and what it was one module with (results,
     "iqm_tables",
     "load_results",
     "means_agree",
+    "measure_tables",
     "paired_difference",
     "paired_tables",
     "plot_final_vs_frequency",

@@ -44,6 +44,9 @@ class RunResult:
     """Per seed, the authors' measure (`run_log.moving_average_performance`)."""
     seeds_with_values: tuple[int, ...] = ()
     """The seeds of ``per_seed``, in its order."""
+    measures: tuple[str, ...] = ()
+    """The task's own measures of each episode that ``episodes`` has columns of (the run's
+    config names them: ``task_measures``; e.g. point_mass_obstacle's ``rejected_share``)."""
 
     @property
     def seed_values(self) -> dict[int, float]:
@@ -60,9 +63,12 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
     if not path.exists():
         raise ValueError(f"{root} is not a sweep folder (no sweep.json); see ctco sweep --help")
     runs: dict[str, list[tuple[RunSpec, dict[str, np.ndarray], bool]]] = {}
+    measures: dict[str, list[str]] = {}
     for name, spec_dict in json.loads(path.read_text()).items():
         spec = RunSpec.from_dict(spec_dict)
-        group = runs.setdefault(f"{spec.configuration} {spec.minutes:g}", [])
+        key = f"{spec.configuration} {spec.minutes:g}"
+        group = runs.setdefault(key, [])
+        measures.setdefault(key, []).extend(_task_measures(RunDir(root / name)))
         metrics = RunDir(root / name).metrics
         episodes = read_csv(metrics) if metrics.exists() else {}
         if not episodes or len(episodes["seed"]) == 0:
@@ -76,7 +82,24 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
             )
         episodes = {k: v[mine] for k, v in episodes.items()}  # curves and costs: its seeds only
         group.append((spec, episodes, _summary_says_done(RunDir(root / name), spec.minutes)))
-    return [_joined(_started(group)) for group in runs.values() if any(e for _, e, _ in group)]
+    return [
+        _with_measures(_joined(_started(group)), measures[key])
+        for key, group in runs.items()
+        if any(e for _, e, _ in group)
+    ]
+
+
+def _task_measures(run: RunDir) -> list[str]:
+    """The task measures the run's config names (none for a run older than them)."""
+    try:
+        return [str(m) for m in run.read_config().get("task_measures", [])]
+    except (OSError, ValueError, AttributeError, TypeError):
+        return []
+
+
+def _with_measures(result: RunResult, names: Sequence[str]) -> RunResult:
+    found = tuple(m for m in dict.fromkeys(names) if m in result.episodes)
+    return replace(result, measures=found)
 
 
 def _started(

@@ -14,6 +14,7 @@ from scipy import special
 from ctco.core.statistics import mean_and_interval
 from ctco.experiments.results import RunResult
 from ctco.experiments.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
+from ctco.training.evaluate import finite_mean
 from ctco.training.run_dir import RunDir
 from ctco.training.run_log import (
     by_budget,
@@ -163,11 +164,7 @@ def comparison_tables(results: Sequence[RunResult]) -> list[str]:
 
 
 def _moving_average_cell(r: RunResult) -> str:
-    values = list(r.moving_average.values())
-    if not values:
-        return ""
-    mean, ci = mean_and_interval(values)
-    return f"{mean:.2f}" + ("" if np.isnan(ci) else f" +- {ci:.2f}")
+    return _mean_cell(list(r.moving_average.values()))
 
 
 def paired_difference(low: RunResult, high: RunResult) -> tuple[float, float, float, int]:
@@ -243,6 +240,47 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
+def measure_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task whose runs have measures of their own (`RunResult.measures`): for each run,
+    each measure's mean over a seed's episodes in the final 10% of the budget, then mean over
+    seeds +- 95%."""
+    tables = []
+    for task, mine in _by_task([r for r in results if r.measures]):
+        names = list(dict.fromkeys(m for r in mine for m in r.measures))
+        lines = _table_head(
+            f"{task}: the task's own measures, final 10% (mean +- 95% over seeds)",
+            "configuration | F | seeds | " + " | ".join(names),
+        )
+        for r in mine:
+            cells = []
+            for name in names:
+                values = (
+                    [
+                        finite_mean(
+                            r.episodes[name][final_episodes(r.episodes, seed, 60 * r.minutes)]
+                        )
+                        for seed in r.seeds_with_values
+                    ]
+                    if name in r.measures
+                    else []
+                )
+                values = [v for v in values if np.isfinite(v)]
+                cells.append(_mean_cell(values))
+            seeds = len(r.seeds_with_values)
+            lines.append(
+                f"| {_label(r)} | {r.spec.hz:g} Hz | {seeds} | " + " | ".join(cells) + " |"
+            )
+        tables.append("\n".join(lines))
+    return tables
+
+
+def _mean_cell(values: Sequence[float]) -> str:
+    if not values:
+        return ""
+    mean, ci = mean_and_interval(values)
+    return f"{mean:.2f}" + ("" if np.isnan(ci) else f" +- {ci:.2f}")
+
+
 def learned_beta_h(r: RunResult) -> bool:
     """Whether the run learns beta_h towards a target decision rate (``beta_h="auto"``)."""
     return dict(r.spec.settings).get("beta_h") == "auto" and "beta_h" in r.episodes
@@ -313,14 +351,16 @@ SEED_COLUMNS = (
     "duration_mean",
     "folder",
 )
-"""The columns of a sweep's ``seeds.csv``: one row per seed of every configuration."""
+"""The columns of a sweep's ``seeds.csv``: one row per seed of every configuration (then the
+task's own measures, `RunResult.measures`, where a run has any)."""
 
 
 def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str, Any]]:
     """One row per seed: its final performance (eq. 5.1, the final 10% of the budget), its
     best training episode by the budget, its deterministic evaluation latest by the budget
     (``eval.csv``; nan where the run evaluated none), and its decisions per task second and mean
-    executed duration over the final 10%, for the numbers behind a cell's mean."""
+    executed duration over the final 10% (and the task's own measures, means over the same
+    episodes), for the numbers behind a cell's mean."""
     rows = []
     for r in results:
         budget = 60.0 * r.minutes
@@ -346,6 +386,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
                     "decisions_per_second": float(r.episodes["decisions_per_second"][late].mean()),
                     "duration_mean": float(r.episodes["duration_mean"][late].mean()),
                     "folder": _folder_of(r, seed),
+                    **{m: finite_mean(r.episodes[m][late]) for m in r.measures},
                 }
             )
     return rows
@@ -393,8 +434,9 @@ def _rounded(value: Any) -> Any:
 def write_seed_table(results: Sequence[RunResult], root: pathlib.Path) -> pathlib.Path:
     """Writes `seed_rows` to ``root/seeds.csv`` (numbers rounded to 4 decimals)."""
     path = root / "seeds.csv"
+    measures = dict.fromkeys(m for r in results for m in r.measures)
     with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, SEED_COLUMNS)
+        writer = csv.DictWriter(f, [*SEED_COLUMNS, *measures])
         writer.writeheader()
         for row in seed_rows(results, root):
             writer.writerow({k: _rounded(v) for k, v in row.items()})

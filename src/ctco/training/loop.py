@@ -164,6 +164,7 @@ class _Loop:
             "eval_every": self.eval_every,
             "eval_episodes": self.eval_episodes,
             "checkpoint_every": self.checkpoint_every,
+            "task_measures": list(task_measure_names(self.envs[0])),
         }
 
     def start(self) -> None:
