@@ -531,6 +531,7 @@ def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
         late = float(row["task_seconds"]) == 60.0
         row["rejected_share"] = shares[int(float(row["seed"]))] if late else 0.99
         row["goal_share"] = "nan" if row["seed"] == "2" or not late else 0.5
+        row["interruptions_per_second"] = 3.0 if late else 30.0  # CTCO's interruption column
     with open(folder / "metrics.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, list(rows[0]))
         writer.writeheader()
@@ -547,14 +548,19 @@ def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
     (table,) = measure_tables([result])
     # goal_share: seeds 0 and 1 (seed 2 has none), 0.5 each
     half = 4.302653 * np.std([0.2, 0.4, 0.9], ddof=1) / np.sqrt(3)
-    assert "| configuration | F | seeds | rejected_share | goal_share |" in table
-    assert f"| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 0.50 +- {half:.2f} | 0.50 +- 0.00 |" in table
+    head = "| configuration | F | seeds | rejected_share | goal_share | interruptions_per_second |"
+    assert head in table
+    cells = f"0.50 +- {half:.2f} | 0.50 +- 0.00 | 3.00 +- 0.00"
+    row = f"| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | {cells} |"
+    assert row in table
     write_report(tmp_path)
     with open(tmp_path / "seeds.csv", newline="") as f:
         seeds = list(csv.DictReader(f))
     assert [float(r["rejected_share"]) for r in seeds] == [0.2, 0.4, 0.9]
     assert [r["goal_share"] for r in seeds] == ["0.5", "0.5", "nan"]
-    assert "the task's own measures, final 10%" in (tmp_path / "report.md").read_text()
+    assert [r["interruptions_per_second"] for r in seeds] == ["3.0"] * 3
+    assert "the episodes' own measures, final 10%" in (tmp_path / "report.md").read_text()
     (folder / "config.json").unlink()  # a run older than the measures: none reported
     (result,) = load_results(tmp_path)
-    assert result.measures == () and measure_tables([result]) == []
+    assert result.measures == ()
+    assert "| interruptions_per_second |" in measure_tables([result])[0]

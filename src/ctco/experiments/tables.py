@@ -240,32 +240,39 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
+INTERRUPTION_MEASURES = ("interruptions_per_second", "executed_fraction")
+"""Columns of CTCO's runs with ``interrupt_every`` that `measure_tables` and ``seeds.csv`` give
+beside the task's own measures."""
+
+
+def episode_measures(r: RunResult) -> tuple[str, ...]:
+    """The run's per-episode measures beyond the return and the decisions: the task's own
+    (`RunResult.measures`), then the interruption columns where it has them."""
+    return (*r.measures, *(c for c in INTERRUPTION_MEASURES if c in r.episodes))
+
+
+def seed_measure(r: RunResult, name: str, seed: int) -> float:
+    """The mean of ``name`` over the seed's episodes in the final 10% of the budget (NaN where
+    none has it)."""
+    return finite_mean(r.episodes[name][final_episodes(r.episodes, seed, 60.0 * r.minutes)])
+
+
 def measure_tables(results: Sequence[RunResult]) -> list[str]:
-    """Per task whose runs have measures of their own (`RunResult.measures`): for each run,
-    each measure's mean over a seed's episodes in the final 10% of the budget, then mean over
-    seeds +- 95%."""
+    """Per task whose runs have `episode_measures`: for each run, each measure's mean over a
+    seed's episodes in the final 10% of the budget, then mean over seeds +- 95%."""
     tables = []
-    for task, mine in _by_task([r for r in results if r.measures]):
-        names = list(dict.fromkeys(m for r in mine for m in r.measures))
+    for task, mine in _by_task([r for r in results if episode_measures(r)]):
+        names = list(dict.fromkeys(m for r in mine for m in episode_measures(r)))
         lines = _table_head(
-            f"{task}: the task's own measures, final 10% (mean +- 95% over seeds)",
+            f"{task}: the episodes' own measures, final 10% (mean +- 95% over seeds)",
             "configuration | F | seeds | " + " | ".join(names),
         )
         for r in mine:
             cells = []
             for name in names:
-                values = (
-                    [
-                        finite_mean(
-                            r.episodes[name][final_episodes(r.episodes, seed, 60 * r.minutes)]
-                        )
-                        for seed in r.seeds_with_values
-                    ]
-                    if name in r.measures
-                    else []
-                )
-                values = [v for v in values if np.isfinite(v)]
-                cells.append(_mean_cell(values))
+                have = name in episode_measures(r)
+                values = [seed_measure(r, name, s) for s in r.seeds_with_values] if have else []
+                cells.append(_mean_cell([v for v in values if np.isfinite(v)]))
             seeds = len(r.seeds_with_values)
             lines.append(
                 f"| {_label(r)} | {r.spec.hz:g} Hz | {seeds} | " + " | ".join(cells) + " |"
@@ -386,7 +393,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
                     "decisions_per_second": float(r.episodes["decisions_per_second"][late].mean()),
                     "duration_mean": float(r.episodes["duration_mean"][late].mean()),
                     "folder": _folder_of(r, seed),
-                    **{m: finite_mean(r.episodes[m][late]) for m in r.measures},
+                    **{m: seed_measure(r, m, seed) for m in episode_measures(r)},
                 }
             )
     return rows
@@ -434,7 +441,7 @@ def _rounded(value: Any) -> Any:
 def write_seed_table(results: Sequence[RunResult], root: pathlib.Path) -> pathlib.Path:
     """Writes `seed_rows` to ``root/seeds.csv`` (numbers rounded to 4 decimals)."""
     path = root / "seeds.csv"
-    measures = dict.fromkeys(m for r in results for m in r.measures)
+    measures = dict.fromkeys(m for r in results for m in episode_measures(r))
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, [*SEED_COLUMNS, *measures])
         writer.writeheader()
