@@ -564,3 +564,48 @@ def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
     (result,) = load_results(tmp_path)
     assert result.measures == ()
     assert "| interruptions_per_second |" in measure_tables([result])[0]
+
+
+def test_welch_difference_is_scipys_welch_test_and_its_interval():
+    from scipy import stats
+
+    from ctco.core.statistics import welch_difference
+
+    a, b = [0.21, 0.18, 0.25, 0.19, 0.22], [0.58, 0.41, 0.66, 0.70]
+    diff, half, p = welch_difference(a, b)
+    expected = stats.ttest_ind(a, b, equal_var=False)
+    assert diff == pytest.approx(np.mean(a) - np.mean(b), abs=1e-15)
+    assert p == pytest.approx(expected.pvalue, rel=1e-10)
+    low, high = expected.confidence_interval(0.95)
+    assert (diff - half, diff + half) == pytest.approx((low, high), rel=1e-10)
+    assert np.isnan(welch_difference([1.0], b)[2])  # one seed: no test
+    assert welch_difference([1.0, 1.0], [2.0, 2.0]) == (-1.0, 0.0, 0.0)
+
+
+def test_agents_are_compared_rate_by_rate_against_the_first_configuration(tmp_path):
+    from ctco.experiments.tables import agent_difference_tables
+
+    runs = {}
+    finals = {("ctco", 50.0): [1.0, 1.2, 0.8], ("sac", 50.0): [2.0, 2.5, 1.9, 2.2]}
+    finals[("ctco", 500.0)], finals[("sac", 500.0)] = [1.1, 0.9], [0.1, 0.0, 0.2]
+    for (agent, hz), values in finals.items():
+        spec = RunSpec(agent, "cheetah", hz, tuple(range(len(values))), 2.0, (), agent)
+        runs[spec.folder] = spec.as_dict()
+        (tmp_path / spec.folder).mkdir()
+        with open(tmp_path / spec.folder / "metrics.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, EPISODE_COLUMNS)
+            writer.writeheader()
+            for seed, final in enumerate(values):
+                row = dict.fromkeys(EPISODE_COLUMNS, 1.0)
+                row.update(seed=seed, episode=0, task_seconds=120.0, discounted_return=final)
+                writer.writerow(row)
+    (tmp_path / "sweep.json").write_text(json.dumps(runs))
+    (table,) = agent_difference_tables(load_results(tmp_path))
+    from scipy import stats
+
+    p50 = stats.ttest_ind([1.0, 1.2, 0.8], [2.0, 2.5, 1.9, 2.2], equal_var=False).pvalue
+    assert "### cheetah: ctco minus each other configuration, rate by rate" in table
+    assert re.search(rf"\| sac \| 50 Hz \| -1\.15 \+- [0-9.]+ \| {p50:.2f} \| 3 / 4 \|", table)
+    assert re.search(r"\| sac \| 500 Hz \| \+0\.90 \+- [0-9.]+ \| [0-9.]+ \| 2 / 3 \|", table)
+    only_one_agent = [r for r in load_results(tmp_path) if r.spec.agent == "sac"]
+    assert agent_difference_tables(only_one_agent) == []

@@ -32,3 +32,21 @@ def mean_and_interval(values: Any) -> tuple[float, float]:
     if x.size < 2:
         return float(x.mean()), float("nan")
     return float(x.mean()), float(half_width(x.std(ddof=1), x.size))
+
+
+def welch_difference(a: Any, b: Any) -> tuple[float, float, float]:
+    """``mean(a) - mean(b)`` of two independent samples, the half-width of its 95% interval and
+    the two-sided p value of Welch's t test (unequal variances; Welch-Satterthwaite degrees of
+    freedom). nan for the interval and p where a sample has fewer than 2 values; p is 0 (1)
+    for a nonzero (zero) difference of two samples without spread."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    diff = float(x.mean() - y.mean()) if x.size and y.size else float("nan")
+    if x.size < 2 or y.size < 2:
+        return diff, float("nan"), float("nan")
+    va, vb = x.var(ddof=1) / x.size, y.var(ddof=1) / y.size
+    se = float(np.sqrt(va + vb))
+    if se == 0.0:
+        return diff, 0.0, 0.0 if diff else 1.0
+    df = (va + vb) ** 2 / (va**2 / (x.size - 1) + vb**2 / (y.size - 1))
+    half = float(special.stdtrit(df, 0.975)) * se
+    return diff, half, float(2.0 * special.stdtr(df, -abs(diff) / se))

@@ -43,6 +43,7 @@ from ctco.experiments.tables import (
     IQM_MIN_SEEDS,
     SEED_COLUMNS,
     Cell,
+    agent_difference_tables,
     budget_note,
     comparison_tables,
     cost_tables,
@@ -104,7 +105,7 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     write_seed_table(results, root)
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
-    tables += paired_tables(results)
+    tables += paired_tables(results) + agent_difference_tables(results)
     tables += cost_tables(results) + decision_rate_tables(results) + measure_tables(results)
     return tables, figures
 
@@ -134,6 +135,7 @@ __all__ = [  # the report's own calls, and what it was one module with (results,
     "TRAJECTORY_LABELS",
     "Cell",
     "RunResult",
+    "agent_difference_tables",
     "binned_curve",
     "budget_note",
     "comparison_tables",

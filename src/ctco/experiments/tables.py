@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from scipy import special
 
-from ctco.core.statistics import mean_and_interval
+from ctco.core.statistics import mean_and_interval, welch_difference
 from ctco.experiments.results import RunResult
 from ctco.experiments.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
 from ctco.training.evaluate import finite_mean
@@ -211,6 +211,37 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
                     ]
                 )
             )
+    return tables
+
+
+def agent_difference_tables(results: Sequence[RunResult]) -> list[str]:
+    """Per task whose runs hold more than one agent: at each rate, every configuration's final
+    performance against the task's first (in the sweep's order; fig5_3's CTCO): the first
+    minus it, its 95% interval and Welch's t test (the seeds of two agents are independent
+    samples, not pairs)."""
+    tables = []
+    for task, mine in _by_task(results):
+        if len({r.spec.agent for r in mine}) < 2:
+            continue
+        first = _label(mine[0])
+        rows = []
+        for r in mine:
+            reference = [q for q in mine if _label(q) == first and q.spec.hz == r.spec.hz]
+            if _label(r) == first or not reference:
+                continue
+            diff, half, p = welch_difference(reference[0].per_seed, r.per_seed)
+            ci = "" if np.isnan(half) else f" +- {half:.2f}"
+            rows.append(
+                f"| {_label(r)} | {r.spec.hz:g} Hz | {diff:+.2f}{ci} "
+                f"| {'' if np.isnan(p) else f'{p:.2f}'} "
+                f"| {len(reference[0].per_seed)} / {len(r.per_seed)} |"
+            )
+        if rows:
+            lines = _table_head(
+                f"{task}: {first} minus each other configuration, rate by rate",
+                "configuration | F | difference (mean +- 95%) | Welch's t test p | seeds",
+            )
+            tables.append("\n".join([*lines, *rows]))
     return tables
 
 
