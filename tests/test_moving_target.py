@@ -106,20 +106,26 @@ def test_a_jump_interval_that_is_not_positive_is_refused_by_name(value):
         ctco.make("point_mass_moving", hz=50, jump_every=value)
 
 
-def test_a_run_extended_from_mid_episode_equals_the_longer_run(tmp_path):
-    """The checkpoint holds the target and the next jump's time (the run stops 10 s into its
-    second episode), so the extension goes on with the same jumps."""
+@pytest.mark.parametrize(
+    "task, measures",
+    [("point_mass_moving", ["return_after_jump"]), ("point_mass_obstacle", ["rejected_share"])],
+)
+def test_a_run_extended_from_mid_episode_equals_the_longer_run(tmp_path, task, measures):
+    """The checkpoint holds the task's own state (point_mass_moving: the target and the next
+    jump's time; point_mass_obstacle: the episode's step counts; the run stops 10 s into its
+    second episode), so the extension goes on with the same jumps and measures."""
     from ctco.agents import CTCO
     from ctco.training.run_log import EPISODE_COLUMNS
 
     def run_for(seconds, run_dir=None, **kwargs):
-        agent = CTCO("point_mass_moving", hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
+        agent = CTCO(task, hz=50, seeds=[0], hidden=(32, 32), batch_size=16)
         return agent.learn(seconds, run_dir=run_dir, eval_every=None, progress=False, **kwargs)
 
     longer = run_for(40.0)
     run_for(30.0, tmp_path / "run")
     extended = run_for(40.0, tmp_path / "run", extend=True)
-    for column in [*(c for c in EPISODE_COLUMNS if c != "wall_seconds"), "return_after_jump"]:
+    assert longer.episodes[measures[0]][-1] > 0.0 or task == "point_mass_moving"
+    for column in [*(c for c in EPISODE_COLUMNS if c != "wall_seconds"), *measures]:
         np.testing.assert_array_equal(
             extended.episodes[column], longer.episodes[column], err_msg=column
         )

@@ -550,7 +550,7 @@ def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
     half = 4.302653 * np.std([0.2, 0.4, 0.9], ddof=1) / np.sqrt(3)
     head = "| configuration | F | seeds | rejected_share | goal_share | interruptions_per_second |"
     assert head in table
-    cells = f"0.50 +- {half:.2f} | 0.50 +- 0.00 | 3.00 +- 0.00"
+    cells = f"0.50 +- {half:.2f} | 0.50 +- 0.00 (2 seeds) | 3.00 +- 0.00"
     row = f"| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | {cells} |"
     assert row in table
     write_report(tmp_path)
@@ -605,7 +605,34 @@ def test_agents_are_compared_rate_by_rate_against_the_first_configuration(tmp_pa
 
     p50 = stats.ttest_ind([1.0, 1.2, 0.8], [2.0, 2.5, 1.9, 2.2], equal_var=False).pvalue
     assert "### cheetah: ctco minus each other configuration, rate by rate" in table
-    assert re.search(rf"\| sac \| 50 Hz \| -1\.15 \+- [0-9.]+ \| {p50:.2f} \| 3 / 4 \|", table)
+    assert re.search(rf"\| sac \| 50 Hz \| -1\.15 \+- [0-9.]+ \| {p50:.2g} \| 3 / 4 \|", table)
     assert re.search(r"\| sac \| 500 Hz \| \+0\.90 \+- [0-9.]+ \| [0-9.]+ \| 2 / 3 \|", table)
     only_one_agent = [r for r in load_results(tmp_path) if r.spec.agent == "sac"]
     assert agent_difference_tables(only_one_agent) == []
+
+
+def test_parts_with_different_columns_join_with_nan_where_a_part_lacks_one(tmp_path):
+    """A part written by a newer version logs a measure an older part's file lacks: the report
+    joins them in either order, the older part's seeds without the measure."""
+    from ctco.experiments.specs import split_seeds
+
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    spec = fake_sweep(whole, [1.0, 1.2, 0.8])
+    lines = (whole / spec.folder / "metrics.csv").read_text().splitlines()
+    parts = split_seeds(spec, 2)
+    parted = tmp_path / "parted"
+    for part, newer in zip(parts, (False, True), strict=True):
+        (parted / part.folder).mkdir(parents=True)
+        rows = [r for r in lines[1:] if int(float(r.split(",")[0])) in part.seeds]
+        if newer:
+            rows = [r + ",0.3" for r in rows]
+            (parted / part.folder / "config.json").write_text('{"task_measures": ["goal_share"]}')
+        head = lines[0] + (",goal_share" if newer else "")
+        (parted / part.folder / "metrics.csv").write_text("\n".join([head, *rows]) + "\n")
+    for order in (parts, parts[::-1]):
+        (parted / "sweep.json").write_text(json.dumps({p.folder: p.as_dict() for p in order}))
+        (joined,) = load_results(parted)
+        assert joined.per_seed == [1.0, 1.2, 0.8] and joined.measures == ("goal_share",)
+        shares = {r["seed"]: r["goal_share"] for r in seed_rows([joined], parted)}
+        assert np.isnan(shares[0]) and np.isnan(shares[1]) and shares[2] == 0.3

@@ -61,16 +61,20 @@ def buffer_length(updates: int) -> int:
     return next(b for b in BUFFERS if b >= updates)
 
 
-def padded(batches: Batch, length: int) -> Batch:
-    """``batches`` (``n`` along the first axis) in buffers of ``length``; the padding is zeros
-    (never read: the loop runs ``n`` steps)."""
+def padded(batches: Batch, length: int, lanes: np.ndarray | None = None) -> Batch:
+    """``batches`` (``n`` along the first axis) in buffers of ``length``, with ``lanes`` (indices
+    into the second axis) taken in one copy where given; the padding is zeros (never read: the
+    loop runs ``n`` steps)."""
     out = {}
     for name, values in batches.items():
         values = np.asarray(values)
-        extra = length - values.shape[0]
-        if extra:
-            values = np.concatenate([values, np.zeros((extra, *values.shape[1:]), values.dtype)])
-        out[name] = values
+        if lanes is None and values.shape[0] == length:
+            out[name] = values
+            continue
+        width = values.shape[1] if lanes is None else len(lanes)
+        buffer = np.zeros((length, width, *values.shape[2:]), values.dtype)
+        buffer[: values.shape[0]] = values if lanes is None else values[:, lanes]
+        out[name] = buffer
     return out
 
 
@@ -169,17 +173,15 @@ class PopulationLearner:
         members = np.asarray(members, dtype=np.int64)
         count = len(members)
         steps = _axis_size(batches, 0)
-        length = np.int32(steps)
+        length, buffer = np.int32(steps), buffer_length(steps)
+        width, repeat = lanes(count, population), None
+        if width > count:  # the first member repeated in the extra lanes
+            repeat = np.concatenate([np.arange(count), np.zeros(width - count, np.int64)])
+            members = members[repeat]
+        batches = padded(batches, buffer, repeat)  # one copy, lanes and padding together
         if count == population:
-            batches = padded(batches, buffer_length(steps))
             state, metrics = self._run_all(state, batches, length)
         else:
-            width = lanes(count, population)
-            if width > count:  # repeat the first member in the extra lanes (before padding)
-                repeat = np.concatenate([np.arange(count), np.zeros(width - count, np.int64)])
-                members = members[repeat]
-                batches = {k: np.asarray(v)[:, repeat] for k, v in batches.items()}
-            batches = padded(batches, buffer_length(steps))
             state, metrics = self._run_some(state, batches, length, members)
         summary = {}
         for name, values in metrics.items():

@@ -26,6 +26,13 @@ def half_width(std: Any, count: Any) -> np.ndarray:
     return t_factor(n) * np.asarray(std) / np.sqrt(np.maximum(n, 1))
 
 
+def finite_mean(values: Any) -> float:
+    """The mean of the finite values (NaN: a measure an episode did not have), NaN if none."""
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.mean()) if finite.size else float("nan")
+
+
 def mean_and_interval(values: Any) -> tuple[float, float]:
     """Mean and the half-width of its 95% interval (Student's t; nan for one value)."""
     x = np.asarray(values, dtype=np.float64)

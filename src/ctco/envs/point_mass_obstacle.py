@@ -104,8 +104,9 @@ class PointMassObstacle(base.Task):
 
     It measures each episode (`episode_measures`): ``rejected_share``, the share of its base
     steps whose desired position was not executed (penalized), and ``goal_share``, the share
-    that ended with the mass at the goal. Both are shares of task time, so they mean the same
-    at every rate. The counts are the task's state beyond the physics (`extra_state`)."""
+    that ended with the mass at the goal: shares of task time (of the episode penalized, and
+    at the goal), comparable between rates. The counts are the task's state beyond the
+    physics (`extra_state`)."""
 
     EPISODE_MEASURES = ("rejected_share", "goal_share")
 

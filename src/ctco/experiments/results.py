@@ -90,14 +90,19 @@ def load_results(root: str | pathlib.Path) -> list[RunResult]:
 
 
 def _task_measures(run: RunDir) -> list[str]:
-    """The task measures the run's config names (none for a run older than them)."""
+    """The task measures the run's config names; for a run whose config is older than that
+    key, those of its summary (none where neither has them)."""
     try:
-        return [str(m) for m in run.read_config().get("task_measures", [])]
+        config = run.read_config()
+        if "task_measures" in config:
+            return [str(m) for m in config["task_measures"]]
+        return [str(m) for m in run.read_summary().get("task_measures", {})]
     except (OSError, ValueError, AttributeError, TypeError):
         return []
 
 
 def _with_measures(result: RunResult, names: Sequence[str]) -> RunResult:
+    """``result`` with `RunResult.measures`: ``names`` (once each) that its episodes have."""
     found = tuple(m for m in dict.fromkeys(names) if m in result.episodes)
     return replace(result, measures=found)
 
@@ -120,7 +125,7 @@ def _joined(group: Sequence[tuple[RunSpec, dict[str, np.ndarray], bool]]) -> Run
         folders = ", ".join(spec.folder for spec, _, _ in group)
         raise ValueError(f"runs {folders} train some seeds twice; keep one of them")
     with_episodes = [(spec, e) for spec, e, _ in group if e]
-    episodes = {k: np.concatenate([e[k] for _, e in with_episodes]) for k in with_episodes[0][1]}
+    episodes = _joined_columns([e for _, e in with_episodes])
     first = group[0][0]
     spec = replace(first, seeds=tuple(sorted(seeds)), part=False) if first.part else first
     result = _result(spec, episodes, all(done for _, _, done in group))
@@ -130,6 +135,16 @@ def _joined(group: Sequence[tuple[RunSpec, dict[str, np.ndarray], bool]]) -> Run
         folders=tuple(spec.folder for spec, _, _ in group),
         folder_seeds=tuple(spec.seeds for spec, _, _ in group),
     )
+
+
+def _joined_columns(tables: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The tables' rows one after another, with every column any of them has: NaN where a
+    table lacks it (a part written by an older version, whose file kept its columns)."""
+    columns = dict.fromkeys(k for t in tables for k in t)
+    return {
+        k: np.concatenate([t[k] if k in t else np.full(len(t["seed"]), np.nan) for t in tables])
+        for k in columns
+    }
 
 
 def _summary_says_done(run: RunDir, minutes: float) -> bool:

@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 from scipy import special
 
-from ctco.core.statistics import mean_and_interval, welch_difference
+from ctco.core.statistics import finite_mean, mean_and_interval, welch_difference
 from ctco.experiments.results import RunResult
 from ctco.experiments.thesis import SENSITIVITY_TABLES, TABLE_NUMBERS
-from ctco.training.evaluate import finite_mean
+from ctco.training.episodes import INTERRUPTION_COLUMNS
 from ctco.training.run_dir import RunDir
 from ctco.training.run_log import (
     by_budget,
@@ -215,27 +215,22 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
 
 
 def agent_difference_tables(results: Sequence[RunResult]) -> list[str]:
-    """Per task whose runs hold more than one agent: at each rate, every configuration's final
-    performance against the task's first (in the sweep's order; fig5_3's CTCO): the first
-    minus it, its 95% interval and Welch's t test (the seeds of two agents are independent
-    samples, not pairs)."""
+    """Per task whose runs hold more than one agent: at each rate (and budget), every
+    configuration's final performance against the task's first (in the sweep's order; fig5_3's
+    CTCO): the first minus it, its 95% interval and Welch's t test (the seeds of two agents are
+    independent samples, not pairs; the p values are per comparison, not adjusted for how many
+    the table makes)."""
     tables = []
     for task, mine in _by_task(results):
         if len({r.spec.agent for r in mine}) < 2:
             continue
         first = _label(mine[0])
-        rows = []
-        for r in mine:
-            reference = [q for q in mine if _label(q) == first and q.spec.hz == r.spec.hz]
-            if _label(r) == first or not reference:
-                continue
-            diff, half, p = welch_difference(reference[0].per_seed, r.per_seed)
-            ci = "" if np.isnan(half) else f" +- {half:.2f}"
-            rows.append(
-                f"| {_label(r)} | {r.spec.hz:g} Hz | {diff:+.2f}{ci} "
-                f"| {'' if np.isnan(p) else f'{p:.2f}'} "
-                f"| {len(reference[0].per_seed)} / {len(r.per_seed)} |"
-            )
+        reference = {(r.spec.hz, r.minutes): r for r in mine if _label(r) == first}
+        rows = [
+            _difference_row(reference[(r.spec.hz, r.minutes)], r)
+            for r in mine
+            if _label(r) != first and (r.spec.hz, r.minutes) in reference
+        ]
         if rows:
             lines = _table_head(
                 f"{task}: {first} minus each other configuration, rate by rate",
@@ -243,6 +238,19 @@ def agent_difference_tables(results: Sequence[RunResult]) -> list[str]:
             )
             tables.append("\n".join([*lines, *rows]))
     return tables
+
+
+def _difference_row(reference: RunResult, other: RunResult) -> str:
+    if not reference.per_seed or not other.per_seed:
+        seeds = f"{len(reference.per_seed)} / {len(other.per_seed)}"
+        return f"| {_label(other)} | {other.spec.hz:g} Hz | | | {seeds} |"
+    diff, half, p = welch_difference(reference.per_seed, other.per_seed)
+    ci = "" if np.isnan(half) else f" +- {half:.2f}"
+    return (
+        f"| {_label(other)} | {other.spec.hz:g} Hz | {diff:+.2f}{ci} "
+        f"| {'' if np.isnan(p) else f'{p:.2g}'} "
+        f"| {len(reference.per_seed)} / {len(other.per_seed)} |"
+    )
 
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
@@ -271,9 +279,9 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
-INTERRUPTION_MEASURES = ("interruptions_per_second", "executed_fraction")
+INTERRUPTION_MEASURES = tuple(INTERRUPTION_COLUMNS[1:])
 """Columns of CTCO's runs with ``interrupt_every`` that `measure_tables` and ``seeds.csv`` give
-beside the task's own measures."""
+beside the task's own measures (per task second and fractions; not the counts)."""
 
 
 def episode_measures(r: RunResult) -> tuple[str, ...]:
@@ -282,15 +290,10 @@ def episode_measures(r: RunResult) -> tuple[str, ...]:
     return (*r.measures, *(c for c in INTERRUPTION_MEASURES if c in r.episodes))
 
 
-def seed_measure(r: RunResult, name: str, seed: int) -> float:
-    """The mean of ``name`` over the seed's episodes in the final 10% of the budget (NaN where
-    none has it)."""
-    return finite_mean(r.episodes[name][final_episodes(r.episodes, seed, 60.0 * r.minutes)])
-
-
 def measure_tables(results: Sequence[RunResult]) -> list[str]:
     """Per task whose runs have `episode_measures`: for each run, each measure's mean over a
-    seed's episodes in the final 10% of the budget, then mean over seeds +- 95%."""
+    seed's episodes in the final 10% of the budget, then mean over seeds +- 95% (over the
+    seeds that have it; their count beside the cell where some have not)."""
     tables = []
     for task, mine in _by_task([r for r in results if episode_measures(r)]):
         names = list(dict.fromkeys(m for r in mine for m in episode_measures(r)))
@@ -299,17 +302,25 @@ def measure_tables(results: Sequence[RunResult]) -> list[str]:
             "configuration | F | seeds | " + " | ".join(names),
         )
         for r in mine:
-            cells = []
-            for name in names:
-                have = name in episode_measures(r)
-                values = [seed_measure(r, name, s) for s in r.seeds_with_values] if have else []
-                cells.append(_mean_cell([v for v in values if np.isfinite(v)]))
             seeds = len(r.seeds_with_values)
-            lines.append(
-                f"| {_label(r)} | {r.spec.hz:g} Hz | {seeds} | " + " | ".join(cells) + " |"
-            )
+            cells = " | ".join(_measure_cell(r, name) for name in names)
+            lines.append(f"| {_label(r)} | {r.spec.hz:g} Hz | {seeds} | {cells} |")
         tables.append("\n".join(lines))
     return tables
+
+
+def _measure_cell(r: RunResult, name: str) -> str:
+    """The mean over seeds of ``name``'s per-seed means in the final 10% of the budget."""
+    if name not in episode_measures(r):
+        return ""
+    values = [_seed_measure(r, name, s) for s in r.seeds_with_values]
+    finite = [v for v in values if np.isfinite(v)]
+    cell = _mean_cell(finite)
+    return f"{cell} ({len(finite)} seeds)" if cell and len(finite) < len(values) else cell
+
+
+def _seed_measure(r: RunResult, name: str, seed: int) -> float:
+    return finite_mean(r.episodes[name][final_episodes(r.episodes, seed, 60.0 * r.minutes)])
 
 
 def _mean_cell(values: Sequence[float]) -> str:
@@ -424,7 +435,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
                     "decisions_per_second": float(r.episodes["decisions_per_second"][late].mean()),
                     "duration_mean": float(r.episodes["duration_mean"][late].mean()),
                     "folder": _folder_of(r, seed),
-                    **{m: seed_measure(r, m, seed) for m in episode_measures(r)},
+                    **{m: finite_mean(r.episodes[m][late]) for m in episode_measures(r)},
                 }
             )
     return rows

@@ -9,6 +9,7 @@ import numpy as np
 
 from ctco.core.decision import Policy
 from ctco.core.observations import ObservationLayout
+from ctco.core.statistics import finite_mean
 from ctco.core.timing import RHO, gamma_step
 from ctco.envs.executor import execute
 from ctco.training.episodes import EpisodeTally
@@ -80,13 +81,6 @@ def run_episode(
         task_measures(env),
         tally.interruptions,
     )
-
-
-def finite_mean(values: Any) -> float:
-    """The mean of the finite values (NaN: a measure an episode did not have), NaN if none."""
-    finite = np.asarray(values, dtype=np.float64)
-    finite = finite[np.isfinite(finite)]
-    return float(finite.mean()) if finite.size else float("nan")
 
 
 @dataclass(frozen=True)

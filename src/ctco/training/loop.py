@@ -147,8 +147,8 @@ class _Loop:
         extras = list(agent.episode_extras(0))
         if agent.interrupts:
             extras += INTERRUPTION_COLUMNS
-        measures = task_measure_names(self.envs[0])
-        self.log = RunLogger(self.dir, agent.seeds, [*extras, *measures], measures)
+        self.measures = task_measure_names(self.envs[0])
+        self.log = RunLogger(self.dir, agent.seeds, [*extras, *self.measures], self.measures)
         self.stop_requested = False
         self.completed = False
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
@@ -164,8 +164,12 @@ class _Loop:
             "eval_every": self.eval_every,
             "eval_episodes": self.eval_episodes,
             "checkpoint_every": self.checkpoint_every,
-            "task_measures": list(task_measure_names(self.envs[0])),
         }
+
+    def _config(self) -> dict[str, Any]:
+        """``config.json``: the settings (`_meta`, which a checkpoint holds and resuming
+        compares) and what the run logs beyond them (the task's measures, read by reports)."""
+        return {**self._meta(), "task_measures": list(self.measures)}
 
     def start(self) -> None:
         for s, env in enumerate(self.envs):
@@ -179,7 +183,7 @@ class _Loop:
             self.dir.path.mkdir(parents=True, exist_ok=True)
             for stale in (self.dir.metrics, self.dir.evaluations):
                 stale.unlink(missing_ok=True)
-            self.dir.write_config(self._meta())
+            self.dir.write_config(self._config())
         self.log.open()
 
     # -------------------------------------------------------------------------- the loop
@@ -381,7 +385,7 @@ class _Loop:
         if extend:
             self._extend(started_with)
         elif self.dir.read_config().get("task_seconds") != self.budget:
-            self.dir.write_config(self._meta())  # killed while extending
+            self.dir.write_config(self._config())  # killed while extending
 
     def _extend(self, old_budget: float) -> None:
         """Makes the restored run one of the longer budget: first in its checkpoint, then in
@@ -392,7 +396,7 @@ class _Loop:
             self.schedule.extend(old_budget)
             self.clock = time.perf_counter()
             self._checkpoint()
-        self.dir.write_config(self._meta())
+        self.dir.write_config(self._config())
         if self.dir.read_summary().get("task_seconds", self.budget) != self.budget:
             self.dir.summary.unlink()
 
@@ -409,7 +413,7 @@ class _Loop:
             episodes=episodes,
             updates=self.agent.updates,
             wall_seconds=self._wall(),
-            measures=[m for m in task_measure_names(self.envs[0]) if m in episodes],
+            measures=[m for m in self.measures if m in episodes],
         )
         learned = [self.agent.episode_extras(s) for s in range(self.agent.population)]
         if "beta_h" in learned[0]:

@@ -11,7 +11,7 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from ctco.training.evaluate import finite_mean
+from ctco.core.statistics import finite_mean
 from ctco.training.run_log import (
     FinalPerformance,
     final_performance,
