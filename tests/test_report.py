@@ -605,7 +605,7 @@ def test_agents_are_compared_rate_by_rate_against_the_first_configuration(tmp_pa
 
     p50 = stats.ttest_ind([1.0, 1.2, 0.8], [2.0, 2.5, 1.9, 2.2], equal_var=False).pvalue
     assert "### cheetah: ctco minus each other configuration, rate by rate" in table
-    assert re.search(rf"\| sac \| 50 Hz \| -1\.15 \+- [0-9.]+ \| {p50:.2g} \| 3 / 4 \|", table)
+    assert re.search(rf"\| sac \| 50 Hz \| -1\.15 \+- [0-9.]+ \| {p50:.1g} \| 3 / 4 \|", table)
     assert re.search(r"\| sac \| 500 Hz \| \+0\.90 \+- [0-9.]+ \| [0-9.]+ \| 2 / 3 \|", table)
     only_one_agent = [r for r in load_results(tmp_path) if r.spec.agent == "sac"]
     assert agent_difference_tables(only_one_agent) == []

@@ -248,9 +248,14 @@ def _difference_row(reference: RunResult, other: RunResult) -> str:
     ci = "" if np.isnan(half) else f" +- {half:.2f}"
     return (
         f"| {_label(other)} | {other.spec.hz:g} Hz | {diff:+.2f}{ci} "
-        f"| {'' if np.isnan(p) else f'{p:.2g}'} "
+        f"| {_p_value(p)} "
         f"| {len(reference.per_seed)} / {len(other.per_seed)} |"
     )
+
+
+def _p_value(p: float) -> str:
+    """Two decimals, or one significant digit below 0.01 (not "0.00")."""
+    return "" if np.isnan(p) else f"{p:.2f}" if p >= 0.01 else f"{p:.1g}"
 
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
