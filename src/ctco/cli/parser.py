@@ -191,8 +191,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="run a named experiment of the thesis (see --dry-run)")
     p.add_argument("name", help=", ".join(EXPERIMENTS))
-    p.add_argument("--seeds", type=parse_seeds, help="e.g. 0-4 (default: the thesis' 30)")
-    p.add_argument("--minutes", type=_positive_float, help="task minutes (default: 400)")
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        help="e.g. 0-4 (default: the experiment's; the thesis' 30 for its tables and figures)",
+    )
+    p.add_argument(
+        "--minutes",
+        type=_positive_float,
+        help="task minutes (default: the experiment's; 400 for the thesis' tables and figures)",
+    )
     p.add_argument("--hz", type=_positive_float, nargs="+", help="a subset of the frequencies")
     p.add_argument("--tasks", nargs="+", help="a subset of the tasks")
     p.add_argument("--agents", nargs="+", help="a subset of the agents (ctco, sac, figar, dac)")
