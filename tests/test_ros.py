@@ -25,10 +25,15 @@ WRIST = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2])  # turns the camera: the T
 
 
 def wait_until(condition, seconds: float) -> bool:
+    """Whether ``condition`` holds within ``seconds``; a read that finds the state stale (the
+    arm's node starved of CPU on a loaded machine: seen beside two training runs) is "not yet"."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        if condition():
-            return True
+        try:
+            if condition():
+                return True
+        except RobotError:
+            pass
         time.sleep(0.02)
     return False
 
