@@ -197,7 +197,7 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
             ci = "" if np.isnan(half) else f" +- {half:.2f}"
             rows.append(
                 f"| {label} | {high:g} - {low:g} Hz | {mean:+.2f}{ci} | "
-                f"{'' if np.isnan(p) else f'{p:.2f}'} | {n} |"
+                f"{_p_value(p)} | {n} |"
             )
         if rows:
             tables.append(
