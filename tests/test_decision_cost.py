@@ -67,6 +67,11 @@ def test_the_settings_say_what_auto_needs_and_refuse_nonsense():
         CTCOConfig(beta_h="auto", target_decision_rate=1.0)
     with pytest.raises(ValueError, match="above the base rate of 50 Hz"):
         CTCO("point_mass", hz=50, beta_h="auto", target_decision_rate=60.0)
+    # 20 s episodes with options of at most 1.5 s take at least 14 decisions: 0.7 per second
+    auto = {"beta_h": "auto", "d_max": 1.5, **SMALL}
+    with pytest.raises(ValueError, match=r"not above 0\.7 decisions per second, the fewest"):
+        CTCO("point_mass", hz=50, target_decision_rate=0.68, **auto)
+    assert CTCO("point_mass", hz=50, target_decision_rate=0.72, **auto).learns_beta_h
 
 
 def test_the_command_line_names_a_bad_target(capsys):

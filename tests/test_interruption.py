@@ -101,6 +101,7 @@ def test_the_gain_is_the_critic_of_the_new_option_less_that_of_the_rest(margin):
         "point_mass", hz=100, interrupt_every=0.05, beta_h=0.05, interrupt_margin=margin, **SMALL
     )
     agent.q_values = lambda critic, obs, omega, d: jnp.stack([3.0 * d, 3.0 * d + 1.0])
+    agent.updates[:] = 1  # checks start with the seed's first update
     obs = np.zeros(agent.obs_dim)
     decision = agent.decide_deterministic(obs[None])[0]
     d_new = decision.duration  # the mean option at this observation
@@ -128,22 +129,34 @@ def test_a_margin_without_checks_is_refused_by_name():
 def test_an_option_is_ended_at_the_first_check_iff_deciding_anew_beats_beta_h(margin, cut):
     agent = CTCO("point_mass", hz=50, interrupt_every=0.1, beta_h=0.005, **SMALL)
     agent.interruption_gain = lambda *args: 0.005 + margin
-    rows = []
+    rows, before_learning = [], []
     agent.learn(
         20.0,
         eval_every=None,
         progress=False,
-        callback=lambda e: rows.append(e["row"]) if e["kind"] == "decision" else None,
+        callback=lambda e: (
+            (rows if agent.updates[0] else before_learning).append(e["row"])
+            if e["kind"] == "decision"
+            else None
+        ),
     )
-    long_enough = [r for r in rows if r["chosen_duration"] > 0.1 + 1e-9]
-    assert long_enough
+    long_enough = [  # the episode's end cut none of them
+        r
+        for r in rows
+        if r["chosen_duration"] > 0.1 + 1e-9 and round(r["task_seconds"] / 20.0, 9) % 1 != 0
+    ]
+    assert long_enough and before_learning
+    # before the first update no option is checked: each runs its ceil(d / dt) steps
+    first = [r for r in before_learning if round(r["task_seconds"] / 20.0, 9) % 1 != 0]
+    np.testing.assert_allclose(
+        [r["duration"] for r in first],
+        [np.ceil(r["chosen_duration"] / 0.02 - 1e-9) * 0.02 for r in first],
+    )
     executed = np.array([r["duration"] for r in long_enough])
     if cut:
         np.testing.assert_allclose(executed, 0.1)  # every one at its first check, 5 steps
-    else:  # each ran all its ceil(d / dt) steps, but the one the episode's end cut
-        ran_out = [r for r in long_enough if round(r["task_seconds"] / 20.0, 9) % 1 != 0]
-        chosen = np.array([r["chosen_duration"] for r in ran_out])
-        executed = np.array([r["duration"] for r in ran_out])
+    else:  # each ran all its ceil(d / dt) steps
+        chosen = np.array([r["chosen_duration"] for r in long_enough])
         np.testing.assert_allclose(executed, np.ceil(chosen / 0.02 - 1e-9) * 0.02)
 
 
@@ -183,3 +196,61 @@ def test_interruptions_are_counted_per_episode_and_an_extended_run_equals_the_lo
         np.testing.assert_array_equal(
             extended.episodes[column], longer.episodes[column], err_msg=column
         )
+
+
+def test_checks_start_with_the_first_update_and_fall_on_whole_base_steps():
+    agent = CTCO("point_mass", hz=500, interrupt_every=0.02, **SMALL)
+    decision = agent.decide_deterministic(np.zeros((1, agent.obs_dim)))[0]
+    assert agent.interruption(0, decision) is None  # the initial critic is random
+    agent.updates[:] = 1
+    check = agent.interruption(0, decision)
+    assert check is not None and check.every_steps == 10
+    for hz, every in ((50, 0.03), (50, 0.01), (100, 0.025)):
+        with pytest.raises(ValueError, match=rf"interrupt_every={every:g} s is not a whole"):
+            CTCO("point_mass", hz=hz, interrupt_every=every, **SMALL)
+
+
+def test_no_check_where_the_rest_would_be_shorter_than_d_min():
+    agent = CTCO("point_mass", hz=100, interrupt_every=0.05, d_min=0.2, **SMALL)
+    agent.updates[:] = 1
+    agent.interruption_gain = lambda *args: 1.0  # deciding anew always better
+    omega = np.zeros(agent.omega_dim)
+    decision = agent.to_decision(np.append(omega, 0.5))
+    check = agent.interruption(0, decision)
+    obs = np.zeros(agent.obs_dim)
+    assert check.stop(obs, 25)  # 0.25 s left
+    assert not check.stop(obs, 35)  # 0.15 s left < d_min
+
+
+def test_predict_and_recorded_episodes_end_options_where_the_executor_does():
+    """The step-wise ``predict`` and the recorded trajectories (the plots) ask the same checks
+    at the same steps as the executor: the same decisions, the same executed lengths."""
+    from ctco.training.evaluate import evaluate_policy, record_episode, run_episode
+
+    agent = CTCO("point_mass", hz=100, interrupt_every=0.02, **SMALL)
+    agent.updates[:] = 1
+    # deciding anew wins at every second check (4 steps into an option), whatever the state
+    agent.interruption_gain = lambda s, obs, omega, d, e: 1.0 if round(e / 0.01) % 4 == 0 else 0.0
+    env = ctco.make("point_mass", hz=100, seed=0)
+    executed = run_episode(env, agent.deterministic_policy(0), seed=3)
+    lengths = np.round(executed.durations / 0.01).astype(int)
+    assert executed.interruptions > 0 and lengths.max() == 4
+    row = evaluate_policy(env, agent.deterministic_policy(0), agent.rho, [3], interrupts=True)
+    assert row["interruptions_per_second"] == executed.interruptions / executed.seconds
+
+    recorded = record_episode(env, agent.deterministic_policy(0), seed=3)
+    np.testing.assert_array_equal(np.diff(recorded.decision_starts), lengths[:-1])
+
+    obs, _ = env.reset(seed=3)
+    state, actions, starts, start = None, [], [], True
+    while True:
+        action, state = agent.predict(obs, state, episode_start=start, deterministic=True)
+        if state.step == 1:
+            starts.append(len(actions))
+        actions.append(action)
+        obs, _, terminated, truncated, _ = env.step(action)
+        start = False
+        if terminated or truncated:
+            break
+    np.testing.assert_array_equal(starts, recorded.decision_starts)
+    np.testing.assert_array_equal(np.array(actions), recorded.actions)

@@ -225,8 +225,8 @@ def test_a_static_policy_is_evaluated_on_the_moving_task_with_interruption(tmp_p
         CTCO.load(model, settings={"hidden": (8, 8)})
     with pytest.raises(ValueError, match="give env, or hz and options for the saved task"):
         CTCO.load(model, env=env, options={"jump_every": 2.0})
-    checked = CTCO.load(model, settings={"interrupt_every": "0.05", "interrupt_margin": 0.1})
-    assert checked.config.interrupt_every == 0.05 and checked.config.interrupt_margin == 0.1
+    checked = CTCO.load(model, settings={"interrupt_every": "0.06", "interrupt_margin": 0.1})
+    assert checked.config.interrupt_every == 0.06 and checked.config.interrupt_margin == 0.1
     checked.save(tmp_path / "checked.npz")
     off = CTCO.load(tmp_path / "checked.npz", settings={"interrupt_every": None})
     assert off.config.interrupt_every is None and off.config.interrupt_margin == 0.0
@@ -235,3 +235,5 @@ def test_a_static_policy_is_evaluated_on_the_moving_task_with_interruption(tmp_p
     printed = capsys.readouterr().out
     assert "with jump_every=2, interrupt_every=0.02" in printed
     assert "interruptions/s" in printed and "return_after_jump" in printed
+    assert main([*args, "--set", "interrupt_every=0.05"]) == 2  # 2.5 base steps at 50 Hz
+    assert "use a multiple of 0.02 s, e.g. 0.04" in capsys.readouterr().err

@@ -265,8 +265,9 @@ class Agent(ABC):
 
         For a control loop of one's own at the task's rate. ``state`` carries the running
         decision (a CTCO option's remaining actions): the agent decides anew when it has run
-        out, at an ``episode_start`` (or with ``state=None``), and otherwise returns the
-        decision's next action. ``n`` stacked observations (a vectorized env's: an array, or a
+        out, at an ``episode_start`` (or with ``state=None``), or where CTCO's check
+        (``interrupt_every``) ends it as in training, and otherwise returns the decision's next
+        action. ``n`` stacked observations (a vectorized env's: an array, or a
         dict of arrays, with a leading ``n``) give ``n`` actions, each with its own running
         decision. `predict_option` gives the whole
         decision at once.
@@ -300,7 +301,12 @@ class Agent(ABC):
         deterministic: bool,
         seed_index: int,
     ) -> RunningDecision:
-        if running is not None and not start and running.step < running.decision.steps:
+        if (
+            running is not None
+            and not start
+            and running.step < running.decision.steps
+            and not running.checked_and_ended(observation)
+        ):
             return running
         policy = running.policy if running is not None and not start else None
         if deterministic:
@@ -308,7 +314,7 @@ class Agent(ABC):
             decision = policy.decide(observation)
         else:
             decision = self._decide_one(observation, False, seed_index)
-        return RunningDecision(decision, 0, policy)
+        return RunningDecision(decision, 0, policy, self.interruption(seed_index, decision))
 
     def deterministic_policy(self, seed_index: int) -> Policy:
         """Seed ``seed_index``'s deterministic policy, with ``decide(observation)``."""
@@ -451,6 +457,18 @@ class RunningDecision:
     step: int
     policy: Policy | None = None
     """The deterministic policy that made it (it may remember, as DAC's options do)."""
+    check: Interruption | None = None
+    """The agent's check on it (CTCO's ``interrupt_every``), as the executor asks it."""
+
+    def checked_and_ended(self, observation: Any) -> bool:
+        """Whether a check is due after the steps run so far and ends the decision."""
+        check = self.check
+        return (
+            check is not None
+            and 0 < self.step < self.decision.steps
+            and self.step % check.every_steps == 0
+            and check.stop(observation, self.step)
+        )
 
 
 class DeterministicPolicy:

@@ -206,12 +206,30 @@ class CTCO(SoftActorCritic):
     def __init__(self, env: Any, seed: int = 0, **kwargs: Any) -> None:
         super().__init__(env, seed, **kwargs)
         self.rate_meter = RateMeter(self.population)
+        self._check_interval_fits()
         target = self.config.target_decision_rate
         if target is not None and target > 1.0 / self.dt * (1 + 1e-9):
             raise ValueError(
                 f"target_decision_rate={target:g} is above the base rate of {1.0 / self.dt:g} Hz: "
                 "an agent decides at most once per base step"
             )
+        fewest = self._fewest_decisions_per_second()
+        if target is not None and target <= fewest * (1 + 1e-9):
+            raise ValueError(
+                f"target_decision_rate={target:g} is not above {fewest:g} decisions per second, "
+                f"the fewest that episodes of {self.envs[0].episode_seconds:g} s allow with "
+                f"options of at most d_max = {self.config.d_max:g} s: no policy could meet it, "
+                "and beta_h would grow without end"
+            )
+
+    def _fewest_decisions_per_second(self) -> float:
+        """The rate of a policy that always chooses d_max, over a whole episode (0 for a task
+        without a time limit)."""
+        seconds = getattr(self.envs[0], "episode_seconds", None)
+        if not seconds:
+            return 0.0
+        longest = np.ceil(self.config.d_max / self.dt - 1e-9) * self.dt
+        return float(np.ceil(seconds / longest - 1e-9) / seconds)
 
     def episode_extras(self, s: int) -> dict[str, float]:
         if not self.learns_beta_h:
@@ -365,23 +383,45 @@ class CTCO(SoftActorCritic):
         return self.config.interrupt_every is not None
 
     def interruption(self, seed: int, decision: Decision) -> Interruption | None:
-        """With ``interrupt_every``: every that many task seconds (at least one base step) the
-        running option is ended if deciding anew is worth more than continuing by more than
-        the cost of a decision and the margin, ``interruption_gain > beta_h +
-        interrupt_margin`` (docs/ctco.md)."""
-        every = self.config.interrupt_every
-        if every is None:
-            return None
+        """With ``interrupt_every``: every that many task seconds the running option is ended
+        if deciding anew is worth more than continuing by more than the cost of a decision and
+        the margin, ``interruption_gain > beta_h + interrupt_margin`` (docs/ctco.md). No
+        check before the seed's first update (its critic would be the random initial one),
+        nor where the rest of the option would be shorter than ``d_min``."""
+        if self.config.interrupt_every is None or self.updates[seed] == 0:
+            return None  # before the seed's first update its critic knows nothing
         omega = decision.params[:-1].reshape(self.action_dim, self.config.n_rbf)
 
         def stop(observation: Any, elapsed_steps: int) -> bool:
             elapsed = elapsed_steps * self.dt
-            if elapsed >= decision.duration:
-                return False
+            if elapsed >= decision.duration or decision.duration - elapsed < self.config.d_min:
+                return False  # no rest of the option that the critic could value
             gain = self.interruption_gain(seed, observation, omega, decision.duration, elapsed)
             return gain > self.beta_h_of(seed) + self.config.interrupt_margin
 
-        return Interruption(max(1, round(every / self.dt)), stop)
+        return Interruption(self.check_steps, stop)
+
+    @functools.cached_property
+    def check_steps(self) -> int:
+        """Base steps between two checks of a running option (``interrupt_every / dt``, a whole
+        number by construction: `_check_interval_fits`)."""
+        assert self.config.interrupt_every is not None
+        return max(1, round(self.config.interrupt_every / self.dt))
+
+    def _check_interval_fits(self) -> None:
+        """``interrupt_every`` must be a whole number of base steps, so that the checks fall at
+        the same task times at every frequency that allows them."""
+        every = self.config.interrupt_every
+        if every is None:
+            return
+        steps = every / self.dt
+        if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            hz = 1.0 / self.dt
+            raise ValueError(
+                f"interrupt_every={every:g} s is not a whole number of base steps at {hz:g} Hz "
+                f"(dt = {self.dt:g} s, {steps:.4g} steps): use a multiple of {self.dt:g} s, "
+                f"e.g. {max(1, round(steps)) * self.dt:g}"
+            )
 
     def interruption_gain(
         self, seed: int, observation: Any, omega: np.ndarray, duration: float, elapsed: float

@@ -196,8 +196,7 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
             mean, half, p, n = paired_difference(by_hz[low], by_hz[high])
             ci = "" if np.isnan(half) else f" +- {half:.2f}"
             rows.append(
-                f"| {label} | {high:g} - {low:g} Hz | {mean:+.2f}{ci} | "
-                f"{_p_value(p)} | {n} |"
+                f"| {label} | {high:g} - {low:g} Hz | {mean:+.2f}{ci} | {_p_value(p)} | {n} |"
             )
         if rows:
             tables.append(

@@ -7,11 +7,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ctco.core.decision import Policy
+from ctco.core.decision import Decision, Policy
 from ctco.core.observations import ObservationLayout
 from ctco.core.statistics import finite_mean
 from ctco.core.timing import RHO, gamma_step
-from ctco.envs.executor import execute
+from ctco.envs.executor import Interruption, execute
 from ctco.training.episodes import EpisodeTally
 
 if TYPE_CHECKING:
@@ -56,6 +56,11 @@ class EpisodeResult:
         return self.decisions / self.seconds
 
 
+def check_of(policy: Policy, decision: Decision) -> Interruption | None:
+    """The policy's check on a running decision (CTCO's ``interrupt_every``), if it has one."""
+    return policy.interruption(decision) if hasattr(policy, "interruption") else None
+
+
 def run_episode(
     env: ControlTask, policy: Policy, rho: float = RHO, seed: int | None = None
 ) -> EpisodeResult:
@@ -66,8 +71,7 @@ def run_episode(
     tally = EpisodeTally()
     while True:
         decision = policy.decide(obs)
-        check = policy.interruption(decision) if hasattr(policy, "interruption") else None
-        segment = execute(env, decision, gamma, check=check)
+        segment = execute(env, decision, gamma, check=check_of(policy, decision))
         tally.add(segment, env.dt, gamma)
         obs = segment.observation
         if segment.episode_over:
@@ -104,11 +108,12 @@ class Pooled:
 
 
 def evaluate_policy(
-    env: ControlTask, policy: Policy, rho: float, seeds: list[int]
+    env: ControlTask, policy: Policy, rho: float, seeds: list[int], interrupts: bool = False
 ) -> dict[str, float | int]:
     """One episode of ``policy`` per start seed: the columns of an ``eval.csv`` row that
-    describe them (mean and spread of the discounted return, mean decision statistics), then
-    the means of the task's own measures (not NaN in any episode: NaN if none)."""
+    describe them (mean and spread of the discounted return, mean decision statistics; with
+    ``interrupts``, interruptions per task second), then the means of the task's own measures
+    (not NaN in any episode: NaN if none)."""
     results = [run_episode(env, policy, rho, seed=seed) for seed in seeds]
     returns = [r.discounted_return for r in results]
     row: dict[str, float | int] = {
@@ -119,7 +124,10 @@ def evaluate_policy(
         "decisions_per_second": float(np.mean([r.decisions_per_second for r in results])),
         "duration_mean": float(np.mean([r.durations.mean() for r in results])),
     }
-    row.update(Pooled.of(results).measures)
+    pooled = Pooled.of(results)
+    if interrupts:
+        row["interruptions_per_second"] = pooled.interruptions_per_second
+    row.update(pooled.measures)
     return row
 
 
@@ -148,7 +156,12 @@ def record_episode(env: ControlTask, policy: Policy, seed: int | None = None) ->
     over = False
     while not over:
         starts.append(len(actions))
-        for action in policy.decide(obs).actions:
+        decision = policy.decide(obs)
+        check = check_of(policy, decision)
+        for done, action in enumerate(decision.actions):
+            due = done > 0 and check is not None and done % check.every_steps == 0
+            if due and check is not None and check.stop(obs, done):
+                break  # as the executor does: the option ends, the policy decides anew
             obs, _, terminated, truncated, _ = env.step(action)
             actions.append(action)
             observations.append(flat(obs))

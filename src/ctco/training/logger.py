@@ -42,7 +42,8 @@ class RunLogger:
         self.columns = EPISODE_COLUMNS + list(extra_columns)
         """metrics.csv's columns: the loop's, then the agent's extras (shown in TensorBoard)."""
         self.eval_columns = EVAL_COLUMNS + list(eval_extra_columns)
-        """eval.csv's columns: the loop's, then the task's own measures."""
+        """eval.csv's columns: the loop's, then interruptions per task second (an agent that
+        interrupts) and the task's own measures."""
         self.episodes: list[dict[str, Any]] = []
         self.evaluations: list[dict[str, Any]] = []
         self.update_sums: dict[str, np.ndarray] = {}

@@ -148,7 +148,10 @@ class _Loop:
         if agent.interrupts:
             extras += INTERRUPTION_COLUMNS
         self.measures = task_measure_names(self.envs[0])
-        self.log = RunLogger(self.dir, agent.seeds, [*extras, *self.measures], self.measures)
+        checked = ["interruptions_per_second"] if agent.interrupts else []
+        self.log = RunLogger(
+            self.dir, agent.seeds, [*extras, *self.measures], [*checked, *self.measures]
+        )
         self.stop_requested = False
         self.completed = False
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
@@ -291,9 +294,9 @@ class _Loop:
     def _evaluate(self, s: int, seconds: float) -> None:
         first = self.agent.seeds[s] + EVAL_SEED_OFFSET
         starts = [first + j for j in range(self.eval_episodes)]
-        measured = evaluate_policy(
-            self.eval_envs[s], self.agent.deterministic_policy(s), self.agent.rho, starts
-        )
+        agent = self.agent
+        policy = agent.deterministic_policy(s)
+        measured = evaluate_policy(self.eval_envs[s], policy, agent.rho, starts, agent.interrupts)
         row = {
             "seed": self.agent.seeds[s],
             "task_seconds": seconds,
