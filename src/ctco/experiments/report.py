@@ -22,6 +22,7 @@ from __future__ import annotations
 import pathlib
 import shutil
 from collections.abc import Sequence
+from typing import Any
 
 from ctco.core.markdown import replace_block
 from ctco.experiments.plots import (
@@ -59,6 +60,7 @@ from ctco.experiments.tables import (
     sensitivity_tables,
     write_seed_table,
 )
+from ctco.training.run_dir import RunDir
 
 
 def write_report(root: str | pathlib.Path) -> pathlib.Path:
@@ -107,7 +109,39 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     tables += paired_tables(results) + agent_difference_tables(results)
     tables += cost_tables(results) + decision_rate_tables(results) + measure_tables(results)
-    return tables, figures
+    return tables + provenance_tables(root), figures
+
+
+def provenance_tables(root: pathlib.Path) -> list[str]:
+    """What the sweep's runs ran on (their config.json's ``provenance``), one row per
+    software and machine; none where no run has recorded it."""
+    counts: dict[tuple[str, str], int] = {}
+    runs = [RunDir(folder) for folder in sorted(root.iterdir())]
+    for config in (run.read_config() for run in runs if run.config.exists()):
+        records = config.get("provenance") or [None]
+        for record in records:
+            key = _provenance_row(record)
+            counts[key] = counts.get(key, 0) + 1
+    if set(counts) <= {_provenance_row(None)}:
+        return []
+    lines = [
+        "What the runs ran on (each run's config.json, `provenance`; a run resumed with other "
+        "software or on another machine counts once for each):",
+        "",
+        "| software | machine | runs |",
+        "|---|---|---:|",
+    ]
+    lines += [f"| {soft} | {where} | {n} |" for (soft, where), n in counts.items()]
+    return ["\n".join(lines)]
+
+
+def _provenance_row(record: dict[str, Any] | None) -> tuple[str, str]:
+    if record is None:
+        return "not recorded (started before ctco recorded it)", ""
+    software = ", ".join(f"{k} {v}" for k, v in record.get("software", {}).items())
+    machine = record.get("machine", {})
+    where = f"{machine.get('processor', '?')}, {machine.get('cpus', '?')} CPUs"
+    return software, where
 
 
 def _method_note(results: Sequence[RunResult]) -> str:

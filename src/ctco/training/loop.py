@@ -33,6 +33,7 @@ from ctco.core.decision import Decision
 from ctco.core.npz_files import read_checkpoint, write_npz
 from ctco.core.timing import check_positive
 from ctco.envs.executor import execute
+from ctco.training import provenance
 from ctco.training.episodes import INTERRUPTION_COLUMNS, EpisodeTally
 from ctco.training.eval_schedule import EvalSchedule
 from ctco.training.evaluate import evaluate_policy, task_measure_names, task_measures
@@ -154,6 +155,8 @@ class _Loop:
         )
         self.stop_requested = False
         self.completed = False
+        self.provenance: list[dict[str, Any]] = []
+        """What the run ran on, from which task second (`ctco.training.provenance`)."""
         self.eval_envs = [self._eval_env(s) for s in agent.seeds] if self.eval_every else []
 
     # ----------------------------------------------------------------------------- set up
@@ -172,7 +175,11 @@ class _Loop:
     def _config(self) -> dict[str, Any]:
         """``config.json``: the settings (`_meta`, which a checkpoint holds and resuming
         compares) and what the run logs beyond them (the task's measures, read by reports)."""
-        return {**self._meta(), "task_measures": list(self.measures)}
+        return {
+            **self._meta(),
+            "task_measures": list(self.measures),
+            "provenance": self.provenance,
+        }
 
     def start(self) -> None:
         for s, env in enumerate(self.envs):
@@ -186,6 +193,7 @@ class _Loop:
             self.dir.path.mkdir(parents=True, exist_ok=True)
             for stale in (self.dir.metrics, self.dir.evaluations):
                 stale.unlink(missing_ok=True)
+            self.provenance = provenance.extended([], 0.0)
             self.dir.write_config(self._config())
         self.log.open()
 
@@ -385,10 +393,17 @@ class _Loop:
             self.schedule.next_on_schedule[...] = self.schedule.on_schedule_from_evaluations(
                 started_with, self.base_steps * self.dt, self.agent.seeds, self.log.evaluations
             )
+        config = self.dir.read_config()
+        self.provenance = provenance.extended(
+            config.get("provenance", []), float(self.base_steps.min() * self.dt)
+        )
         if extend:
             self._extend(started_with)
-        elif self.dir.read_config().get("task_seconds") != self.budget:
-            self.dir.write_config(self._config())  # killed while extending
+        elif (config.get("task_seconds"), config.get("provenance")) != (
+            self.budget,
+            self.provenance,
+        ):
+            self.dir.write_config(self._config())  # killed while extending, or moved
 
     def _extend(self, old_budget: float) -> None:
         """Makes the restored run one of the longer budget: first in its checkpoint, then in

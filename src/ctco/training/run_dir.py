@@ -1,6 +1,7 @@
 """A run's folder: the one place that names its files and says whether the run is done.
 
-config.json              agent, settings, task, seeds, budget (written at the start)
+config.json              agent, settings, task, seeds, budget (written at the start), and
+                         what the run ran on (`ctco.training.provenance`)
 metrics.csv              one row per training episode per seed
 eval.csv                 one row per evaluation (deterministic policy) per seed
 tb/seed_<s>/             TensorBoard events (episode metrics, losses, temperatures)
