@@ -20,8 +20,11 @@ def test_a_record_names_the_installed_versions_and_the_machine():
     assert record["software"]["jax"] == jax.__version__
     assert record["software"]["mujoco"] == mujoco.__version__
     assert record["machine"]["cpus"] >= 1 and record["machine"]["processor"]
+    assert len(record["software"]["ctco_source"]) == 12
     same = provenance.extended([record], 30.0)
     assert same == [record]  # nothing changed: no new record
+    older, now = provenance.extended([], 30.0)  # a run started before ctco recorded it
+    assert older == provenance.UNRECORDED and now["from_task_seconds"] == 30.0
 
 
 def test_a_resumed_run_adds_a_record_only_where_the_software_changed(tmp_path, monkeypatch):
@@ -52,13 +55,15 @@ def test_the_report_counts_the_runs_per_software_and_machine(tmp_path):
         config = {"agent": "ctco"} | ({"provenance": records} if records is not None else {})
         (folder / "config.json").write_text(json.dumps(config))
 
+    (tmp_path / "sweep.json").write_text("{}")
     assert provenance_tables(tmp_path) == []
-    record = provenance.record(0.0)
+    record = {**provenance.record(0.0), "xla_flags": ""}
     moved = {**record, "from_task_seconds": 60.0, "machine": {"processor": "X", "cpus": 4}}
     run_with("old", None)
     run_with("a", [record])
-    run_with("b", [record, moved])
-    (tmp_path / "sweep.json").write_text("{}")
+    run_with("b", [record, moved, {**record, "from_task_seconds": 90.0}])  # back: counted once
+    run_with("not_in_the_sweep", [moved])
+    (tmp_path / "sweep.json").write_text(json.dumps({"old": {}, "a": {}, "b": {}}))
     (table,) = provenance_tables(tmp_path)
     rows = [line.strip("| ").split(" | ") for line in table.splitlines()[4:]]
     here = f"{record['machine']['processor']}, {record['machine']['cpus']} CPUs"

@@ -170,8 +170,10 @@ def squash_option(
 class CTCO(SoftActorCritic):
     """The CTCO agent. ``CTCO("point_mass", hz=100, seeds=range(5), beta_h=0.005)``.
 
-    ``predict(obs)`` returns an `Option` (omega, duration, actions); ``learn(task_seconds=...)``
-    trains; ``save``/``load`` as in Stable-Baselines3. See `CTCOConfig` for the settings.
+    ``predict(obs, state)`` returns ``(action, state)`` one base step at a time, as in
+    Stable-Baselines3, and ``predict_option(obs)`` an `Option` (omega, duration, actions);
+    ``learn(task_seconds=...)`` trains; ``save``/``load`` as in Stable-Baselines3. See
+    `CTCOConfig` for the settings.
     """
 
     name = "ctco"

@@ -31,7 +31,8 @@ class SACConfig(SoftActorCriticConfig):
 
 
 class SAC(SoftActorCritic):
-    """SAC with a constant action per base step. ``predict(obs)`` returns the action."""
+    """SAC with a constant action per base step. ``predict(obs)`` returns ``(action, state)``
+    as in Stable-Baselines3."""
 
     name = "sac"
     config_class = SACConfig

@@ -19,6 +19,7 @@ table of the rate each reached.
 
 from __future__ import annotations
 
+import json
 import pathlib
 import shutil
 from collections.abc import Sequence
@@ -116,11 +117,10 @@ def provenance_tables(root: pathlib.Path) -> list[str]:
     """What the sweep's runs ran on (their config.json's ``provenance``), one row per
     software and machine; none where no run has recorded it."""
     counts: dict[tuple[str, str], int] = {}
-    runs = [RunDir(folder) for folder in sorted(root.iterdir())]
+    runs = [RunDir(root / folder) for folder in json.loads((root / "sweep.json").read_text())]
     for config in (run.read_config() for run in runs if run.config.exists()):
         records = config.get("provenance") or [None]
-        for record in records:
-            key = _provenance_row(record)
+        for key in dict.fromkeys(_provenance_row(record) for record in records):
             counts[key] = counts.get(key, 0) + 1
     if set(counts) <= {_provenance_row(None)}:
         return []
@@ -136,11 +136,13 @@ def provenance_tables(root: pathlib.Path) -> list[str]:
 
 
 def _provenance_row(record: dict[str, Any] | None) -> tuple[str, str]:
-    if record is None:
+    if record is None or not record.get("software"):
         return "not recorded (started before ctco recorded it)", ""
     software = ", ".join(f"{k} {v}" for k, v in record.get("software", {}).items())
     machine = record.get("machine", {})
     where = f"{machine.get('processor', '?')}, {machine.get('cpus', '?')} CPUs"
+    if record.get("xla_flags"):
+        where += f", XLA_FLAGS='{record['xla_flags']}'"
     return software, where
 
 

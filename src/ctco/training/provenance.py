@@ -9,6 +9,8 @@ to), so that a report can say which parts of an experiment ran on what.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 import pathlib
 import platform
@@ -29,15 +31,32 @@ PACKAGES = (
 """The packages whose versions a record names (those installed)."""
 
 
+UNRECORDED: dict[str, Any] = {"from_task_seconds": 0.0, "software": {}, "machine": {}}
+"""The first record of a run started before ctco recorded provenance (resumed since)."""
+
+
 def software() -> dict[str, str]:
-    """Python's version and those of `PACKAGES`, by name."""
+    """Python's version, those of `PACKAGES` by name, and ``ctco_source``: a digest of ctco's
+    own source files (its version number does not move with every commit)."""
     versions = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             continue
+    versions["ctco_source"] = source_digest()
     return versions
+
+
+@functools.cache
+def source_digest() -> str:
+    """The first 12 hex digits of the SHA-256 of ctco's ``.py`` files (paths and contents)."""
+    root = pathlib.Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 def machine() -> dict[str, Any]:
@@ -72,6 +91,8 @@ def extended(records: list[dict[str, Any]], from_task_seconds: float) -> list[di
     """``records`` with this process's record appended where it differs from the last one
     (in software, machine or XLA flags): what a resumed run keeps."""
     now = record(from_task_seconds)
+    if not records and from_task_seconds > 0:  # started before ctco recorded it
+        records = [UNRECORDED]
     if records and _same(records[-1], now):
         return list(records)
     return [*records, now]
