@@ -6,7 +6,7 @@ import pytest
 
 from ctco.agents import CTCO
 from ctco.agents.ctco import CTCOConfig
-from ctco.agents.decision_cost import BETA_H_FLOOR, RateMeter, dual_step
+from ctco.agents.decision_cost import BETA_H_FLOOR, RateMeter, dual_step, largest_error
 from ctco.cli import main
 from ctco.core.config import parse_settings
 from ctco.training.run_log import read_csv
@@ -44,9 +44,27 @@ def test_the_dual_step_moves_log_beta_h_by_the_log_rate_error_and_stays_positive
     assert path[2] == pytest.approx(0.01 * 2**0.1, rel=1e-5)
     assert path[3] == pytest.approx(0.01, rel=1e-5)
     assert path[4] == pytest.approx(0.01, rel=1e-5)  # on target: no step
+    # the error is clipped to +-bound: 8 times the target steps as 2 times it does
+    bounded = dual_step(beta, jnp.float32(16.0), target, lr, bound=np.log(2.0))
+    assert float(bounded) == pytest.approx(float(beta) * 2**0.1, rel=1e-5)
+    assert float(dual_step(beta, jnp.float32(0.25), target, lr, np.log(2.0))) == pytest.approx(
+        float(beta) * 2**-0.1, rel=1e-5
+    )
     slack = jnp.float32(1e-6)
     assert float(dual_step(slack, jnp.float32(0.5), target, lr)) == pytest.approx(BETA_H_FLOOR)
     assert float(dual_step(beta, jnp.float32(0.0), target, lr)) == float(beta)  # no rate yet
+
+
+def test_the_largest_step_up_is_the_largest_step_down():
+    """A rate can fall below the target only as far as the fewest decisions a policy can make,
+    so the dual step's error is clipped there both ways."""
+    assert largest_error(2.0, 1.0) == pytest.approx(np.log(2.0))
+    assert largest_error(4.0, 0.7) == pytest.approx(np.log(4.0 / 0.7))
+    assert largest_error(2.0, 0.0) == np.inf
+    agent = CTCO("point_mass", hz=50, beta_h="auto", target_decision_rate=1.3, **SMALL)
+    assert agent.fewest_decisions_per_second == pytest.approx(1.0)  # 20 s episodes, d_max 1 s
+    extras = agent.batch_extras(np.array([0]), 3)
+    np.testing.assert_allclose(extras["largest_rate_error"], np.full((3, 1), np.log(1.3)), 1e-6)
 
 
 def test_the_settings_say_what_auto_needs_and_refuse_nonsense():
@@ -142,18 +160,18 @@ def rate_of_the_last_two_minutes(task, hz, target, folder, **settings):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="not met yet (2026-12-18): once point_mass_dense is learned it decides 1.2-1.6 times "
-    "a second even as beta_h falls to its floor, so a target of 3 goes slack (500 Hz: 1.57/s); "
-    "at 50 Hz the 10 task-minutes ended mid-swing (5.52/s). See docs/ctco.md, Status",
-    strict=False,
-)
+@pytest.mark.slow
 @pytest.mark.parametrize("hz", [50.0, 500.0])
 def test_a_short_run_meets_its_target_decision_rate_within_15_percent(hz, tmp_path):
     """point_mass_dense, 10 task-minutes: the episodes of the last two minutes decide at the
-    target rate within 15%, at 50 and at 500 Hz (`pytest -m slow`)."""
-    rate, _ = rate_of_the_last_two_minutes("point_mass_dense", hz, 3.0, tmp_path / "run")
-    assert abs(rate / 3.0 - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
+    target rate within 15%, at 50 and at 500 Hz (`pytest -m slow`). Once it holds the mass at
+    the goal the agent decides 1.2-1.7 times a second by itself (the fewest possible: 1), so a
+    target of 1.3 binds; while it learns it decides 2-4 times a second, so beta_h has to rise.
+    Measured with seeds 0-2: 0.88-1.05 of the target; without the clip of the dual step's
+    error, two of three seeds at 50 Hz ran away (2.5 and 3.0 times the target)."""
+    rate, agent = rate_of_the_last_two_minutes("point_mass_dense", hz, 1.3, tmp_path / "run")
+    assert abs(rate / 1.3 - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
+    assert float(np.asarray(agent.state.beta_h)[0]) > 0.005  # it had to rise to get there
 
 
 @pytest.mark.slow
@@ -163,7 +181,8 @@ def test_on_cheetah_the_constraint_binds_and_a_short_run_meets_its_target_within
 ):
     """cheetah decides about 4 times a second at beta_h 0.005: a target of 2 binds, and after 10
     task-minutes (beta_h_lr 1e-3) the last two minutes' episodes decide at it within 15% at 50
-    and at 500 Hz (measured 2.10 and 1.87; `pytest -m slow`)."""
+    and at 500 Hz (measured 2.12 and 2.22 with the clipped step, 2.10 and 1.87 before it;
+    `pytest -m slow`)."""
     rate, agent = rate_of_the_last_two_minutes("cheetah", hz, 2.0, tmp_path / "run", beta_h_lr=1e-3)
     assert abs(rate / 2.0 - 1.0) < 0.15, f"{rate:.2f} decisions per second at {hz:g} Hz"
     assert float(np.asarray(agent.state.beta_h)[0]) > 0.005  # it had to rise to get there

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.decision_cost import RateMeter, dual_step
+from ctco.agents.decision_cost import RateMeter, dual_step, largest_error
 from ctco.agents.networks import (
     GaussianHeads,
     TwinQ,
@@ -215,7 +215,7 @@ class CTCO(SoftActorCritic):
                 f"target_decision_rate={target:g} is above the base rate of {1.0 / self.dt:g} Hz: "
                 "an agent decides at most once per base step"
             )
-        fewest = self._fewest_decisions_per_second()
+        fewest = self.fewest_decisions_per_second = self._fewest_decisions_per_second()
         if target is not None and target <= fewest * (1 + 1e-9):
             raise ValueError(
                 f"target_decision_rate={target:g} is not above {fewest:g} decisions per second, "
@@ -225,12 +225,12 @@ class CTCO(SoftActorCritic):
             )
 
     def _fewest_decisions_per_second(self) -> float:
-        """The rate of a policy that always chooses d_max, over a whole episode (0 for a task
-        without a time limit)."""
+        """The rate of a policy that always chooses d_max, over a whole episode where the task
+        has a time limit (the longest option's rate where it has none)."""
+        longest = np.ceil(self.config.d_max / self.dt - 1e-9) * self.dt
         seconds = getattr(self.envs[0], "episode_seconds", None)
         if not seconds:
-            return 0.0
-        longest = np.ceil(self.config.d_max / self.dt - 1e-9) * self.dt
+            return float(1.0 / longest)
         return float(np.ceil(seconds / longest - 1e-9) / seconds)
 
     def episode_extras(self, s: int) -> dict[str, float]:
@@ -262,7 +262,8 @@ class CTCO(SoftActorCritic):
         cfg = self.config
         assert cfg.target_decision_rate is not None
         rate = batch["decision_rate"]
-        new = dual_step(beta_h, rate, cfg.target_decision_rate, cfg.beta_h_lr)
+        bound = batch["largest_rate_error"]
+        new = dual_step(beta_h, rate, cfg.target_decision_rate, cfg.beta_h_lr, bound)
         return new, {"beta_h": new, "decision_rate": rate}
 
     def observe(self, seed: int, observation: Any, decision: Decision, segment: Any) -> None:
@@ -274,7 +275,13 @@ class CTCO(SoftActorCritic):
         if not self.learns_beta_h:
             return {}
         rate = self.rate_meter.rate()[members].astype(np.float32)
-        return {"decision_rate": np.broadcast_to(rate, (length, len(members))).copy()}
+        assert self.config.target_decision_rate is not None
+        bound = largest_error(self.config.target_decision_rate, self.fewest_decisions_per_second)
+        shape = (length, len(members))
+        return {
+            "decision_rate": np.broadcast_to(rate, shape).copy(),
+            "largest_rate_error": np.full(shape, bound, np.float32),
+        }
 
     def state_dict(self, include_replay: bool = True) -> dict[str, Any]:
         return {**super().state_dict(include_replay), "rate_meter": self.rate_meter.state()}

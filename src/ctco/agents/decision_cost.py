@@ -12,7 +12,10 @@ second, measured over its recent task time (`RateMeter`: decisions and executed 
 weighted by ``exp(-age / 30 s)``). As SAC's temperature follows its entropy target (on log
 alpha), beta_h follows the rate target by dual steps on log beta_h, one per gradient update:
 
-    log beta_h <- max(log BETA_H_FLOOR, log beta_h + eta * log(r / r*))
+    log beta_h <- max(log BETA_H_FLOOR, log beta_h + eta * clip(log(r / r*), -c, c))
+
+with ``c = log(r* / r_fewest)`` (`largest_error`): no policy decides less often than
+``r_fewest``, so the step down is never larger than ``eta c``, and the step up is held to it.
 
 It rises while the agent decides more often than the target (each decision then costs more, so
 the critic favours longer options) and falls geometrically towards 0 (to ``BETA_H_FLOOR``)
@@ -20,10 +23,12 @@ while the constraint is slack. The step is on the logarithms because (1) the rig
 depends on the task's reward scale by orders of magnitude (the reason it is learned), so its
 steps are relative: one ``eta`` (``beta_h_lr``) serves any scale; (2) deciding twice as often as
 asked and half as often move it by the same amount, up and down (a step on ``(r - r*) / r*``
-rose up to three times faster than it could fall, and overshot: docs/ctco.md); (3) it stays
-positive without a projection. The target, the rate and its window are in task seconds, so
-2 decisions per second mean the same at 50 and at 500 Hz, and with the update rate in task
-seconds beta_h moves at the same speed per task second at every frequency.
+rose up to three times faster than it could fall, and overshot: docs/ctco.md), as far as the
+clip allows: unclipped, a young policy's burst of short options (10-18 decisions a second for a
+minute) raised beta_h by up to ten times more than the slack after it could lower it, and beta_h
+ran away; (3) it stays positive without a projection. The target, the rate and its window
+are in task seconds, so 2 decisions per second mean the same at 50 and at 500 Hz, and with the
+update rate in task seconds beta_h moves at the same speed per task second at every frequency.
 """
 
 from __future__ import annotations
@@ -69,10 +74,24 @@ class RateMeter:
         self.seconds = np.asarray(state["seconds"], np.float64).copy()
 
 
-def dual_step(beta_h: jax.Array, rate: jax.Array, target: float, lr: float) -> jax.Array:
-    """One dual step of log beta_h towards the target rate (module docstring); no step while
-    the seed has no measured rate."""
+def dual_step(
+    beta_h: jax.Array,
+    rate: jax.Array,
+    target: float,
+    lr: float,
+    bound: float | jax.Array = np.inf,
+) -> jax.Array:
+    """One dual step of log beta_h towards the target rate (module docstring), its error
+    ``log(r / r*)`` clipped to ``+-bound`` (`largest_error`); no step while the seed has no
+    measured rate."""
     rate = jax.lax.stop_gradient(rate)
-    error = jnp.log(jnp.maximum(rate, 1e-12) / target)
+    error = jnp.clip(jnp.log(jnp.maximum(rate, 1e-12) / target), -bound, bound)
     stepped = jnp.maximum(beta_h * jnp.exp(lr * error), BETA_H_FLOOR)
     return jnp.where(rate > 0, stepped, beta_h)
+
+
+def largest_error(target: float, fewest: float) -> float:
+    """The largest ``|log(r / r*)|`` a dual step takes: ``log(r* / fewest)``, the error of the
+    slowest rate a policy can reach, so that beta_h never climbs faster than it can fall
+    (unbounded where ``fewest`` is 0)."""
+    return float(np.log(target / fewest)) if fewest > 0 else float("inf")
