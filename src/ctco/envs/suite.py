@@ -302,8 +302,10 @@ def ball_in_cup_rates(physics: Physics) -> RewardRates:
 
 
 # ------------------------------------------------------------------- one state's reward rate
-_GAUSSIAN_SCALE = math.sqrt(-2.0 * math.log(0.1))
-"""dm_control's gaussian tolerance at its default value 0.1 at the margin."""
+_GAUSSIAN_SCALE = np.sqrt(-2.0 * np.log(0.1))
+"""dm_control's gaussian tolerance at its default value 0.1 at the margin. Computed, as its
+exponential below, with numpy's functions as dm_control does: numpy's own exp and log (SIMD
+code on CPUs with AVX-512) differ from the math module's in the last bit for some inputs."""
 
 
 def _index(physics: Physics, kind: mujoco.mjtObj, name: str) -> int:
@@ -323,6 +325,11 @@ def _geom_distance(physics: Physics, a: str, b: str) -> Callable[[], float]:
     return distance
 
 
+def _gaussian(x: np.float64) -> float:
+    """dm_control's gaussian sigmoid at ``x`` with numpy's scalar arithmetic, as it computes it."""
+    return float(np.exp(-0.5 * (x * _GAUSSIAN_SCALE) ** 2))
+
+
 def point_mass_rate(physics: Physics) -> RewardRate:
     """``PointMass.get_reward`` now: gaussian tolerance of the distance (1 within the target),
     times ``(4 + mean quadratic tolerance of the controls) / 5``."""
@@ -332,7 +339,7 @@ def point_mass_rate(physics: Physics) -> RewardRate:
 
     def rate() -> float:
         d = distance()
-        near = 1.0 if d <= size else math.exp(-0.5 * ((d - size) / size * _GAUSSIAN_SCALE) ** 2)
+        near = 1.0 if d <= size else _gaussian(np.float64((d - size) / size))
         total = 0.0
         for u in ctrl.tolist():
             total += 1.0 if u == 0.0 else (1.0 - u * u if abs(u) < 1.0 else 0.0)
