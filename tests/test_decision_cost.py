@@ -44,9 +44,13 @@ def test_the_dual_step_moves_log_beta_h_by_the_log_rate_error_and_stays_positive
     assert path[2] == pytest.approx(0.01 * 2**0.1, rel=1e-5)
     assert path[3] == pytest.approx(0.01, rel=1e-5)
     assert path[4] == pytest.approx(0.01, rel=1e-5)  # on target: no step
-    # the error is clipped to +-bound: 8 times the target steps as 2 times it does
+    # the error is clipped to +-bound: 8 times the target steps as 2 times it does; within the
+    # bound the step is the unbounded one, bit for bit
     bounded = dual_step(beta, jnp.float32(16.0), target, lr, bound=np.log(2.0))
     assert float(bounded) == pytest.approx(float(beta) * 2**0.1, rel=1e-5)
+    inside = dual_step(beta, jnp.float32(3.0), target, lr, bound=np.log(2.0))
+    assert float(inside) == float(dual_step(beta, jnp.float32(3.0), target, lr))
+    assert float(inside) == pytest.approx(float(beta) * 1.5**0.1, rel=1e-5)
     assert float(dual_step(beta, jnp.float32(0.25), target, lr, np.log(2.0))) == pytest.approx(
         float(beta) * 2**-0.1, rel=1e-5
     )
@@ -65,6 +69,11 @@ def test_the_largest_step_up_is_the_largest_step_down():
     assert agent.fewest_decisions_per_second == pytest.approx(1.0)  # 20 s episodes, d_max 1 s
     extras = agent.batch_extras(np.array([0]), 3)
     np.testing.assert_allclose(extras["largest_rate_error"], np.full((3, 1), np.log(1.3)), 1e-6)
+    # the update's step reads that bound: 10 decisions a second steps as 1.3 * 1.3 would
+    beta = jnp.float32(0.01)
+    batch = {"decision_rate": jnp.float32(10.0), "largest_rate_error": jnp.float32(np.log(1.3))}
+    stepped, _ = agent.next_beta_h(beta, batch)
+    assert float(stepped) == pytest.approx(0.01 * 1.3**agent.config.beta_h_lr, rel=1e-6)
 
 
 def test_the_settings_say_what_auto_needs_and_refuse_nonsense():
@@ -159,7 +168,6 @@ def rate_of_the_last_two_minutes(task, hz, target, folder, **settings):
     return float(np.mean(np.asarray(rows["decisions_per_second"])[last])), agent
 
 
-@pytest.mark.slow
 @pytest.mark.slow
 @pytest.mark.parametrize("hz", [50.0, 500.0])
 def test_a_short_run_meets_its_target_decision_rate_within_15_percent(hz, tmp_path):

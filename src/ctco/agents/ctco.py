@@ -217,11 +217,13 @@ class CTCO(SoftActorCritic):
             )
         fewest = self.fewest_decisions_per_second = self._fewest_decisions_per_second()
         if target is not None and target <= fewest * (1 + 1e-9):
+            seconds = getattr(self.envs[0], "episode_seconds", None)
+            episodes = f"episodes of {seconds:g} s allow" if seconds else "a policy can make"
             raise ValueError(
                 f"target_decision_rate={target:g} is not above {fewest:g} decisions per second, "
-                f"the fewest that episodes of {self.envs[0].episode_seconds:g} s allow with "
-                f"options of at most d_max = {self.config.d_max:g} s: no policy could meet it, "
-                "and beta_h would grow without end"
+                f"the fewest that {episodes} with options of at most d_max = "
+                f"{self.config.d_max:g} s: no policy could meet it, and beta_h would grow "
+                "without end"
             )
 
     def _fewest_decisions_per_second(self) -> float:

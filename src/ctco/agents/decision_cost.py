@@ -14,8 +14,9 @@ alpha), beta_h follows the rate target by dual steps on log beta_h, one per grad
 
     log beta_h <- max(log BETA_H_FLOOR, log beta_h + eta * clip(log(r / r*), -c, c))
 
-with ``c = log(r* / r_fewest)`` (`largest_error`): no policy decides less often than
-``r_fewest``, so the step down is never larger than ``eta c``, and the step up is held to it.
+with ``c = log(r* / r_fewest)`` (`largest_error`): over a whole episode no policy decides less
+often than ``r_fewest``, so the step down is at most about ``eta c``, and the step up is held to
+it.
 
 It rises while the agent decides more often than the target (each decision then costs more, so
 the critic favours longer options) and falls geometrically towards 0 (to ``BETA_H_FLOOR``)
