@@ -216,6 +216,8 @@ class CTCO(SoftActorCritic):
                 "an agent decides at most once per base step"
             )
         fewest = self.fewest_decisions_per_second = self._fewest_decisions_per_second()
+        self.largest_rate_error = np.inf if target is None else largest_error(target, fewest)
+        """The dual step's bound on ``|log(r / r*)|`` (`largest_error`)."""
         if target is not None and target <= fewest * (1 + 1e-9):
             seconds = getattr(self.envs[0], "episode_seconds", None)
             episodes = f"episodes of {seconds:g} s allow" if seconds else "a policy can make"
@@ -277,12 +279,10 @@ class CTCO(SoftActorCritic):
         if not self.learns_beta_h:
             return {}
         rate = self.rate_meter.rate()[members].astype(np.float32)
-        assert self.config.target_decision_rate is not None
-        bound = largest_error(self.config.target_decision_rate, self.fewest_decisions_per_second)
         shape = (length, len(members))
         return {
             "decision_rate": np.broadcast_to(rate, shape).copy(),
-            "largest_rate_error": np.full(shape, bound, np.float32),
+            "largest_rate_error": np.full(shape, self.largest_rate_error, np.float32),
         }
 
     def state_dict(self, include_replay: bool = True) -> dict[str, Any]:
