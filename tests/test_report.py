@@ -636,3 +636,38 @@ def test_parts_with_different_columns_join_with_nan_where_a_part_lacks_one(tmp_p
         assert joined.per_seed == [1.0, 1.2, 0.8] and joined.measures == ("goal_share",)
         shares = {r["seed"]: r["goal_share"] for r in seed_rows([joined], parted)}
         assert np.isnan(shares[0]) and np.isnan(shares[1]) and shares[2] == 0.3
+
+
+def test_a_learned_beta_h_is_set_beside_the_fixed_ones_of_other_sweeps(tmp_path):
+    from scipy import stats
+
+    from ctco.cli import main
+
+    auto = (("beta_h", "auto"), ("target_decision_rate", 4.0), ("n_rbf", 3))
+    folders = {
+        "learned": (auto, [0.3, 0.5, 0.4]),
+        "fixed_a": ((("beta_h", 0.005), ("n_rbf", 3)), [1.0, 1.2, 0.8]),
+        "fixed_b": ((("beta_h", 0.0), ("n_rbf", 3)), [0.2, 0.3, 0.1]),
+        "other_n_rbf": ((("beta_h", 0.005), ("n_rbf", 1)), [5.0, 5.0, 5.0]),
+    }
+    for name, (settings, finals) in folders.items():
+        (tmp_path / name).mkdir()
+        fake_sweep(tmp_path / name, finals, settings=settings, beta_h_ends=[1e-3] * 3)
+    against = [str(tmp_path / name) for name in ("fixed_a", "fixed_b", "other_n_rbf")]
+    assert main(["report", str(tmp_path / "learned"), "--against", *against]) == 0
+    text = (tmp_path / "learned" / "report.md").read_text()
+    assert "### point_mass: the learned beta_h against fixed ones" in text
+    learned = "| ctco beta_h=auto target_decision_rate=4.0 n_rbf=3 | this sweep | 50 Hz | 3 "
+    assert f"{learned}| 0.40 +- 0.25 | 2.00 |  |  |" in text
+    # sorted by beta_h; the learned one minus each, Welch's test as scipy's
+    p_a = stats.ttest_ind([0.3, 0.5, 0.4], [1.0, 1.2, 0.8], equal_var=False).pvalue
+    p_b = stats.ttest_ind([0.3, 0.5, 0.4], [0.2, 0.3, 0.1], equal_var=False).pvalue
+    best = "| ctco beta_h=0.005 n_rbf=3 (best) | fixed_a | 50 Hz | 3 | 1.00 +- 0.50 | 2.00 "
+    worst = "| ctco beta_h=0.0 n_rbf=3 (worst) | fixed_b | 50 Hz | 3 | 0.20 +- 0.25 | 2.00 "
+    best, worst = best + "| -0.60 +- ", worst + "| +0.20 +- "
+    assert text.index(worst) < text.index(best)
+    assert re.search(re.escape(best) + rf"[0-9.]+ \| {p_a:.1g} \|", text)
+    assert re.search(re.escape(worst) + rf"[0-9.]+ \| {p_b:.2f} \|", text)
+    assert "other_n_rbf" not in text  # N_RBF 1 is not a peer of N_RBF 3
+    assert main(["report", str(tmp_path / "learned")]) == 0  # without --against: no such table
+    assert "against fixed ones" not in (tmp_path / "learned" / "report.md").read_text()

@@ -241,8 +241,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Turns a sweep folder into the thesis' tables and figures (report.md, PNG, PDF)."""
     from ctco.experiments.report import publish_report, write_report
 
-    page = publish_report(args.sweep, args.write) if args.write else None
-    path = pathlib.Path(args.sweep) / "report.md" if page else write_report(args.sweep)
+    against = args.against or []
+    page = publish_report(args.sweep, args.write, against) if args.write else None
+    path = pathlib.Path(args.sweep) / "report.md" if page else write_report(args.sweep, against)
     print(path.read_text())
     print(f"wrote {path} and its figures")
     if page:

@@ -256,6 +256,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="also put the report into the page's report-<sweep folder> block, figures in "
         "images/ beside it (docs/results.md does)",
     )
+    p.add_argument(
+        "--against",
+        nargs="+",
+        metavar="SWEEP",
+        help="other sweep folders: the runs with a learned beta_h beside their CTCO runs with "
+        "a fixed beta_h of the same task, rate, budget and N_RBF",
+    )
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser(

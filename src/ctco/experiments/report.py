@@ -14,7 +14,8 @@ the thesis' value, marked where the two agree within the interval of their diffe
 ``final_vs_frequency.png/.pdf`` (final performance against F per configuration and task),
 ``learning_curves.png/.pdf`` and, for runs that learn beta_h towards a target decision rate,
 ``learned_beta_h.png/.pdf`` (beta_h's path and the decision rate against the target) with a
-table of the rate each reached.
+table of the rate each reached, and with ``--against OTHER_SWEEP ...`` a table of those runs
+beside the fixed-beta_h runs of the other sweeps.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ from ctco.experiments.tables import (
     decision_rate_tables,
     iqm_interval,
     iqm_tables,
+    learned_against_fixed_tables,
     means_agree,
     measure_tables,
     paired_difference,
@@ -64,10 +66,14 @@ from ctco.experiments.tables import (
 from ctco.training.run_dir import RunDir
 
 
-def write_report(root: str | pathlib.Path) -> pathlib.Path:
-    """Writes ``report.md`` and the figures into the sweep folder; returns the report's path."""
+def write_report(
+    root: str | pathlib.Path, against: Sequence[str | pathlib.Path] = ()
+) -> pathlib.Path:
+    """Writes ``report.md`` and the figures into the sweep folder; returns the report's path.
+    ``against``: other sweep folders whose fixed-beta_h CTCO runs the sweep's learned-beta_h
+    runs are set beside (`learned_against_fixed_tables`)."""
     root = pathlib.Path(root)
-    return _write_report_md(root, *_report(root))
+    return _write_report_md(root, *_report(root, against))
 
 
 def _write_report_md(
@@ -80,12 +86,16 @@ def _write_report_md(
     return path
 
 
-def publish_report(root: str | pathlib.Path, page: str | pathlib.Path) -> pathlib.Path:
+def publish_report(
+    root: str | pathlib.Path,
+    page: str | pathlib.Path,
+    against: Sequence[str | pathlib.Path] = (),
+) -> pathlib.Path:
     """Puts the sweep's report into block ``report-<sweep folder>`` of the markdown ``page``,
     its PNG figures copied to ``images/<sweep folder>_<figure>.png`` beside the page (the way
     docs/results.md shows a sweep); also writes ``report.md`` as `write_report` does."""
     root, page = pathlib.Path(root), pathlib.Path(page)
-    tables, figures = _report(root)
+    tables, figures = _report(root, against)
     _write_report_md(root, tables, figures)
     images = page.parent / "images"
     images.mkdir(exist_ok=True)
@@ -97,11 +107,14 @@ def publish_report(root: str | pathlib.Path, page: str | pathlib.Path) -> pathli
     return replace_block(page, f"report-{root.name}", "\n\n".join([*tables, *links]))
 
 
-def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
+def _report(
+    root: pathlib.Path, against: Sequence[str | pathlib.Path] = ()
+) -> tuple[list[str], list[pathlib.Path]]:
     """The report's text parts (method note and tables) and its figure files."""
     results = load_results(root)
     if not results:
         raise ValueError(f"{root}: no run has finished an episode yet")
+    others = [(pathlib.Path(a).name, r) for a in against for r in load_results(a)]
     figures = plot_final_vs_frequency(results, root) + plot_learning_curves(results, root)
     figures += plot_sensitivity_grid(results, root) + plot_learned_beta_h(results, root)
     figures += plot_trajectories(results, root, root)
@@ -109,7 +122,8 @@ def _report(root: pathlib.Path) -> tuple[list[str], list[pathlib.Path]]:
     tables = [_method_note(results)]
     tables += sensitivity_tables(results) + comparison_tables(results) + iqm_tables(results)
     tables += paired_tables(results) + agent_difference_tables(results)
-    tables += cost_tables(results) + decision_rate_tables(results) + measure_tables(results)
+    tables += cost_tables(results) + decision_rate_tables(results)
+    tables += learned_against_fixed_tables(results, others) + measure_tables(results)
     return tables + provenance_tables(root), figures
 
 
@@ -179,6 +193,7 @@ __all__ = [  # the report's own calls, and what it was one module with (results,
     "decision_rate_tables",
     "iqm_interval",
     "iqm_tables",
+    "learned_against_fixed_tables",
     "load_results",
     "means_agree",
     "measure_tables",

@@ -270,17 +270,23 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
             "| decisions per task second | mean duration (s)",
         )
         for r in mine:
-            e = r.episodes
-            late = final_window(e["task_seconds"], 60.0 * r.minutes)
-            late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
             lines.append(
                 f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
                 f"| {r.minutes:.0f} | {r.wall_seconds / r.minutes:.1f} "
-                f"| {e['decisions_per_second'][late].mean():.2f} "
-                f"| {e['duration_mean'][late].mean():.3f} |"
+                f"| {_late_mean(r, 'decisions_per_second'):.2f} "
+                f"| {_late_mean(r, 'duration_mean'):.3f} |"
             )
         tables.append("\n".join(lines))
     return tables
+
+
+def _late_mean(r: RunResult, column: str) -> float:
+    """``column``'s mean over every seed's episodes in the final 10% of the budget (over the
+    last episodes where a half-finished run has none there yet)."""
+    e = r.episodes
+    late = final_window(e["task_seconds"], 60.0 * r.minutes)
+    late = late if late.any() else e["task_seconds"] == e["task_seconds"].max()
+    return float(e[column][late].mean())
 
 
 INTERRUPTION_MEASURES = tuple(INTERRUPTION_COLUMNS[1:])
@@ -369,6 +375,80 @@ def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
             )
         tables.append("\n".join(lines))
     return tables
+
+
+LEARNED_COST_SETTINGS = ("beta_h", "target_decision_rate", "beta_h_lr")
+"""The settings that make beta_h learned or fixed; a fixed-beta_h run is comparable with a
+learned one where all the others agree (N_RBF, ...)."""
+
+
+def learned_against_fixed_tables(
+    results: Sequence[RunResult], fixed: Sequence[tuple[str, RunResult]]
+) -> list[str]:
+    """Per task with runs that learn beta_h: at each rate, the learned run next to every CTCO
+    run with a fixed beta_h in ``fixed`` (each named by the sweep it comes from) of the same
+    task, rate, budget and other settings; the best and the worst fixed one by mean marked.
+    Each row gives the final performance (mean +- 95%), the decisions per task second in the
+    final 10%, and the learned run minus it with its 95% interval and Welch's t test (the
+    claim of ``beta_h="auto"``: one target serves each task as well as its best fixed beta_h
+    does)."""
+    tables = []
+    for task, mine in _by_task([r for r in results if learned_beta_h(r)]):
+        rows = []
+        for learned in mine:
+            peers = sorted(
+                ((name, r) for name, r in fixed if _fixed_peer(learned, r)),
+                key=lambda item: float(dict(item[1].spec.settings)["beta_h"]),
+            )
+            if not peers:
+                continue
+            rows.append(_against_row(learned, "this sweep", None, ""))
+            means = [r.mean for _, r in peers]
+            for name, r in peers:
+                rank = ""
+                if len(peers) > 1 and r.mean == max(means):
+                    rank = " (best)"
+                elif len(peers) > 1 and r.mean == min(means):
+                    rank = " (worst)"
+                rows.append(_against_row(r, name, learned, rank))
+        if rows:
+            lines = _table_head(
+                f"{task}: the learned beta_h against fixed ones (same rate, budget and N_RBF)",
+                "configuration | from | F | seeds | final (mean +- 95%) "
+                "| decisions per task second | learned minus it (mean +- 95%) "
+                "| Welch's t test p",
+            )
+            tables.append("\n".join([*lines, *rows]))
+    return tables
+
+
+def _fixed_peer(learned: RunResult, r: RunResult) -> bool:
+    """Whether ``r`` is a CTCO run with a fixed beta_h comparable with ``learned``."""
+    theirs = {**_ctco_defaults(), **dict(r.spec.settings)}
+    mine = {**_ctco_defaults(), **dict(learned.spec.settings)}
+    if isinstance(theirs["beta_h"], str):
+        return False
+    same = (r.spec.agent, r.spec.task, r.spec.hz, r.spec.minutes) == (
+        learned.spec.agent,
+        learned.spec.task,
+        learned.spec.hz,
+        learned.spec.minutes,
+    )
+    rest = [{k: v for k, v in d.items() if k not in LEARNED_COST_SETTINGS} for d in (theirs, mine)]
+    return same and rest[0] == rest[1]
+
+
+def _against_row(r: RunResult, sweep: str, learned: RunResult | None, rank: str) -> str:
+    final = _mean_cell(r.per_seed) or "nan"
+    difference, p = "", ""
+    if learned is not None and learned.per_seed and r.per_seed:
+        diff, half, p_value = welch_difference(learned.per_seed, r.per_seed)
+        difference = f"{diff:+.2f}" + ("" if np.isnan(half) else f" +- {half:.2f}")
+        p = _p_value(p_value)
+    return (
+        f"| {_label(r)}{rank} | {sweep} | {r.spec.hz:g} Hz | {len(r.per_seed)} | {final} "
+        f"| {_late_mean(r, 'decisions_per_second'):.2f} | {difference} | {p} |"
+    )
 
 
 def _by_task(results: Sequence[RunResult]) -> list[tuple[str, list[RunResult]]]:
