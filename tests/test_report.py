@@ -671,3 +671,21 @@ def test_a_learned_beta_h_is_set_beside_the_fixed_ones_of_other_sweeps(tmp_path)
     assert "other_n_rbf" not in text  # N_RBF 1 is not a peer of N_RBF 3
     assert main(["report", str(tmp_path / "learned")]) == 0  # without --against: no such table
     assert "against fixed ones" not in (tmp_path / "learned" / "report.md").read_text()
+
+
+def test_a_half_finished_learned_run_is_set_beside_the_fixed_ones_where_it_is(tmp_path):
+    from ctco.experiments.tables import learned_against_fixed_tables
+
+    auto = (("beta_h", "auto"), ("target_decision_rate", 4.0), ("n_rbf", 3))
+    for name in ("learned", "fixed"):
+        (tmp_path / name).mkdir()
+    fake_sweep(tmp_path / "fixed", [1.0, 1.2, 0.8], minutes=2.0)
+    fake_sweep(tmp_path / "learned", [0.3, 0.5], settings=auto, beta_h_ends=[1e-3] * 2)
+    sweep = json.loads((tmp_path / "learned" / "sweep.json").read_text())
+    for spec in sweep.values():
+        spec["minutes"] = 2.0  # its episodes reach 1 of its 2 task-minutes
+    (tmp_path / "learned" / "sweep.json").write_text(json.dumps(sweep))
+    fixed = [("fixed", r) for r in load_results(tmp_path / "fixed")]
+    (table,) = learned_against_fixed_tables(load_results(tmp_path / "learned"), fixed)
+    assert "target_decision_rate=4.0 n_rbf=3 (at 1 of 2 task-min) | this sweep |" in table
+    assert "| ctco beta_h=0.005 N_RBF=3 | fixed | 50 Hz | 3 | 1.00 +- 0.50 |" in table

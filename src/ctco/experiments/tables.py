@@ -445,6 +445,8 @@ def _against_row(r: RunResult, sweep: str, learned: RunResult | None, rank: str)
         diff, half, p_value = welch_difference(learned.per_seed, r.per_seed)
         difference = f"{diff:+.2f}" + ("" if np.isnan(half) else f" +- {half:.2f}")
         p = _p_value(p_value)
+    if r.minutes < r.spec.minutes:  # a half-finished run is reported where it is
+        rank += f" (at {r.minutes:.0f} of {r.spec.minutes:g} task-min)"
     return (
         f"| {_label(r)}{rank} | {sweep} | {r.spec.hz:g} Hz | {len(r.per_seed)} | {final} "
         f"| {_late_mean(r, 'decisions_per_second'):.2f} | {difference} | {p} |"
