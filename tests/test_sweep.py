@@ -307,3 +307,28 @@ def test_a_dry_run_lists_the_runs_in_the_order_a_sweep_starts_them(tmp_path, cap
     listed = capsys.readouterr().out.splitlines()[1:]
     assert listed[0].split()[0] == planned[5] and listed[0].endswith("[partial]")
     assert [line.split()[0] for line in listed[1:]] == planned[:5] + planned[6:]
+
+
+def test_a_run_of_a_sweep_trains_on_its_tasks_options_and_names_them(tmp_path):
+    from ctco.experiments.specs import RunSpec
+
+    runs = experiment("moving_target").runs(seeds=[0], minutes=1, hz=[50])
+    static = [r for r in runs if r.task_options]
+    assert [r.label for r in runs[:3]] == [
+        "ctco beta_h=0.005 N_RBF=3",
+        "ctco beta_h=0.005 N_RBF=3 interrupt_every=0.02",
+        "sac",
+    ]
+    assert len(runs) == 4 and [r.task_options for r in static] == [(("jump_every", np.inf),)]
+    assert static[0].folder == "ctco_point_mass_moving_jump_everyinf_50hz_beta_h0.005_n_rbf3"
+    assert RunSpec.from_dict(json.loads(json.dumps(static[0].as_dict()))) == static[0]
+    assert "task_options" not in runs[0].as_dict()  # sweeps without options read as before
+    small = (("n_rbf", 1), ("batch_size", 16), ("hidden", (32, 32)))
+    spec = replace(static[0], settings=small, minutes=SECONDS, label="static")
+    assert run_sweep([spec], tmp_path, workers=1).failed == {}
+    config = json.loads((tmp_path / spec.folder / "config.json").read_text())
+    assert config["env"]["task"] == "point_mass_moving"
+    assert config["env"]["options"] == {"jump_every": np.inf}
+    measured = read_csv(tmp_path / spec.folder / "metrics.csv")
+    # a target that never jumps: the return in the second after a jump has nothing to measure
+    assert np.isnan(measured["return_after_jump"]).all()

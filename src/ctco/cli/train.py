@@ -17,7 +17,6 @@ from ctco.envs import make, task_spec
 from ctco.training.run_dir import RunDir
 
 if TYPE_CHECKING:
-    from ctco.envs import ControlTask
     from ctco.training.run_log import FinalPerformance
 
 DEFAULT_MINUTES = 20.0
@@ -46,17 +45,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.overwrite and not args.resume:
         RunDir(args.out).remove_run()
     options = parse_task_options(args.task, args.option or [])
-    env: Any = None
-    if options:
-
-        def env(seed: int) -> ControlTask:
-            return make(args.task, hz=args.hz, seed=seed, **options)
-
     spec = RunSpec(
-        args.agent, args.task, args.hz, tuple(args.seeds), args.minutes, tuple(settings.items())
+        args.agent,
+        args.task,
+        args.hz,
+        tuple(args.seeds),
+        args.minutes,
+        tuple(settings.items()),
+        task_options=tuple(options.items()),
     )
     if args.realtime:
-        return train_realtime(args, agent_for(spec, env), options)
+        return train_realtime(args, agent_for(spec), options)
     episode = task_spec(args.task).episode_seconds
     if episode is not None and args.minutes * 60.0 < episode:
         print(
@@ -68,7 +67,6 @@ def cmd_train(args: argparse.Namespace) -> int:
     result = train_spec(
         spec,
         args.out,
-        env=env,
         eval_every=None if args.eval_every == 0 else args.eval_every,
         eval_episodes=args.eval_episodes,
         checkpoint_every=None if args.checkpoint_every == 0 else args.checkpoint_every,

@@ -46,11 +46,15 @@ class RunSpec:
     part: bool = False
     """Some of a configuration's seeds, trained as a run of their own (`split_seeds`); the
     report joins the parts of one configuration."""
+    task_options: tuple[tuple[str, Any], ...] = ()
+    """The task's own options (``ctco train --option``, e.g. ``jump_every=inf``)."""
 
     @property
     def configuration(self) -> str:
-        """The configuration's name: agent, task, frequency and settings."""
-        parts = [self.agent, self.task, f"{self.hz:g}hz"]
+        """The configuration's name: agent, task and its options, frequency and settings."""
+        parts = [self.agent, self.task]
+        parts += [f"{key}{setting_text(value)}" for key, value in self.task_options]
+        parts += [f"{self.hz:g}hz"]
         parts += [f"{key}{setting_text(value)}" for key, value in self.settings]
         return "_".join(parts)
 
@@ -89,6 +93,7 @@ class RunSpec:
             "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in self.settings},
             "label": self.label,
             **({"part": True} if self.part else {}),
+            **({"task_options": dict(self.task_options)} if self.task_options else {}),
         }
 
     @staticmethod
@@ -102,6 +107,7 @@ class RunSpec:
             tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["settings"].items()),
             d.get("label", ""),
             bool(d.get("part", False)),
+            tuple(d.get("task_options", {}).items()),
         )
 
 
@@ -328,7 +334,9 @@ def moving_target_grid(
     hz: Sequence[float], seeds: tuple[int, ...], minutes: float
 ) -> list[RunSpec]:
     """CTCO (beta_h 0.005, N_RBF 3) without and with interruption, and SAC, on
-    point_mass_moving."""
+    point_mass_moving; and CTCO trained on its static variant (``jump_every=inf``), whose saved
+    policies benchmarks/interruption.py evaluates on the moving task with and without
+    interruption (the thesis' limitation 6.1, measured)."""
     plain = (("beta_h", 0.005), ("n_rbf", 3))
     reacting = (*plain, ("interrupt_every", INTERRUPT_EVERY))
     runs = []
@@ -347,6 +355,13 @@ def moving_target_grid(
             )
         )
         runs.append(RunSpec("sac", "point_mass_moving", f, seeds, minutes, (), "sac"))
+        static = (("jump_every", float("inf")),)
+        static_label = f"{label} trained on the static target (jump_every=inf)"
+        runs.append(
+            RunSpec(
+                "ctco", "point_mass_moving", f, seeds, minutes, plain, static_label, False, static
+            )
+        )
     return runs
 
 

@@ -428,9 +428,10 @@ def _fixed_peer(learned: RunResult, r: RunResult) -> bool:
     mine = {**_ctco_defaults(), **dict(learned.spec.settings)}
     if isinstance(theirs["beta_h"], str):
         return False
-    same = (r.spec.agent, r.spec.task, r.spec.hz, r.spec.minutes) == (
+    same = (r.spec.agent, r.spec.task, r.spec.task_options, r.spec.hz, r.spec.minutes) == (
         learned.spec.agent,
         learned.spec.task,
+        learned.spec.task_options,
         learned.spec.hz,
         learned.spec.minutes,
     )

@@ -5,6 +5,7 @@ the same settings, bit for bit."""
 from __future__ import annotations
 
 import pathlib
+from collections.abc import Callable
 from typing import Any
 
 from ctco.agents.base import Agent
@@ -14,14 +15,23 @@ from ctco.training.loop import TrainResult
 
 
 def agent_for(spec: RunSpec, env: Any = None) -> Agent:
-    """The agent of ``spec`` (its settings in the config's own types) on ``spec.task``, or on
-    ``env`` (anything the agents take as a task: a function of the seed, for task options)."""
+    """The agent of ``spec`` (its settings in the config's own types) on ``spec.task`` with its
+    ``task_options``, or on ``env`` (anything the agents take as a task)."""
     from ctco.agents import AGENTS
 
     cls = AGENTS[spec.agent]
     settings = typed_settings(cls.config_class, dict(spec.settings))
-    task = spec.task if env is None else env
+    task = env if env is not None else _task_of(spec) if spec.task_options else spec.task
     return cls(task, hz=spec.hz, seeds=list(spec.seeds), **settings)
+
+
+def _task_of(spec: RunSpec) -> Callable[[int], Any]:
+    """``spec``'s task with its options, as a function of the seed (how the agents take a
+    task with options)."""
+    from ctco.envs import make
+
+    options = dict(spec.task_options)
+    return lambda seed: make(spec.task, hz=spec.hz, seed=seed, **options)
 
 
 def train_spec(
