@@ -688,4 +688,26 @@ def test_a_half_finished_learned_run_is_set_beside_the_fixed_ones_where_it_is(tm
     fixed = [("fixed", r) for r in load_results(tmp_path / "fixed")]
     (table,) = learned_against_fixed_tables(load_results(tmp_path / "learned"), fixed)
     assert "target_decision_rate=4.0 n_rbf=3 (at 1 of 2 task-min) | this sweep |" in table
-    assert "| ctco beta_h=0.005 N_RBF=3 | fixed | 50 Hz | 3 | 1.00 +- 0.50 |" in table
+    # the fixed run is read where the learned one is: its last episode by minute 1 returned 9
+    assert "| ctco beta_h=0.005 N_RBF=3 (at 1 of 2 task-min) | fixed | 50 Hz | 3 | 9.00" in table
+
+
+def test_peers_of_a_learned_beta_h_fill_in_defaults_and_rank_finite_means_only(tmp_path):
+    from ctco.experiments.tables import _best_and_worst, learned_against_fixed_tables
+
+    auto = (("beta_h", "auto"), ("target_decision_rate", 4.0), ("beta_h_init", 0.01))
+    specs = {
+        "learned": (auto, [0.3, 0.5]),
+        "default_beta_h": ((("n_rbf", 3), ("d_max", 1.0)), [0.2, 0.4]),  # beta_h's default
+        "other_d_max": ((("beta_h", 0.01), ("d_max", 2.0)), [0.2, 0.4]),
+    }
+    for name, (settings, finals) in specs.items():
+        (tmp_path / name).mkdir()
+        fake_sweep(tmp_path / name, finals, settings=settings, beta_h_ends=[1e-3] * 2)
+    fixed = [(n, r) for n in ("default_beta_h", "other_d_max") for r in load_results(tmp_path / n)]
+    (table,) = learned_against_fixed_tables(load_results(tmp_path / "learned"), fixed)
+    assert "| ctco n_rbf=3 d_max=1.0 | default_beta_h | 50 Hz | 2 | 0.30 +- 1.27 |" in table
+    assert "other_d_max" not in table  # d_max differs from the learned run's default
+    nan = float("nan")
+    assert _best_and_worst([nan, 0.2, 0.5]) == ["", " (worst)", " (best)"]
+    assert _best_and_worst([0.2, 0.2]) == ["", ""] and _best_and_worst([0.3]) == [""]

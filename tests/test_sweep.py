@@ -332,3 +332,20 @@ def test_a_run_of_a_sweep_trains_on_its_tasks_options_and_names_them(tmp_path):
     measured = read_csv(tmp_path / spec.folder / "metrics.csv")
     # a target that never jumps: the return in the second after a jump has nothing to measure
     assert np.isnan(measured["return_after_jump"]).all()
+
+
+def test_task_options_and_labels_survive_sweep_json_and_settings_for_every_run(tmp_path):
+    from ctco.cli.train import parse_task_options
+    from ctco.experiments.specs import RunSpec
+
+    spec = RunSpec(
+        "ctco", "point_mass_obstacle", 50.0, (0,), 1.0, task_options=(("gains", (10, 0, 1)),)
+    )
+    assert RunSpec.from_dict(json.loads(json.dumps(spec.as_dict()))) == spec
+    assert spec.task_name == "point_mass_obstacle (gains=10x0x1)"
+    assert parse_task_options("point_mass_moving", ["jump_every=inf"]) == {"jump_every": np.inf}
+    runs = experiment("moving_target").runs(seeds=[0], minutes=1, hz=[50])
+    labels = [r.with_settings({"batch_size": 16}).label for r in runs]
+    assert len(set(labels)) == 4  # each keeps what follows its beta_h and N_RBF
+    assert labels[1] == "ctco beta_h=0.005 N_RBF=3 interrupt_every=0.02 batch_size=16"
+    assert runs[0].with_settings({"beta_h": 0.01}).label == "ctco beta_h=0.01 N_RBF=3"

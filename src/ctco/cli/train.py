@@ -142,8 +142,17 @@ def parse_task_options(task: str, pairs: list[str]) -> dict[str, Any]:
         try:
             out[key] = ast.literal_eval(lowered)
         except (ValueError, SyntaxError):
-            out[key] = text
+            out[key] = _number_or_text(text)
     return out
+
+
+def _number_or_text(text: str) -> float | str:
+    """``inf``, ``-inf`` and ``nan`` as floats (what a sweep's options hold), the rest as
+    given."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def _check_run_folder(args: argparse.Namespace) -> None:

@@ -21,10 +21,10 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
     """Final performance against F (log axis) per configuration, one panel per task; each
     configuration's points sit a little aside of the others' so that the intervals show."""
     plt = _pyplot()
-    tasks = sorted({r.spec.task for r in results})
+    tasks = sorted({r.spec.task_name for r in results})
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 2.0, 3.8), squeeze=False)
     for ax, task in zip(axes[0], tasks, strict=True):
-        mine = [r for r in results if r.spec.task == task]
+        mine = [r for r in results if r.spec.task_name == task]
         labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
         for i, label in enumerate(labels):
             points = sorted(
@@ -128,10 +128,10 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     """Discounted return of training episodes against task minutes: mean over seeds in 1-minute
     bins with a 95% band, one panel per task and frequency."""
     plt = _pyplot()
-    panels = sorted({(r.spec.task, r.spec.hz) for r in results})
+    panels = sorted({(r.spec.task_name, r.spec.hz) for r in results})
     fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.8), squeeze=False)
     for ax, (task, hz) in zip(axes[0], panels, strict=True):
-        for r in (r for r in results if (r.spec.task, r.spec.hz) == (task, hz)):
+        for r in (r for r in results if (r.spec.task_name, r.spec.hz) == (task, hz)):
             minutes, mean, half = binned_curve(r.episodes)
             ax.plot(minutes, mean, label=r.spec.label or r.spec.agent)
             ax.fill_between(minutes, mean - half, mean + half, alpha=0.2)
@@ -152,13 +152,13 @@ def plot_learned_beta_h(results: Sequence[RunResult], out: pathlib.Path) -> list
     if not learned:
         return []
     plt = _pyplot()
-    panels = sorted({(r.spec.task, r.spec.hz) for r in learned})
+    panels = sorted({(r.spec.task_name, r.spec.hz) for r in learned})
     fig, axes = plt.subplots(
         2, len(panels), figsize=(4.5 * len(panels), 6.5), squeeze=False, sharex="col"
     )
     for column, (task, hz) in enumerate(panels):
         cost, rate = axes[0][column], axes[1][column]
-        for r in (r for r in learned if (r.spec.task, r.spec.hz) == (task, hz)):
+        for r in (r for r in learned if (r.spec.task_name, r.spec.hz) == (task, hz)):
             e = r.episodes
             for seed in r.seeds_with_values:
                 mine = e["seed"] == seed

@@ -59,6 +59,15 @@ class RunSpec:
         return "_".join(parts)
 
     @property
+    def task_name(self) -> str:
+        """The task as the report names it: ``point_mass_moving``, or with its options
+        ``point_mass_moving (jump_every=inf)`` (a task with other options is another task)."""
+        if not self.task_options:
+            return self.task
+        options = ", ".join(f"{k}={setting_text(v)}" for k, v in self.task_options)
+        return f"{self.task} ({options})"
+
+    @property
     def folder(self) -> str:
         """The run's folder name inside the sweep's folder: the configuration's name, and for a
         part its seeds (``..._seeds0-1``, ``..._seed4``)."""
@@ -71,7 +80,13 @@ class RunSpec:
         place, a new one joins the end of its folder's name and its label."""
         settings = {**dict(self.settings), **given}
         names_itself = self.agent == "ctco" and {"beta_h", "n_rbf"} <= settings.keys()
-        label = ctco_label(settings["beta_h"], settings["n_rbf"]) if names_itself else self.label
+        label = self.label
+        if names_itself:  # the label's beta_h and N_RBF follow; what follows them stays
+            before, rest = dict(self.settings), ""
+            if {"beta_h", "n_rbf"} <= before.keys():
+                prefix = ctco_label(before["beta_h"], before["n_rbf"])
+                rest = label[len(prefix) :] if label.startswith(prefix) else ""
+            label = ctco_label(settings["beta_h"], settings["n_rbf"]) + rest
         others = [
             f"{key}={setting_text(value)}"
             for key, value in given.items()
@@ -90,10 +105,10 @@ class RunSpec:
             "hz": self.hz,
             "seeds": list(self.seeds),
             "minutes": self.minutes,
-            "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in self.settings},
+            "settings": _listed(self.settings),
             "label": self.label,
             **({"part": True} if self.part else {}),
-            **({"task_options": dict(self.task_options)} if self.task_options else {}),
+            **({"task_options": _listed(self.task_options)} if self.task_options else {}),
         }
 
     @staticmethod
@@ -104,11 +119,21 @@ class RunSpec:
             float(d["hz"]),
             tuple(int(s) for s in d["seeds"]),
             float(d["minutes"]),
-            tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["settings"].items()),
+            _tupled(d["settings"]),
             d.get("label", ""),
             bool(d.get("part", False)),
-            tuple(d.get("task_options", {}).items()),
+            _tupled(d.get("task_options", {})),
         )
+
+
+def _listed(pairs: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    """Settings or task options as JSON holds them (tuples as lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in pairs}
+
+
+def _tupled(values: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """`_listed` read back."""
+    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in values.items())
 
 
 def seeds_text(seeds: Sequence[int]) -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import pathlib
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -19,6 +20,7 @@ from ctco.training.run_dir import RunDir
 from ctco.training.run_log import (
     by_budget,
     final_episodes,
+    final_performance,
     final_window,
     read_csv,
 )
@@ -60,12 +62,12 @@ def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunR
     beta_h (``beta_h="auto"``) are no cell of those fixed-beta_h tables and are left out."""
     cells: dict[str, dict[Cell, RunResult]] = {}
     for r in results:
-        if r.spec.agent == "ctco" and r.spec.task in TABLE_NUMBERS:
+        if r.spec.agent == "ctco" and r.spec.task_name in TABLE_NUMBERS:
             settings = {**_ctco_defaults(), **dict(r.spec.settings)}
             if isinstance(settings["beta_h"], str):
                 continue
             cell = (settings["beta_h"], settings["n_rbf"], r.spec.hz)
-            cells.setdefault(r.spec.task, {})[cell] = r
+            cells.setdefault(r.spec.task_name, {})[cell] = r
     return dict(sorted(cells.items()))
 
 
@@ -131,8 +133,8 @@ def _frequency_tables(
     """Per task: a row per configuration (label), a column per frequency, ``cell(run)`` in
     each (and the number of seeds at the end of the row if ``seeds``)."""
     tables = []
-    for task in sorted({r.spec.task for r in results}):
-        mine = [r for r in results if r.spec.task == task]
+    for task in sorted({r.spec.task_name for r in results}):
+        mine = [r for r in results if r.spec.task_name == task]
         hz = sorted({r.spec.hz for r in mine})
         tail = (" seeds |", "---:|") if seeds else ("", "")
         lines = [
@@ -185,8 +187,8 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
     """Per task with runs at two or more rates: for each configuration, the paired difference
     of its final performance between the highest and the lowest rate (same seeds)."""
     tables = []
-    for task in sorted({r.spec.task for r in results}):
-        mine = [r for r in results if r.spec.task == task]
+    for task in sorted({r.spec.task_name for r in results}):
+        mine = [r for r in results if r.spec.task_name == task]
         rows = []
         for label in dict.fromkeys(_label(r) for r in mine):
             by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
@@ -377,9 +379,9 @@ def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
-LEARNED_COST_SETTINGS = ("beta_h", "target_decision_rate", "beta_h_lr")
-"""The settings that make beta_h learned or fixed; a fixed-beta_h run is comparable with a
-learned one where all the others agree (N_RBF, ...)."""
+LEARNED_COST_SETTINGS = ("beta_h", "target_decision_rate", "beta_h_lr", "beta_h_init")
+"""The settings that make beta_h learned or fixed (or only matter when it is learned); a
+fixed-beta_h run is comparable with a learned one where all the others agree (N_RBF, ...)."""
 
 
 def learned_against_fixed_tables(
@@ -387,30 +389,32 @@ def learned_against_fixed_tables(
 ) -> list[str]:
     """Per task with runs that learn beta_h: at each rate, the learned run next to every CTCO
     run with a fixed beta_h in ``fixed`` (each named by the sweep it comes from) of the same
-    task, rate, budget and other settings; the best and the worst fixed one by mean marked.
-    Each row gives the final performance (mean +- 95%), the decisions per task second in the
-    final 10%, and the learned run minus it with its 95% interval and Welch's t test (the
-    claim of ``beta_h="auto"``: one target serves each task as well as its best fixed beta_h
-    does)."""
+    task (and task options), rate, budget and other settings; the best and the worst fixed one
+    by mean marked. Each row gives the final performance (mean +- 95%), the decisions per task
+    second in the final 10%, and the learned run minus it with its 95% interval and Welch's t
+    test (the claim of ``beta_h="auto"``: one target serves each task as well as its best fixed
+    beta_h does). Where the learned run is half-finished, the fixed ones are read at the
+    budget it has reached, so that both sides of a difference come from the same task time."""
     tables = []
     for task, mine in _by_task([r for r in results if learned_beta_h(r)]):
         rows = []
         for learned in mine:
             peers = sorted(
-                ((name, r) for name, r in fixed if _fixed_peer(learned, r)),
-                key=lambda item: float(dict(item[1].spec.settings)["beta_h"]),
+                (
+                    (name, _at_budget(r, learned.minutes))
+                    for name, r in fixed
+                    if _fixed_peer(learned, r)
+                ),
+                key=lambda item: float(_ctco_settings(item[1])["beta_h"]),
             )
             if not peers:
                 continue
             rows.append(_against_row(learned, "this sweep", None, ""))
-            means = [r.mean for _, r in peers]
-            for name, r in peers:
-                rank = ""
-                if len(peers) > 1 and r.mean == max(means):
-                    rank = " (best)"
-                elif len(peers) > 1 and r.mean == min(means):
-                    rank = " (worst)"
-                rows.append(_against_row(r, name, learned, rank))
+            ranks = _best_and_worst([r.mean for _, r in peers])
+            rows += [
+                _against_row(r, name, learned, rank)
+                for (name, r), rank in zip(peers, ranks, strict=True)
+            ]
         if rows:
             lines = _table_head(
                 f"{task}: the learned beta_h against fixed ones (same rate, budget and N_RBF)",
@@ -422,31 +426,63 @@ def learned_against_fixed_tables(
     return tables
 
 
+def _ctco_settings(r: RunResult) -> dict[str, Any]:
+    """A CTCO run's settings with every default its spec leaves out filled in."""
+    from dataclasses import MISSING, fields
+
+    from ctco.agents.ctco import CTCOConfig
+
+    defaults = {f.name: f.default for f in fields(CTCOConfig) if f.default is not MISSING}
+    return {**defaults, **dict(r.spec.settings)}
+
+
 def _fixed_peer(learned: RunResult, r: RunResult) -> bool:
     """Whether ``r`` is a CTCO run with a fixed beta_h comparable with ``learned``."""
-    theirs = {**_ctco_defaults(), **dict(r.spec.settings)}
-    mine = {**_ctco_defaults(), **dict(learned.spec.settings)}
-    if isinstance(theirs["beta_h"], str):
+    if r.spec.agent != "ctco" or isinstance(_ctco_settings(r)["beta_h"], str):
         return False
-    same = (r.spec.agent, r.spec.task, r.spec.task_options, r.spec.hz, r.spec.minutes) == (
-        learned.spec.agent,
-        learned.spec.task,
-        learned.spec.task_options,
+    same = (r.spec.task_name, r.spec.hz, r.spec.minutes) == (
+        learned.spec.task_name,
         learned.spec.hz,
         learned.spec.minutes,
     )
-    rest = [{k: v for k, v in d.items() if k not in LEARNED_COST_SETTINGS} for d in (theirs, mine)]
-    return same and rest[0] == rest[1]
+    theirs, mine = (
+        {k: v for k, v in _ctco_settings(x).items() if k not in LEARNED_COST_SETTINGS}
+        for x in (r, learned)
+    )
+    return same and theirs == mine
+
+
+def _at_budget(r: RunResult, minutes: float) -> RunResult:
+    """``r`` read at ``minutes`` of task time where that is less than it has reached."""
+    if minutes >= r.minutes:
+        return r
+    seeds = list(r.seeds_with_values)
+    values = final_performance(r.episodes, seeds, 60.0 * minutes)["per_seed"]
+    per_seed = [np.nan if (v := values[str(s)]) is None else float(v) for s in seeds]
+    mean, ci = mean_and_interval(per_seed)
+    return replace(r, per_seed=per_seed, mean=mean, ci=ci, minutes=minutes)
+
+
+def _best_and_worst(means: Sequence[float]) -> list[str]:
+    """ " (best)" and " (worst)" by mean among the finite ones (nothing where fewer than two
+    differ)."""
+    finite = [m for m in means if np.isfinite(m)]
+    if len(set(finite)) < 2:
+        return [""] * len(means)
+    high, low = max(finite), min(finite)
+    return [" (best)" if m == high else " (worst)" if m == low else "" for m in means]
 
 
 def _against_row(r: RunResult, sweep: str, learned: RunResult | None, rank: str) -> str:
     final = _mean_cell(r.per_seed) or "nan"
+    if not np.all(np.isfinite(r.per_seed)):
+        final = f"nan ({_not_finite(r)} of {len(r.per_seed)} seeds not finite)"
     difference, p = "", ""
     if learned is not None and learned.per_seed and r.per_seed:
         diff, half, p_value = welch_difference(learned.per_seed, r.per_seed)
         difference = f"{diff:+.2f}" + ("" if np.isnan(half) else f" +- {half:.2f}")
         p = _p_value(p_value)
-    if r.minutes < r.spec.minutes:  # a half-finished run is reported where it is
+    if r.minutes < r.spec.minutes:  # a half-finished run, or one read where another is
         rank += f" (at {r.minutes:.0f} of {r.spec.minutes:g} task-min)"
     return (
         f"| {_label(r)}{rank} | {sweep} | {r.spec.hz:g} Hz | {len(r.per_seed)} | {final} "
@@ -458,8 +494,8 @@ def _by_task(results: Sequence[RunResult]) -> list[tuple[str, list[RunResult]]]:
     """Per task (sorted), its runs: configurations in the order given, each from the lowest
     rate to the highest."""
     out = []
-    for task in sorted({r.spec.task for r in results}):
-        mine = [r for r in results if r.spec.task == task]
+    for task in sorted({r.spec.task_name for r in results}):
+        mine = [r for r in results if r.spec.task_name == task]
         labels = list(dict.fromkeys(_label(r) for r in mine))
         out.append((task, sorted(mine, key=lambda r: (labels.index(_label(r)), r.spec.hz))))
     return out
@@ -510,7 +546,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
             rows.append(
                 {
                     "configuration": r.spec.label or r.spec.agent,
-                    "task": r.spec.task,
+                    "task": r.spec.task_name,
                     "hz": r.spec.hz,
                     "seed": seed,
                     "task_minutes": float(r.episodes["task_seconds"][mine].max()) / 60.0,
