@@ -2,6 +2,7 @@
 
     python benchmarks/interruption.py RUN [RUN ...]            # print
     python benchmarks/interruption.py RUN [RUN ...] --write    # docs/ctco.md
+    python benchmarks/interruption.py RUN ... --page results.md --name moving-target-static --write
 
 Each RUN is a run folder (its model.npz; every seed of a population is measured). Two tables:
 
@@ -129,6 +130,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=10, help="per seed (default 10)")
     parser.add_argument("--margins", type=float, nargs="*", default=[0.1, 0.2, 0.3])
     parser.add_argument("--write", action="store_true")
+    parser.add_argument("--page", default="ctco.md", help="the docs page to write (ctco.md)")
+    parser.add_argument(
+        "--name", default="interruption", help="its blocks: NAME-gain and NAME-eval"
+    )
     args = parser.parse_args()
     header = [
         measured_on(f"{args.episodes} episodes per seed at the training rate")
@@ -137,14 +142,14 @@ def main() -> None:
     ]
     publish(
         header + gain_table(args.runs, args.episodes, args.margins),
-        "ctco.md",
-        "interruption-gain",
+        args.page,
+        f"{args.name}-gain",
         args.write,
     )
     publish(
         header + eval_table(args.runs, args.episodes, args.margins),
-        "ctco.md",
-        "interruption-eval",
+        args.page,
+        f"{args.name}-eval",
         args.write,
     )
 
