@@ -2,7 +2,8 @@
 
     python benchmarks/interruption.py RUN [RUN ...]            # print
     python benchmarks/interruption.py RUN [RUN ...] --write    # docs/ctco.md
-    python benchmarks/interruption.py RUN ... --page results.md --name moving-target-static --write
+    python benchmarks/interruption.py RUN ... --pool --page results.md \
+        --name moving-target-static --write    # a sweep's one-seed parts, a row per configuration
 
 Each RUN is a run folder (its model.npz; every seed of a population is measured). Two tables:
 
@@ -23,12 +24,14 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+import re
 
 import numpy as np
 from _docs import measured_on, publish
 
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
+from ctco.core.statistics import mean_and_interval
 from ctco.training.evaluate import Pooled, run_episode
 from ctco.training.run_dir import RunDir
 
@@ -66,16 +69,32 @@ def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
     return np.array(rows)
 
 
-def gain_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) -> list[str]:
+def grouped(runs: list[pathlib.Path], pool: bool) -> list[tuple[str, list[pathlib.Path]]]:
+    """Each run alone, or with ``pool`` the one-seed parts of a configuration together (their
+    folder names without the ``_seedN`` a sweep's parts end with)."""
+    if not pool:
+        return [(run.name, [run]) for run in runs]
+    groups: dict[str, list[pathlib.Path]] = {}
+    for run in runs:
+        groups.setdefault(re.sub(r"_seeds?[0-9+-]+$", "", run.name), []).append(run)
+    return list(groups.items())
+
+
+def gain_table(
+    runs: list[pathlib.Path], episodes: int, margins: list[float], pool: bool
+) -> list[str]:
     fire = " | ".join(f"fires, margin {m:g}" for m in [0.0, *margins])
     lines = [
         "| run | seeds | checks | jump under the option | gain - beta_h p10 / p50 / p90 "
         "| p50 in the first / last fifth of an option | " + fire + " |",
         "|---|---:|---:|---|---|---|" + "---:|" * (len(margins) + 1),
     ]
-    for run in runs:
-        agent = load(run, JUMP_EVERY, None, 0.0)
-        rows = np.concatenate([gains(agent, i, episodes) for i in range(agent.population)])
+    for name, group in grouped(runs, pool):
+        agents = [load(run, JUMP_EVERY, None, 0.0) for run in group]
+        rows = np.concatenate(
+            [gains(agent, i, episodes) for agent in agents for i in range(agent.population)]
+        )
+        seeds = sum(agent.population for agent in agents)
         for jumped, label in ((0.0, "no"), (1.0, "yes")):
             part = rows[rows[:, 0] == jumped]
             g, fraction = part[:, 1], part[:, 2]
@@ -83,7 +102,7 @@ def gain_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) ->
             early, late = np.median(g[fraction < 0.2]), np.median(g[fraction >= 0.8])
             shares = " | ".join(f"{np.mean(g > m):.2f}" for m in [0.0, *margins])
             lines.append(
-                f"| {run.name} | {agent.population} | {g.size:,} | {label} | "
+                f"| {name} | {seeds} | {g.size:,} | {label} | "
                 f"{p10:.3f} / {p50:.3f} / {p90:.3f} | {early:.3f} / {late:.3f} | {shares} |"
             )
     return lines
@@ -96,27 +115,37 @@ def load(run: pathlib.Path, jump_every: float, every: float | None, margin: floa
     return agent
 
 
-def eval_table(runs: list[pathlib.Path], episodes: int, margins: list[float]) -> list[str]:
+def eval_table(
+    runs: list[pathlib.Path], episodes: int, margins: list[float], pool: bool
+) -> list[str]:
+    """J is the mean discounted return over seeds (+- its 95% interval over seeds where a
+    row has more than one seed); the rest are pooled over every episode of the row."""
     lines = [
-        "| run | task | interruption | J | return in the second after a jump "
+        "| run | seeds | task | interruption | J | return in the second after a jump "
         "| decisions / task s | interruptions / task s |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "|---|---:|---|---|---:|---:|---:|---:|",
     ]
     cases: list[tuple[str, float | None, float]] = [("none", None, 0.0)]
     cases += [(f"every 20 ms, margin {m:g}", CHECK_EVERY, m) for m in [0.0, *margins]]
-    for run in runs:
+    for name, group in grouped(runs, pool):
         for task, jump_every in (("moving", JUMP_EVERY), ("static", np.inf)):
             for label, every, margin in cases:
-                agent = load(run, jump_every, every, margin)
-                results = [
-                    run_episode(agent.envs[i], DeterministicPolicy(agent, i), seed=EVAL_SEED + j)
-                    for i in range(agent.population)
-                    for j in range(episodes)
-                ]
+                per_seed, results = [], []
+                for run in group:
+                    agent = load(run, jump_every, every, margin)
+                    for i in range(agent.population):
+                        policy = DeterministicPolicy(agent, i)
+                        seed_results = [
+                            run_episode(agent.envs[i], policy, seed=EVAL_SEED + j)
+                            for j in range(episodes)
+                        ]
+                        per_seed.append(np.mean([r.discounted_return for r in seed_results]))
+                        results += seed_results
                 pooled = Pooled.of(results)
+                mean, half = mean_and_interval(per_seed)
+                spread = "" if np.isnan(half) else f" +- {half:.3f}"
                 lines.append(
-                    f"| {run.name} | {task} | {label} "
-                    f"| {np.mean([r.discounted_return for r in results]):.3f} "
+                    f"| {name} | {len(per_seed)} | {task} | {label} | {mean:.3f}{spread} "
                     f"| {pooled.measures['return_after_jump']:.3f} "
                     f"| {pooled.decisions_per_second:.2f} "
                     f"| {pooled.interruptions_per_second:.2f} |"
@@ -130,6 +159,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=10, help="per seed (default 10)")
     parser.add_argument("--margins", type=float, nargs="*", default=[0.1, 0.2, 0.3])
     parser.add_argument("--write", action="store_true")
+    parser.add_argument(
+        "--pool", action="store_true", help="a configuration's one-seed parts as one row"
+    )
     parser.add_argument("--page", default="ctco.md", help="the docs page to write (ctco.md)")
     parser.add_argument(
         "--name", default="interruption", help="its blocks: NAME-gain and NAME-eval"
@@ -141,13 +173,13 @@ def main() -> None:
         "",
     ]
     publish(
-        header + gain_table(args.runs, args.episodes, args.margins),
+        header + gain_table(args.runs, args.episodes, args.margins, args.pool),
         args.page,
         f"{args.name}-gain",
         args.write,
     )
     publish(
-        header + eval_table(args.runs, args.episodes, args.margins),
+        header + eval_table(args.runs, args.episodes, args.margins, args.pool),
         args.page,
         f"{args.name}-eval",
         args.write,

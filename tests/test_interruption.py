@@ -254,3 +254,28 @@ def test_predict_and_recorded_episodes_end_options_where_the_executor_does():
             break
     np.testing.assert_array_equal(starts, recorded.decision_starts)
     np.testing.assert_array_equal(np.array(actions), recorded.actions)
+
+
+def test_the_interruption_benchmark_pools_a_configurations_one_seed_parts():
+    import importlib.util
+    import pathlib
+    import sys
+
+    benchmarks = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path.insert(0, str(benchmarks))  # the script imports its helpers (_docs) by name
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "interruption_bench", benchmarks / "interruption.py"
+        )
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(benchmarks))
+    runs = [pathlib.Path(f"sweep/ctco_pm_50hz_n_rbf3_seed{s}") for s in (0, 1)]
+    runs += [pathlib.Path("sweep/ctco_pm_500hz_n_rbf3_seeds0-1"), pathlib.Path("other/run")]
+    assert module.grouped(runs, pool=True) == [
+        ("ctco_pm_50hz_n_rbf3", runs[:2]),
+        ("ctco_pm_500hz_n_rbf3", [runs[2]]),
+        ("run", [runs[3]]),
+    ]
+    assert [name for name, _ in module.grouped(runs, pool=False)] == [r.name for r in runs]
