@@ -6,7 +6,13 @@ import pytest
 
 from ctco.agents import CTCO
 from ctco.agents.ctco import CTCOConfig
-from ctco.agents.decision_cost import BETA_H_FLOOR, RateMeter, dual_step, largest_error
+from ctco.agents.decision_cost import (
+    BETA_H_FLOOR,
+    RateMeter,
+    ShortEpisodes,
+    dual_step,
+    largest_error,
+)
 from ctco.cli import main
 from ctco.core.config import parse_settings
 from ctco.training.run_log import read_csv
@@ -99,6 +105,33 @@ def test_the_settings_say_what_auto_needs_and_refuse_nonsense():
     with pytest.raises(ValueError, match=r"not above 0\.7 decisions per second, the fewest"):
         CTCO("point_mass", hz=50, target_decision_rate=0.68, **auto)
     assert CTCO("point_mass", hz=50, target_decision_rate=0.72, **auto).learns_beta_h
+
+
+def test_episodes_that_end_too_early_for_the_target_are_named_once_per_seed():
+    short = ShortEpisodes(2, longest=1.0, target=1.5)
+    for _ in range(9):  # episodes of 0.3 + 0.2 s: at least ceil(0.5 / 1) / 0.5 = 2 a second
+        assert short.add(0, 0.3, False) is None and short.add(0, 0.2, True) is None
+    told = short.add(0, 0.5, True)
+    assert told is not None and "no fewer than 2 decisions" in told and "1.5" in told
+    assert short.add(0, 0.5, True) is None  # once
+    for _ in range(30):  # whole 20-second episodes allow 1 a second: nothing to say
+        assert short.add(1, 20.0, True) is None
+    assert short.fewest[1] == pytest.approx(1.0)
+
+
+def test_a_task_whose_episodes_end_early_is_warned_about_an_unreachable_target():
+    agent = CTCO(  # gymnasium's InvertedPendulum falls within a second under young policies
+        "InvertedPendulum-v5",
+        hz=50,
+        beta_h="auto",
+        target_decision_rate=1.5,
+        hidden=(16, 16),
+        batch_size=16,
+        update_rate=5.0,
+    )
+    assert agent.fewest_decisions_per_second == 1.0  # its 40-second limit alone allows 1.5
+    with pytest.warns(RuntimeWarning, match="CTCO seed 0: .* target_decision_rate=1.5 is out"):
+        agent.learn(8.0, progress=False, eval_every=None)
 
 
 def test_the_command_line_names_a_bad_target(capsys):

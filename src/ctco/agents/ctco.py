@@ -26,6 +26,7 @@ so that the targets mean the same spread whatever the size of the task's action 
 from __future__ import annotations
 
 import functools
+import warnings
 from dataclasses import dataclass
 from typing import Any, NamedTuple, cast
 
@@ -33,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ctco.agents.decision_cost import RateMeter, dual_step, largest_error
+from ctco.agents.decision_cost import RateMeter, ShortEpisodes, dual_step, largest_error
 from ctco.agents.networks import (
     GaussianHeads,
     TwinQ,
@@ -218,6 +219,7 @@ class CTCO(SoftActorCritic):
         fewest = self.fewest_decisions_per_second = self._fewest_decisions_per_second()
         self.largest_rate_error = np.inf if target is None else largest_error(target, fewest)
         """The dual step's bound on ``|log(r / r*)|`` (`largest_error`)."""
+        self.short_episodes = ShortEpisodes(self.population, self._longest_option(), target or 0)
         if target is not None and target <= fewest * (1 + 1e-9):
             seconds = getattr(self.envs[0], "episode_seconds", None)
             episodes = f"episodes of {seconds:g} s allow" if seconds else "a policy can make"
@@ -228,10 +230,14 @@ class CTCO(SoftActorCritic):
                 "without end"
             )
 
+    def _longest_option(self) -> float:
+        """d_max in whole base steps (seconds)."""
+        return float(np.ceil(self.config.d_max / self.dt - 1e-9) * self.dt)
+
     def _fewest_decisions_per_second(self) -> float:
         """The rate of a policy that always chooses d_max, over a whole episode where the task
         has a time limit (the longest option's rate where it has none)."""
-        longest = np.ceil(self.config.d_max / self.dt - 1e-9) * self.dt
+        longest = self._longest_option()
         seconds = getattr(self.envs[0], "episode_seconds", None)
         if not seconds:
             return float(1.0 / longest)
@@ -273,7 +279,11 @@ class CTCO(SoftActorCritic):
     def observe(self, seed: int, observation: Any, decision: Decision, segment: Any) -> None:
         super().observe(seed, observation, decision, segment)
         if self.learns_beta_h:  # the only reader of the measured rate
-            self.rate_meter.add(seed, segment.steps * self.dt)
+            executed = segment.steps * self.dt
+            self.rate_meter.add(seed, executed)
+            told = self.short_episodes.add(seed, executed, segment.episode_over)
+            if told:
+                warnings.warn(f"CTCO seed {self.seeds[seed]}: {told}", RuntimeWarning, stacklevel=2)
 
     def batch_extras(self, members: np.ndarray, length: int) -> dict[str, np.ndarray]:
         if not self.learns_beta_h:

@@ -75,6 +75,49 @@ class RateMeter:
         self.seconds = np.asarray(state["seconds"], np.float64).copy()
 
 
+class ShortEpisodes:
+    """Whether a seed's episodes end so early that its target rate is out of reach.
+
+    The target is refused at the start where a whole episode of the task's time limit
+    allows no policy to meet it (`CTCO`); an episode that ends sooner (a task with
+    termination, e.g. a fallen Hopper) allows fewer: one of ``T`` seconds needs at least
+    ``ceil(T / d_longest) / T`` decisions a second. This keeps that rate's mean over each seed's
+    recent episodes (weights ``(1 - 1 / EPISODES)^age``) and says so once per seed when it
+    reaches the target after ``EPISODES`` episodes: beta_h then grows while they stay that
+    short, and the clip only bounds how fast.
+    """
+
+    EPISODES = 10
+
+    def __init__(self, population: int, longest: float, target: float) -> None:
+        self.longest, self.target = longest, target
+        self.seconds = np.zeros(population)
+        self.fewest = np.zeros(population)
+        self.episodes = np.zeros(population, np.int64)
+        self.told = np.zeros(population, bool)
+
+    def add(self, s: int, executed: float, episode_over: bool) -> str | None:
+        """Seed index ``s`` ran a decision for ``executed`` seconds; at an episode's end, the
+        warning to give (once per seed), else None."""
+        self.seconds[s] += executed
+        if not episode_over:
+            return None
+        seconds, self.seconds[s] = self.seconds[s], 0.0
+        fewest = np.ceil(seconds / self.longest - 1e-9) / seconds
+        weight = 1.0 / min(self.episodes[s] + 1, self.EPISODES)
+        self.fewest[s] += weight * (fewest - self.fewest[s])
+        self.episodes[s] += 1
+        if self.told[s] or self.episodes[s] < self.EPISODES or self.fewest[s] < self.target:
+            return None
+        self.told[s] = True
+        return (
+            f"its recent episodes allow no fewer than {self.fewest[s]:.3g} decisions per task "
+            f"second (options of at most {self.longest:g} s; this one lasted {seconds:.3g} s): "
+            f"target_decision_rate={self.target:g} is out of reach while they end this early, "
+            "and beta_h grows"
+        )
+
+
 def dual_step(
     beta_h: jax.Array,
     rate: jax.Array,
