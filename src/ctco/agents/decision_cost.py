@@ -100,7 +100,7 @@ class ShortEpisodes:
         """Seed index ``s`` ran a decision for ``executed`` seconds; at an episode's end, the
         warning to give (once per seed), else None."""
         self.seconds[s] += executed
-        if not episode_over:
+        if not episode_over or self.seconds[s] <= 0:
             return None
         seconds, self.seconds[s] = self.seconds[s], 0.0
         fewest = np.ceil(seconds / self.longest - 1e-9) / seconds
