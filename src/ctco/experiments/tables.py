@@ -63,7 +63,7 @@ def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunR
     cells: dict[str, dict[Cell, RunResult]] = {}
     for r in results:
         if r.spec.agent == "ctco" and r.spec.task_name in TABLE_NUMBERS:
-            settings = {**_ctco_defaults(), **dict(r.spec.settings)}
+            settings = _ctco_settings(r)
             if isinstance(settings["beta_h"], str):
                 continue
             cell = (settings["beta_h"], settings["n_rbf"], r.spec.hz)
@@ -71,12 +71,13 @@ def sensitivity_cells(results: Sequence[RunResult]) -> dict[str, dict[Cell, RunR
     return dict(sorted(cells.items()))
 
 
-def _ctco_defaults() -> dict[str, Any]:
-    """CTCO's default beta_h and N_RBF, for a run whose spec leaves them out."""
+def _ctco_settings(r: RunResult) -> dict[str, Any]:
+    """A CTCO run's settings with every default its spec leaves out filled in."""
+    from dataclasses import asdict
+
     from ctco.agents.ctco import CTCOConfig
 
-    defaults = CTCOConfig()
-    return {"beta_h": defaults.beta_h, "n_rbf": defaults.n_rbf}
+    return {**asdict(CTCOConfig()), **dict(r.spec.settings)}
 
 
 def budget_note(cells: dict[Cell, RunResult]) -> str:
@@ -424,16 +425,6 @@ def learned_against_fixed_tables(
             )
             tables.append("\n".join([*lines, *rows]))
     return tables
-
-
-def _ctco_settings(r: RunResult) -> dict[str, Any]:
-    """A CTCO run's settings with every default its spec leaves out filled in."""
-    from dataclasses import MISSING, fields
-
-    from ctco.agents.ctco import CTCOConfig
-
-    defaults = {f.name: f.default for f in fields(CTCOConfig) if f.default is not MISSING}
-    return {**defaults, **dict(r.spec.settings)}
 
 
 def _fixed_peer(learned: RunResult, r: RunResult) -> bool:
