@@ -5,7 +5,10 @@
     python benchmarks/interruption.py RUN ... --pool --page results.md \
         --name moving-target-static --write    # a sweep's one-seed parts, a row per configuration
 
-Each RUN is a run folder (its model.npz; every seed of a population is measured). Two tables:
+Each RUN is a run folder (its model.npz; every seed of a population is measured). With
+``--store DIR`` each run's measurements are kept as ``DIR/RUN_NAME.npz`` and read from there
+the next time (the same episodes and margins): the tables can be written again after the runs
+are archived, which keeps no model. Two tables:
 
 1. **The gain at the checks** (block ``interruption-gain``): the deterministic policy runs its
    options to the end on the moving task (jump_every = 4 s) while, every 20 ms of task time,
@@ -25,14 +28,15 @@ from __future__ import annotations
 import argparse
 import pathlib
 import re
+from dataclasses import dataclass
 
 import numpy as np
 from _docs import measured_on, publish
 
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
-from ctco.core.statistics import mean_and_interval
-from ctco.training.evaluate import Pooled, run_episode
+from ctco.core.statistics import finite_mean, mean_and_interval
+from ctco.training.evaluate import run_episode
 from ctco.training.run_dir import RunDir
 
 CHECK_EVERY = 0.02
@@ -80,21 +84,102 @@ def grouped(runs: list[pathlib.Path], pool: bool) -> list[tuple[str, list[pathli
     return list(groups.items())
 
 
-def gain_table(
-    runs: list[pathlib.Path], episodes: int, margins: list[float], pool: bool
-) -> list[str]:
+def load(run: pathlib.Path, jump_every: float, every: float | None, margin: float) -> CTCO:
+    settings = {"interrupt_every": every, "interrupt_margin": margin if every else 0.0}
+    agent = CTCO.load(RunDir(run).model, options={"jump_every": jump_every}, settings=settings)
+    assert isinstance(agent, CTCO)
+    return agent
+
+
+FIELDS = ("discounted_return", "seconds", "decisions", "interruptions", "return_after_jump")
+"""What the evaluation keeps of each episode: all that its table is computed from."""
+
+
+def cases(margins: list[float]) -> list[tuple[str, float | None, float]]:
+    """(label, interrupt_every, interrupt_margin) of each evaluation column."""
+    checked = [(f"every 20 ms, margin {m:g}", CHECK_EVERY, m) for m in [0.0, *margins]]
+    return [("none", None, 0.0), *checked]
+
+
+TASKS = (("moving", JUMP_EVERY), ("static", np.inf))
+
+
+@dataclass(frozen=True)
+class Measured:
+    """One run's measurements: each seed's check rows (`gains`) and each seed's evaluation
+    episodes as an array (seed, task, case, episode, FIELDS), for these `margins`."""
+
+    gains: list[np.ndarray]
+    episodes: np.ndarray
+    margins: np.ndarray
+
+    def save(self, path: pathlib.Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {f"gains_{i}": g.astype(np.float32) for i, g in enumerate(self.gains)}
+        np.savez_compressed(path, episodes=self.episodes, margins=self.margins, **arrays)
+
+    @classmethod
+    def read(cls, path: pathlib.Path) -> Measured:
+        with np.load(path) as data:
+            seeds = data["episodes"].shape[0]
+            gains = [data[f"gains_{i}"].astype(np.float64) for i in range(seeds)]
+            return cls(gains, data["episodes"], data["margins"])
+
+
+def measure(run: pathlib.Path, episodes: int, margins: list[float]) -> Measured:
+    """Runs the checks and the evaluations of one run folder from its model.npz."""
+    agent = load(run, JUMP_EVERY, None, 0.0)
+    gain_rows = [gains(agent, i, episodes) for i in range(agent.population)]
+    table = np.zeros((agent.population, len(TASKS), len(cases(margins)), episodes, len(FIELDS)))
+    for t, (_, jump_every) in enumerate(TASKS):
+        for c, (_, every, margin) in enumerate(cases(margins)):
+            case_agent = load(run, jump_every, every, margin)
+            for i in range(case_agent.population):
+                policy = DeterministicPolicy(case_agent, i)
+                for j in range(episodes):
+                    r = run_episode(case_agent.envs[i], policy, seed=EVAL_SEED + j)
+                    table[i, t, c, j] = (
+                        r.discounted_return,
+                        r.seconds,
+                        r.decisions,
+                        r.interruptions,
+                        r.measures.get("return_after_jump", np.nan),
+                    )
+    return Measured(gain_rows, table, np.array(margins, dtype=float))
+
+
+def measured(
+    run: pathlib.Path, episodes: int, margins: list[float], store: pathlib.Path | None
+) -> Measured:
+    """From ``store`` where it holds this run with these settings, else from the run's model
+    (and then kept in ``store``): so a sweep's parts can be archived, models left out, and
+    their tables written again."""
+    kept = store / f"{run.name}.npz" if store else None
+    if kept and kept.exists():
+        found = Measured.read(kept)
+        if found.episodes.shape[3] == episodes and np.array_equal(found.margins, margins):
+            return found
+    if not RunDir(run).model.exists():
+        raise SystemExit(
+            f"{run}: no model.npz, and no measurements of it with {episodes} episodes and "
+            f"margins {margins} in {store or 'a --store folder'}"
+        )
+    found = measure(run, episodes, margins)
+    if kept:
+        found.save(kept)
+    return found
+
+
+def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
     fire = " | ".join(f"fires, margin {m:g}" for m in [0.0, *margins])
     lines = [
         "| run | seeds | checks | jump under the option | gain - beta_h p10 / p50 / p90 "
         "| p50 in the first / last fifth of an option | " + fire + " |",
         "|---|---:|---:|---|---|---|" + "---:|" * (len(margins) + 1),
     ]
-    for name, group in grouped(runs, pool):
-        agents = [load(run, JUMP_EVERY, None, 0.0) for run in group]
-        rows = np.concatenate(
-            [gains(agent, i, episodes) for agent in agents for i in range(agent.population)]
-        )
-        seeds = sum(agent.population for agent in agents)
+    for name, runs in groups:
+        rows = np.concatenate([g for run in runs for g in run.gains])
+        seeds = sum(len(run.gains) for run in runs)
         for jumped, label in ((0.0, "no"), (1.0, "yes")):
             part = rows[rows[:, 0] == jumped]
             g, fraction = part[:, 1], part[:, 2]
@@ -108,16 +193,7 @@ def gain_table(
     return lines
 
 
-def load(run: pathlib.Path, jump_every: float, every: float | None, margin: float) -> CTCO:
-    settings = {"interrupt_every": every, "interrupt_margin": margin if every else 0.0}
-    agent = CTCO.load(RunDir(run).model, options={"jump_every": jump_every}, settings=settings)
-    assert isinstance(agent, CTCO)
-    return agent
-
-
-def eval_table(
-    runs: list[pathlib.Path], episodes: int, margins: list[float], pool: bool
-) -> list[str]:
+def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
     """J is the mean discounted return over seeds (+- its 95% interval over seeds where a
     row has more than one seed); the rest are pooled over every episode of the row."""
     lines = [
@@ -125,30 +201,22 @@ def eval_table(
         "| decisions / task s | interruptions / task s |",
         "|---|---:|---|---|---:|---:|---:|---:|",
     ]
-    cases: list[tuple[str, float | None, float]] = [("none", None, 0.0)]
-    cases += [(f"every 20 ms, margin {m:g}", CHECK_EVERY, m) for m in [0.0, *margins]]
-    for name, group in grouped(runs, pool):
-        for task, jump_every in (("moving", JUMP_EVERY), ("static", np.inf)):
-            for label, every, margin in cases:
-                per_seed, results = [], []
-                for run in group:
-                    agent = load(run, jump_every, every, margin)
-                    for i in range(agent.population):
-                        policy = DeterministicPolicy(agent, i)
-                        seed_results = [
-                            run_episode(agent.envs[i], policy, seed=EVAL_SEED + j)
-                            for j in range(episodes)
-                        ]
-                        per_seed.append(np.mean([r.discounted_return for r in seed_results]))
-                        results += seed_results
-                pooled = Pooled.of(results)
-                mean, half = mean_and_interval(per_seed)
+    field = {name: k for k, name in enumerate(FIELDS)}
+    for name, runs in groups:
+        table = np.concatenate([run.episodes for run in runs])
+        for t, (task, _) in enumerate(TASKS):
+            for c, (label, _, _) in enumerate(cases(margins)):
+                episodes = table[:, t, c]
+                per_seed = episodes[..., field["discounted_return"]].mean(axis=1)
+                seconds = episodes[..., field["seconds"]].sum()
+                mean, half = mean_and_interval(list(per_seed))
                 spread = "" if np.isnan(half) else f" +- {half:.3f}"
+                after_jump = finite_mean(list(episodes[..., field["return_after_jump"]].ravel()))
                 lines.append(
                     f"| {name} | {len(per_seed)} | {task} | {label} | {mean:.3f}{spread} "
-                    f"| {pooled.measures['return_after_jump']:.3f} "
-                    f"| {pooled.decisions_per_second:.2f} "
-                    f"| {pooled.interruptions_per_second:.2f} |"
+                    f"| {after_jump:.3f} "
+                    f"| {episodes[..., field['decisions']].sum() / seconds:.2f} "
+                    f"| {episodes[..., field['interruptions']].sum() / seconds:.2f} |"
                 )
     return lines
 
@@ -166,24 +234,24 @@ def main() -> None:
     parser.add_argument(
         "--name", default="interruption", help="its blocks: NAME-gain and NAME-eval"
     )
+    parser.add_argument(
+        "--store",
+        type=pathlib.Path,
+        help="keep each run's measurements here (RUN_NAME.npz) and read them back where a "
+        "run's folder has no model any more",
+    )
     args = parser.parse_args()
+    groups = [
+        (name, [measured(run, args.episodes, args.margins, args.store) for run in runs])
+        for name, runs in grouped(args.runs, args.pool)
+    ]
     header = [
         measured_on(f"{args.episodes} episodes per seed at the training rate")
         + " `python benchmarks/interruption.py RUN ...`.",
         "",
     ]
-    publish(
-        header + gain_table(args.runs, args.episodes, args.margins, args.pool),
-        args.page,
-        f"{args.name}-gain",
-        args.write,
-    )
-    publish(
-        header + eval_table(args.runs, args.episodes, args.margins, args.pool),
-        args.page,
-        f"{args.name}-eval",
-        args.write,
-    )
+    publish(header + gain_table(groups, args.margins), args.page, f"{args.name}-gain", args.write)
+    publish(header + eval_table(groups, args.margins), args.page, f"{args.name}-eval", args.write)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import pytest
 import ctco
 from ctco.agents import CTCO, SAC
 from ctco.core.options import action_at, remaining_option
+from ctco.core.statistics import mean_and_interval
 from ctco.envs.executor import Interruption, execute
 
 SMALL = {"hidden": (16, 16), "batch_size": 8}
@@ -256,21 +257,30 @@ def test_predict_and_recorded_episodes_end_options_where_the_executor_does():
     np.testing.assert_array_equal(np.array(actions), recorded.actions)
 
 
-def test_the_interruption_benchmark_pools_a_configurations_one_seed_parts():
+def interruption_benchmark():
+    """benchmarks/interruption.py as a module (it imports its helpers, _docs, by name)."""
     import importlib.util
     import pathlib
     import sys
 
     benchmarks = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
-    sys.path.insert(0, str(benchmarks))  # the script imports its helpers (_docs) by name
+    sys.path.insert(0, str(benchmarks))
     try:
         spec = importlib.util.spec_from_file_location(
             "interruption_bench", benchmarks / "interruption.py"
         )
         module = importlib.util.module_from_spec(spec)
+        sys.modules["interruption_bench"] = module  # where its dataclass looks itself up
         spec.loader.exec_module(module)
     finally:
         sys.path.remove(str(benchmarks))
+    return module
+
+
+def test_the_interruption_benchmark_pools_a_configurations_one_seed_parts():
+    import pathlib
+
+    module = interruption_benchmark()
     runs = [pathlib.Path(f"sweep/ctco_pm_50hz_n_rbf3_seed{s}") for s in (0, 1)]
     runs += [pathlib.Path("sweep/ctco_pm_500hz_n_rbf3_seeds0-1"), pathlib.Path("other/run")]
     assert module.grouped(runs, pool=True) == [
@@ -279,3 +289,47 @@ def test_the_interruption_benchmark_pools_a_configurations_one_seed_parts():
         ("run", [runs[3]]),
     ]
     assert [name for name, _ in module.grouped(runs, pool=False)] == [r.name for r in runs]
+
+
+def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_without_models(
+    tmp_path,
+):
+    """Stored measurements read back equal, are used where the run has no model (and refused
+    for other settings), and the evaluation rows are the hand-computed seed means and pooled
+    rates."""
+    module = interruption_benchmark()
+    margins = [0.2]
+    cases = len(module.cases(margins))
+    # (seed, task, case, episode, FIELDS): return, seconds, decisions, interruptions, after jump
+    one = np.zeros((1, 2, cases, 2, 5))
+    one[0, :, :, 0] = (1.0, 20.0, 40, 4, 0.5)
+    one[0, :, :, 1] = (0.5, 10.0, 20, 0, np.nan)
+    other = one.copy()
+    other[0, :, :, :, 0] = (0.0, 0.25)
+    gains = [np.array([[0.0, 0.1, 0.1], [1.0, -0.1, 0.1], [0.0, 0.3, 0.9], [1.0, 0.2, 0.85]])]
+    run = tmp_path / "sweep" / "ctco_pm_50hz_seed0"
+    run.mkdir(parents=True)
+    store = tmp_path / "store"
+    module.Measured(gains, one, np.array(margins)).save(store / f"{run.name}.npz")
+
+    found = module.measured(run, 2, margins, store)
+    np.testing.assert_array_equal(found.episodes, one)
+    np.testing.assert_allclose(found.gains[0], gains[0])
+    with pytest.raises(SystemExit, match=r"no model\.npz, and no measurements of it with 3"):
+        module.measured(run, 3, margins, store)
+    with pytest.raises(SystemExit, match="margins"):
+        module.measured(run, 2, [0.1], store)
+
+    second = module.Measured(gains, other, np.array(margins))
+    rows = module.eval_table([("pm", [found, second])], margins)[2:]
+    assert len(rows) == 2 * cases
+    seed_means = [0.75, 0.125]
+    mean, half = mean_and_interval(seed_means)
+    first = rows[0].split(" | ")
+    assert first[1:4] == ["2", "moving", "none"]
+    assert first[4] == f"{mean:.3f} +- {half:.3f}"
+    assert first[5] == "0.500"  # the one finite return_after_jump of each seed
+    assert first[6] == f"{120 / 60:.2f}" and first[7] == f"{8 / 60:.2f} |"
+    gain_rows = module.gain_table([("pm", [found])], margins)[2:]
+    assert gain_rows[0].split(" | ")[1:3] == ["1", "2"]  # two checks without a jump
+    assert gain_rows[0].endswith("| 1.00 | 0.50 |")  # gains 0.1, 0.3 above 0 and above 0.2
