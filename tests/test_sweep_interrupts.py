@@ -99,13 +99,15 @@ def test_ctrl_c_at_a_sweeps_end_with_a_worker_idle_still_checkpoints(tmp_path):
     assert status_of(long, tmp_path).state == "partial", output
 
 
-def write_metrics(folder, task_seconds):
+def write_metrics(folder, task_seconds, wall_seconds=None):
     folder.mkdir(parents=True, exist_ok=True)
     from ctco.training.run_log import CsvTable
 
     table = CsvTable(folder / "metrics.csv", EPISODE_COLUMNS)
-    for t in task_seconds:
-        table.append({c: 0 for c in EPISODE_COLUMNS} | {"task_seconds": float(t)})
+    walls = wall_seconds or [0.0] * len(task_seconds)
+    for t, wall in zip(task_seconds, walls, strict=True):
+        row = {"task_seconds": float(t), "wall_seconds": float(wall)}
+        table.append({c: 0 for c in EPISODE_COLUMNS} | row)
 
 
 def test_the_last_task_time_is_read_from_the_end_of_a_long_metrics_file(tmp_path):
@@ -172,6 +174,37 @@ def test_progress_counts_task_time_and_estimates_the_time_left_from_the_pace(tmp
     progress.finished(tmp_path / c.folder, {"error": "ValueError: boom"})
     progress.report()  # the failed run owes nothing: b's 12 task-s are left
     assert lines[-1].startswith("sweep: 1/3 done, 1 running, 1 failed, 0 waiting; 108 of 132")
+
+
+def test_time_left_takes_each_configurations_own_pace_from_its_runs_metrics(tmp_path):
+    """A configuration whose parts have shown a pace (task and wall time in their metrics,
+    across parts) is estimated at it; one without any at the sweep's pace."""
+    import dataclasses
+
+    from ctco.experiments.specs import split_seeds
+    from ctco.experiments.sweep import Progress, RunStatus
+    from ctco.training.run_log import last_task_and_wall_seconds
+
+    slow_first, slow_second = split_seeds(tiny(0), 1)  # 30 task-s, one seed each
+    fast = dataclasses.replace(tiny(1, seeds=(0,)), part=True)
+    folders = [tmp_path / r.folder for r in (slow_first, slow_second, fast)]
+    statuses = [
+        RunStatus(slow_first, folders[0], "done"),
+        RunStatus(slow_second, folders[1], "partial"),
+        RunStatus(fast, folders[2], "new"),
+    ]
+    write_metrics(folders[0], [10.0, 30.0], [1000.0, 3000.0])  # 0.01 task-s per wall s
+    write_metrics(folders[1], [5.0], [500.0])
+    now, lines = [0.0], []
+    progress = Progress(statuses, lines.append, workers=1, clock=lambda: now[0])
+    progress.running = 1
+    write_metrics(folders[2], [10.0])  # no wall time: the sweep's pace, 10 task-s in 10 busy s
+    now[0] = 10.0
+    progress.report()
+    # slow: (30 + 5) task-s in 3,500 s; its 25 task-s left take 2,500 s; fast's 20 take 20 s
+    assert lines[-1].endswith("45 of 90 seed-task-s, about 42 min left")
+    assert last_task_and_wall_seconds(folders[0] / "metrics.csv") == (30.0, 3000.0)
+    assert last_task_and_wall_seconds(tmp_path / "none.csv") == (0.0, 0.0)
 
 
 def test_time_left_counts_the_workers_the_remaining_runs_can_use():

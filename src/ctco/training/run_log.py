@@ -126,16 +126,32 @@ def _complete(row: dict[str, Any]) -> bool:
 def last_task_seconds(path: pathlib.Path) -> float:
     """How far a run has got: the latest ``task_seconds`` in its metrics CSV (0 when it has
     no rows yet; a row still being written is skipped)."""
+    return last_task_and_wall_seconds(path)[0]
+
+
+def last_task_and_wall_seconds(path: pathlib.Path) -> tuple[float, float]:
+    """The latest ``task_seconds`` and ``wall_seconds`` in a run's metrics CSV: how far it has
+    got and the wall time it took, across resumes (0, 0 when it has no rows yet; a row still
+    being written is skipped; wall 0 in files without the column)."""
     try:
         lines = path.read_text().splitlines()
     except FileNotFoundError:
-        return 0.0
+        return 0.0, 0.0
     header = lines[0].split(",") if lines else []
     if "task_seconds" not in header:
-        return 0.0
-    column = header.index("task_seconds")
-    reached = (_number(line.split(",")[column : column + 1]) for line in lines[1:])
-    return max([0.0, *(r for r in reached if r is not None)])
+        return 0.0, 0.0
+    columns = [header.index(name) if name in header else -1 for name in _PROGRESS]
+    reached, wall = 0.0, 0.0
+    for line in lines[1:]:
+        cells = line.split(",")
+        task = _number(cells[columns[0] : columns[0] + 1])
+        took = _number(cells[columns[1] : columns[1] + 1]) if columns[1] >= 0 else 0.0
+        if task is not None and took is not None:
+            reached, wall = max(reached, task), max(wall, took)
+    return reached, wall
+
+
+_PROGRESS = ("task_seconds", "wall_seconds")
 
 
 def _number(cells: list[str]) -> float | None:
