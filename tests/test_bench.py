@@ -43,3 +43,24 @@ def test_the_machine_limit_is_the_matmul_rate_over_the_flops_of_an_update():
     text = _limit_text(5e8, 1e11, [("ctco SAC (JAX)", 150.0), ("SB3 SAC (PyTorch)", 80.0)])
     assert "take 5.0 ms: about **200 updates/s**" in text and "at 75% of that" in text
     assert "would need 120 GFLOP/s (1.2x the matmul rate)" in text
+
+
+def test_the_numpy_actor_of_the_speed_bound_gives_the_compiled_policys_actions():
+    """`numpy_sac_actor` (what benchmarks/one_step_bound.py times as "a numpy actor") computes
+    SAC's deterministic actions as the compiled policy does; `policy_call_parts` times it beside
+    the compiled call."""
+    import ctco
+    from ctco.experiments.speed import cpu_microseconds, numpy_sac_actor, policy_call_parts
+
+    agent = ctco.SAC("cheetah", hz=50, seed=0, hidden=(32, 32), batch_size=32)
+    obs = np.random.default_rng(0).normal(size=(5, agent.obs_dim))
+    actor = numpy_sac_actor(agent)
+    compiled = [agent._policy_params(o[None], True)[0] for o in obs]
+    np.testing.assert_allclose([actor(o) for o in obs], compiled, rtol=1e-5, atol=1e-6)
+    assert np.ptp(compiled, axis=0).min() > 1e-3  # the observations give different actions
+    parts = policy_call_parts(agent)
+    assert set(parts) == {"call", "dispatch", "numpy_forward"}
+    assert all(0 < us < 1e5 for us in parts.values())
+    calls = []
+    assert cpu_microseconds(lambda: calls.append(1), calls=10, windows=3) >= 0
+    assert len(calls) == 31  # one warm-up call, then 3 windows of 10

@@ -303,6 +303,56 @@ def predict_latency(agent: str, calls: int) -> tuple[float, float]:
     return float(np.percentile(times, 50)), float(np.percentile(times, 99))
 
 
+def cpu_microseconds(fn: Any, calls: int = 2000, windows: int = 5) -> float:
+    """CPU microseconds per call of ``fn()``, the best of ``windows`` windows of ``calls``."""
+    fn()
+    best = np.inf
+    for _ in range(windows):
+        start = time.process_time()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.process_time() - start) / calls)
+    return float(best * 1e6)
+
+
+def numpy_sac_actor(model: Any) -> Any:
+    """SAC's deterministic policy of seed 0 in numpy, on its actor's parameters now: the ReLU
+    torso, the mean half of the last layer, ``tanh`` into the action box. What a numpy actor
+    would cost, and (tested) the compiled policy's numbers."""
+    import jax
+
+    leaves = [np.asarray(leaf)[0] for leaf in jax.tree_util.tree_leaves(model.state.actor)]
+    biases, kernels = leaves[0::2], leaves[1::2]  # per Dense layer: bias, then kernel
+    scale = 0.5 * (model.action_high - model.action_low)
+    centre = 0.5 * (model.action_high + model.action_low)
+
+    def action(obs: np.ndarray) -> np.ndarray:
+        h = np.asarray(obs, np.float32)
+        for kernel, bias in zip(kernels[:-1], biases[:-1], strict=True):
+            h = np.maximum(h @ kernel + bias, 0.0)
+        mean = (h @ kernels[-1] + biases[-1])[: model.action_dim]
+        return np.asarray(scale * np.tanh(mean) + centre)
+
+    return action
+
+
+def policy_call_parts(model: Any) -> dict[str, float]:
+    """CPU microseconds of a SAC agent's policy call as a training decision makes it (one
+    observation of every seed), of JAX's dispatch of the same arguments alone (a compiled
+    program that returns the observation), and of `numpy_sac_actor`'s forward pass."""
+    import jax
+
+    obs = np.zeros((model.population, model.obs_dim), np.float32)
+    actor, keys, counts = model.state.actor, model._act_keys, np.asarray(model.decisions)
+    dispatch = jax.jit(lambda a, o, k, c: o)
+    numpy_actor = numpy_sac_actor(model)
+    return {
+        "call": cpu_microseconds(lambda: model._policy_params(obs, False)),
+        "dispatch": cpu_microseconds(lambda: dispatch(actor, obs, keys, counts)),
+        "numpy_forward": cpu_microseconds(lambda: numpy_actor(obs[0])),
+    }
+
+
 def image_actor_latency(calls: int, height: int = 60, width: int = 80) -> tuple[float, float]:
     """p50 and p99 seconds of an image policy's forward pass on one new uint8 image and 14
     joint readings (the visual reacher's observation): `ImageEncoder` (4 convolutions of 32
