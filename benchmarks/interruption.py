@@ -7,8 +7,9 @@
 
 Each RUN is a run folder (its model.npz; every seed of a population is measured). With
 ``--store DIR`` each run's measurements are kept as ``DIR/RUN_NAME.npz`` and read from there
-the next time (the same episodes and margins): the tables can be written again after the runs
-are archived, which keeps no model. Two tables:
+the next time (the same episodes and margins, and the same run: its config.json, and its
+model.npz while it has one; a run trained on since is measured again): the tables can be
+written again after the runs are archived, which keeps no model. Two tables:
 
 1. **The gain at the checks** (block ``interruption-gain``): the deterministic policy runs its
    options to the end on the moving task (jump_every = 4 s) while, every 20 ms of task time,
@@ -26,9 +27,14 @@ are archived, which keeps no model. Two tables:
 from __future__ import annotations
 
 import argparse
+import datetime
+import hashlib
+import json
 import pathlib
+import platform
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from _docs import measured_on, publish
@@ -104,26 +110,63 @@ def cases(margins: list[float]) -> list[tuple[str, float | None, float]]:
 TASKS = (("moving", JUMP_EVERY), ("static", np.inf))
 
 
+def made_from(run: pathlib.Path) -> dict[str, Any]:
+    """What a run's measurements depend on beside episodes and margins: the SHA-256 of its
+    config.json and of its model.npz ("" where there is none any more: an archived run), and
+    this script's constants; and when and where they were measured."""
+
+    def sha(path: pathlib.Path) -> str:
+        return hashlib.sha256(path.read_bytes()).hexdigest() if path.exists() else ""
+
+    return {
+        "measured": measured_on_today(),
+        "config": sha(RunDir(run).config),
+        "model": sha(RunDir(run).model),
+        "check_every": CHECK_EVERY,
+        "jump_every": JUMP_EVERY,
+        "eval_seed": EVAL_SEED,
+        "fields": list(FIELDS),
+    }
+
+
+def same_source(kept: dict[str, Any], now: dict[str, Any]) -> bool:
+    """Whether stored measurements (``kept``, from `made_from` when they were made) are of the
+    run as it is ``now``: the same constants and config, and the same model unless the run has
+    none any more (then the stored ones are all there is). Measurements stored without a
+    record count as the run's only while it has no model."""
+    if not kept:
+        return not now["model"]
+    same_model = kept["model"] == now["model"] or not now["model"]
+    rest = ("config", "check_every", "jump_every", "eval_seed", "fields")
+    return same_model and all(kept.get(key) == now[key] for key in rest)
+
+
 @dataclass(frozen=True)
 class Measured:
     """One run's measurements: each seed's check rows (`gains`) and each seed's evaluation
-    episodes as an array (seed, task, case, episode, FIELDS), for these `margins`."""
+    episodes as an array (seed, task, case, episode, FIELDS), for these `margins`, and what
+    they were made from (`made_from`)."""
 
     gains: list[np.ndarray]
     episodes: np.ndarray
     margins: np.ndarray
+    source: dict[str, Any] = field(default_factory=dict)
 
     def save(self, path: pathlib.Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f"gains_{i}": g.astype(np.float32) for i, g in enumerate(self.gains)}
-        np.savez_compressed(path, episodes=self.episodes, margins=self.margins, **arrays)
+        source = np.array(json.dumps(self.source))
+        np.savez_compressed(
+            path, episodes=self.episodes, margins=self.margins, source=source, **arrays
+        )
 
     @classmethod
     def read(cls, path: pathlib.Path) -> Measured:
         with np.load(path) as data:
             seeds = data["episodes"].shape[0]
             gains = [data[f"gains_{i}"].astype(np.float64) for i in range(seeds)]
-            return cls(gains, data["episodes"], data["margins"])
+            source = json.loads(str(data["source"])) if "source" in data else {}
+            return cls(gains, data["episodes"], data["margins"], source)
 
 
 def measure(run: pathlib.Path, episodes: int, margins: list[float]) -> Measured:
@@ -145,29 +188,46 @@ def measure(run: pathlib.Path, episodes: int, margins: list[float]) -> Measured:
                         r.interruptions,
                         r.measures.get("return_after_jump", np.nan),
                     )
-    return Measured(gain_rows, table, np.array(margins, dtype=float))
+    return Measured(gain_rows, table, np.array(margins, dtype=float), made_from(run))
 
 
 def measured(
     run: pathlib.Path, episodes: int, margins: list[float], store: pathlib.Path | None
 ) -> Measured:
-    """From ``store`` where it holds this run with these settings, else from the run's model
-    (and then kept in ``store``): so a sweep's parts can be archived, models left out, and
-    their tables written again."""
+    """From ``store`` where it holds this run as it is now (`same_source`) with these
+    settings, else from the run's model (and then kept in ``store``): so a sweep's parts can be
+    archived, models left out, and their tables written again; a run trained on since it was
+    measured is measured again."""
     kept = store / f"{run.name}.npz" if store else None
     if kept and kept.exists():
         found = Measured.read(kept)
-        if found.episodes.shape[3] == episodes and np.array_equal(found.margins, margins):
+        settings = found.episodes.shape[3] == episodes and np.array_equal(found.margins, margins)
+        if settings and same_source(found.source, made_from(run)):
             return found
     if not RunDir(run).model.exists():
         raise SystemExit(
             f"{run}: no model.npz, and no measurements of it with {episodes} episodes and "
-            f"margins {margins} in {store or 'a --store folder'}"
+            f"margins {margins} in {store or 'a --store folder'} (or they are of another run "
+            "of the same name: another config.json)"
         )
     found = measure(run, episodes, margins)
     if kept:
         found.save(kept)
     return found
+
+
+def measured_line(groups: list[tuple[str, list[Measured]]], episodes: int) -> str:
+    """The block's first line: when and where its measurements were made (stored ones keep
+    theirs; "before dates were stored" for the earliest stores)."""
+    found = sorted({m.source.get("measured", "") for _, ms in groups for m in ms})
+    when = "; ".join(w or "before dates were stored" for w in found)
+    what = f"{episodes} episodes per seed at the training rate"
+    line = measured_on(what) if found == [measured_on_today()] else f"Measured {when}, {what}."
+    return line + " `python benchmarks/interruption.py RUN ...`."
+
+
+def measured_on_today() -> str:
+    return f"{datetime.date.today().isoformat()} on {platform.node()}"
 
 
 def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
@@ -237,19 +297,15 @@ def main() -> None:
     parser.add_argument(
         "--store",
         type=pathlib.Path,
-        help="keep each run's measurements here (RUN_NAME.npz) and read them back where a "
-        "run's folder has no model any more",
+        help="keep each run's measurements here (RUN_NAME.npz) and read them back while they "
+        "are of the run as it is (its config.json, and its model.npz while it has one)",
     )
     args = parser.parse_args()
     groups = [
         (name, [measured(run, args.episodes, args.margins, args.store) for run in runs])
         for name, runs in grouped(args.runs, args.pool)
     ]
-    header = [
-        measured_on(f"{args.episodes} episodes per seed at the training rate")
-        + " `python benchmarks/interruption.py RUN ...`.",
-        "",
-    ]
+    header = [measured_line(groups, args.episodes), ""]
     publish(header + gain_table(groups, args.margins), args.page, f"{args.name}-gain", args.write)
     publish(header + eval_table(groups, args.margins), args.page, f"{args.name}-eval", args.write)
 

@@ -333,3 +333,53 @@ def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_witho
     gain_rows = module.gain_table([("pm", [found])], margins)[2:]
     assert gain_rows[0].split(" | ")[1:3] == ["1", "2"]  # two checks without a jump
     assert gain_rows[0].endswith("| 1.00 | 0.50 |")  # gains 0.1, 0.3 above 0 and above 0.2
+
+
+def test_stored_interruption_measurements_are_of_the_run_as_it_is_now(tmp_path, monkeypatch):
+    """A store is read back only for the run it was made from: a run trained on since (another
+    model.npz) or another run of the same name (another config.json) is measured again, and
+    measurements stored without a record are used only once the run has no model."""
+    module = interruption_benchmark()
+    margins = [0.2]
+    run = tmp_path / "sweep" / "ctco_pm_50hz_seed0"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text('{"seed": 0}')
+    (run / "model.npz").write_bytes(b"first model")
+    store = tmp_path / "store"
+    episodes = np.zeros((1, 2, len(module.cases(margins)), 2, 5))
+    made = []
+
+    def fake_measure(folder, n, ms):
+        made.append(folder)
+        episodes[0, 0, 0, 0, 0] = len(made)  # each measurement tells itself apart
+        return module.Measured(
+            [np.zeros((1, 3))], episodes.copy(), np.array(ms), module.made_from(folder)
+        )
+
+    monkeypatch.setattr(module, "measure", fake_measure)
+    first = module.measured(run, 2, margins, store)
+    assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 1  # read back
+    (run / "model.npz").write_bytes(b"trained on")
+    assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 2
+    (run / "model.npz").unlink()  # archived: the stored measurements are all there is
+    assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 2
+    (run / "config.json").write_text('{"seed": 1}')  # another run of the same name
+    with pytest.raises(SystemExit, match=r"another config\.json"):
+        module.measured(run, 2, margins, store)
+    legacy = module.Measured(first.gains, first.episodes, first.margins)  # no record
+    legacy.save(store / f"{run.name}.npz")
+    assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 1
+    (run / "model.npz").write_bytes(b"a model again")
+    assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 3
+    assert len(made) == 3
+
+
+def test_the_interruption_tables_say_when_their_stored_measurements_were_made():
+    module = interruption_benchmark()
+    empty = np.zeros((1, 2, 1, 1, 5))
+    dated = module.Measured([], empty, np.array([]), {"measured": "2026-12-21 on vm"})
+    undated = module.Measured([], empty, np.array([]))
+    line = module.measured_line([("a", [dated, undated]), ("b", [dated])], 10)
+    assert line.startswith("Measured before dates were stored; 2026-12-21 on vm, 10 episodes")
+    today = module.Measured([], empty, np.array([]), {"measured": module.measured_on_today()})
+    assert "(" in module.measured_line([("a", [today])], 10)  # today's: with the architecture

@@ -221,6 +221,9 @@ def test_time_left_counts_the_workers_the_remaining_runs_can_use():
     now[0] = 20.0
     assert progress.wall_seconds_left([30.0], 15.0) == pytest.approx(30.0 / (15.0 / 30.0))
     assert Progress([], print, clock=lambda: 0.0).wall_seconds_left([30.0], 0.0) is None
+    # a finished run without a pace of its own (no sweep pace yet) does not hide the others'
+    fresh = Progress([], print, workers=1, clock=lambda: 0.0)
+    assert fresh.wall_seconds_left([0.0, 20.0], 0.0, [None, 0.1]) == pytest.approx(200.0)
 
 
 CRASHING_SWEEP = """

@@ -104,6 +104,8 @@ class Progress:
         sweep_pace = trained_here / self.busy_seconds if known else None
         free_at = [0.0] * max(1, self.workers)
         for k, left in enumerate(lefts):
+            if left <= 0:  # finished: its pace does not matter
+                continue
             pace = paces[k] if k < len(paces) and paces[k] is not None else sweep_pace
             if pace is None:
                 return None
