@@ -14,7 +14,8 @@ of random decisions:
 - what a base step costs besides learning: one ``env.step``, the policy's compiled call (and
   its JAX dispatch alone: a program of the same arguments that returns the observation), the
   same forward pass of the actor's layers in numpy, and a whole base step of a run with
-  ``update_rate=0.001`` (best of 3 windows of 3,000 steps, after 3 task seconds).
+  ``update_rate=0.001`` (step_overhead.py's measure: the better of two windows of 3,000 steps,
+  after 3 task seconds).
 
 From these: the base-step budget that 1.15x of the floor leaves, ``(1.15 - ratio) x floor / 500``.
 """
@@ -28,6 +29,7 @@ import time
 
 import numpy as np
 from _docs import measured_on, publish
+from step_overhead import us_per_base_step
 
 import ctco
 from ctco.core.jax_cache import SINGLE_THREADED_XLA
@@ -68,18 +70,6 @@ def env_step_us() -> float:
     return cpu_microseconds(step)
 
 
-def base_step_us() -> float:
-    agent = ctco.SAC("point_mass", hz=HZ, seed=0, update_rate=0.001)
-    agent.learn(3.0, progress=False, eval_every=None)
-    best, done = float("inf"), 3.0
-    for _ in range(3):
-        start = time.process_time()
-        done += 6.0
-        agent.learn(done, progress=False, eval_every=None)
-        best = min(best, (time.process_time() - start) / (6.0 * HZ))
-    return best * 1e6
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repetitions", type=int, default=8)
@@ -100,7 +90,7 @@ def main() -> None:
         print(rows[-1], flush=True)
     step = env_step_us()
     policy = policy_call_parts(ctco.SAC("point_mass", hz=HZ, seed=0))
-    base = base_step_us()
+    base = us_per_base_step("sac", "point_mass", HZ, 6.0)
     note = f", {args.note}" if args.note else ""
     lines = [
         measured_on(

@@ -29,7 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ["sac:point_mass:500", "sac:cheetah:500", "figar:point_mass:500", "sac:point_mass:50"]
 
 
-def child(agent_name: str, task: str, hz: float, seconds: float) -> None:
+def us_per_base_step(agent_name: str, task: str, hz: float, seconds: float) -> float:
+    """CPU microseconds per base step of one seed learning almost nothing
+    (``update_rate=0.001``): the better of two windows of ``seconds`` task seconds after 3."""
     import ctco
 
     agents = {"sac": ctco.SAC, "figar": ctco.FiGAR, "ctco": ctco.CTCO, "dac": ctco.DAC}
@@ -38,9 +40,13 @@ def child(agent_name: str, task: str, hz: float, seconds: float) -> None:
     best = float("inf")
     for _ in range(2):
         start = time.process_time()
-        agent.learn(seconds, progress=False, eval_every=None)
+        agent.learn(seconds, progress=False, eval_every=None)  # ``seconds`` more
         best = min(best, time.process_time() - start)
-    print(json.dumps({"us_per_step": best / (seconds * hz) * 1e6}))
+    return best / (seconds * hz) * 1e6
+
+
+def child(agent_name: str, task: str, hz: float, seconds: float) -> None:
+    print(json.dumps({"us_per_step": us_per_base_step(agent_name, task, hz, seconds)}))
 
 
 def measure(config: str, seconds: float, src: Path) -> float:
