@@ -711,3 +711,6 @@ def test_peers_of_a_learned_beta_h_fill_in_defaults_and_rank_finite_means_only(t
     nan = float("nan")
     assert _best_and_worst([nan, 0.2, 0.5]) == ["", " (worst)", " (best)"]
     assert _best_and_worst([0.2, 0.2]) == ["", ""] and _best_and_worst([0.3]) == [""]
+    # a one-seed mean is not ranked: the highest here has one seed
+    assert _best_and_worst([0.9, 0.2, 0.5], [1, 5, 5]) == ["", " (worst)", " (best)"]
+    assert _best_and_worst([0.9, 0.2], [1, 5]) == ["", ""]

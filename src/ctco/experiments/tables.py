@@ -388,14 +388,15 @@ fixed-beta_h run is comparable with a learned one where all the others agree (N_
 def learned_against_fixed_tables(
     results: Sequence[RunResult], fixed: Sequence[tuple[str, RunResult]]
 ) -> list[str]:
-    """Per task with runs that learn beta_h: at each rate, the learned run next to every CTCO
-    run with a fixed beta_h in ``fixed`` (each named by the sweep it comes from) of the same
-    task (and task options), rate, budget and other settings; the best and the worst fixed one
-    by mean marked. Each row gives the final performance (mean +- 95%), the decisions per task
-    second in the final 10%, and the learned run minus it with its 95% interval and Welch's t
-    test (the claim of ``beta_h="auto"``: one target serves each task as well as its best fixed
-    beta_h does). Where the learned run is half-finished, the fixed ones are read at the
-    budget it has reached, so that both sides of a difference come from the same task time."""
+    """Per task with runs that learn beta_h: at each rate, the learned run next to every CTCO run
+    with a fixed beta_h in ``fixed`` (each named by the sweep it comes from) of the same task
+    (and task options), rate, budget and other settings; the best and the worst fixed one by
+    mean marked (among those with two or more seeds). Each row gives the final performance (mean
+    +- 95%), the decisions per task second in the final 10%, and the learned run minus it with
+    its 95% interval and Welch's t test (the claim of ``beta_h="auto"``: one target serves each
+    task as well as its best fixed beta_h does). Where the learned run is half-finished, the
+    fixed ones are read at the budget it has reached, so that both sides of a difference come
+    from the same task time."""
     tables = []
     for task, mine in _by_task([r for r in results if learned_beta_h(r)]):
         rows = []
@@ -411,7 +412,9 @@ def learned_against_fixed_tables(
             if not peers:
                 continue
             rows.append(_against_row(learned, "this sweep", None, ""))
-            ranks = _best_and_worst([r.mean for _, r in peers])
+            ranks = _best_and_worst(
+                [r.mean for _, r in peers], [len(r.seeds_with_values) for _, r in peers]
+            )
             rows += [
                 _against_row(r, name, learned, rank)
                 for (name, r), rank in zip(peers, ranks, strict=True)
@@ -454,14 +457,18 @@ def _at_budget(r: RunResult, minutes: float) -> RunResult:
     return replace(r, per_seed=per_seed, mean=mean, ci=ci, minutes=minutes)
 
 
-def _best_and_worst(means: Sequence[float]) -> list[str]:
-    """ " (best)" and " (worst)" by mean among the finite ones (nothing where fewer than two
-    differ)."""
-    finite = [m for m in means if np.isfinite(m)]
+def _best_and_worst(means: Sequence[float], seeds: Sequence[int] | None = None) -> list[str]:
+    """ " (best)" and " (worst)" by mean among the finite ones measured on two or more seeds
+    (``seeds``, one count per mean; a one-seed mean is not ranked: nothing says how far it is
+    from its configuration's), nothing where fewer than two differ."""
+    counts = [2] * len(means) if seeds is None else list(seeds)
+    pairs = zip(means, counts, strict=True)
+    ranked = [m if n >= 2 and np.isfinite(m) else np.nan for m, n in pairs]
+    finite = [m for m in ranked if np.isfinite(m)]
     if len(set(finite)) < 2:
         return [""] * len(means)
     high, low = max(finite), min(finite)
-    return [" (best)" if m == high else " (worst)" if m == low else "" for m in means]
+    return [" (best)" if m == high else " (worst)" if m == low else "" for m in ranked]
 
 
 def _against_row(r: RunResult, sweep: str, learned: RunResult | None, rank: str) -> str:
