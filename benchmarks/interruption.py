@@ -154,7 +154,7 @@ class Measured:
 
     def save(self, path: pathlib.Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {f"gains_{i}": g.astype(np.float32) for i, g in enumerate(self.gains)}
+        arrays = {f"gains_{i}": g.astype(np.float64) for i, g in enumerate(self.gains)}
         source = np.array(json.dumps(self.source))
         np.savez_compressed(
             path, episodes=self.episodes, margins=self.margins, source=source, **arrays

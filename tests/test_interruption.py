@@ -314,7 +314,7 @@ def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_witho
 
     found = module.measured(run, 2, margins, store)
     np.testing.assert_array_equal(found.episodes, one)
-    np.testing.assert_allclose(found.gains[0], gains[0])
+    np.testing.assert_array_equal(found.gains[0], gains[0])  # kept exactly, as float64
     with pytest.raises(SystemExit, match=r"no model\.npz, and no measurements of it with 3"):
         module.measured(run, 3, margins, store)
     with pytest.raises(SystemExit, match="margins"):
