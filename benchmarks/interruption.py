@@ -20,8 +20,10 @@ written again after the runs are archived, which keeps no model. Two tables:
    at which ``interrupt_every=0.02`` with each margin would end the option (each seed's beta_h).
 2. **Evaluation** (block ``interruption-eval``): the deterministic policy with and without
    interruption (checks every 20 ms, margins 0 and the ones given) on the moving task and on
-   its static variant: the discounted return J, the return in the second after a jump,
-   decisions and interruptions per task second.
+   its static variant: the discounted return J and, paired by seed, J less the same task's
+   without checks and a moving row's less the static task's with the same checks (what the
+   jumps cost), the return in the second after a jump, decisions and interruptions per task
+   second.
 """
 
 from __future__ import annotations
@@ -255,30 +257,46 @@ def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
 
 def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
     """J is the mean discounted return over seeds (+- its 95% interval over seeds where a
-    row has more than one seed); the rest are pooled over every episode of the row."""
+    row has more than one seed); the two differences are paired by seed (each seed's mean
+    over the same evaluation seeds, the interval over seeds): the row minus the same task
+    without checks, and a moving row minus the static task's row with the same checks. The
+    rest are pooled over every episode of the row."""
     lines = [
-        "| run | seeds | task | interruption | J | return in the second after a jump "
-        "| decisions / task s | interruptions / task s |",
-        "|---|---:|---|---|---:|---:|---:|---:|",
+        "| run | seeds | task | interruption | J | minus no checks | moving minus static "
+        "| return in the second after a jump | decisions / task s | interruptions / task s |",
+        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     field = {name: k for k, name in enumerate(FIELDS)}
+    static = [task for task, _ in TASKS].index("static")
     for name, runs in groups:
         table = np.concatenate([run.episodes for run in runs])
+        per_seed = table[..., field["discounted_return"]].mean(axis=-1)  # (seed, task, case)
         for t, (task, _) in enumerate(TASKS):
             for c, (label, _, _) in enumerate(cases(margins)):
                 episodes = table[:, t, c]
-                per_seed = episodes[..., field["discounted_return"]].mean(axis=1)
                 seconds = episodes[..., field["seconds"]].sum()
-                mean, half = mean_and_interval(list(per_seed))
-                spread = "" if np.isnan(half) else f" +- {half:.3f}"
                 after_jump = finite_mean(list(episodes[..., field["return_after_jump"]].ravel()))
+                no_checks = _paired(per_seed[:, t, c], per_seed[:, t, 0]) if c else ""
+                jumps = _paired(per_seed[:, t, c], per_seed[:, static, c]) if t != static else ""
                 lines.append(
-                    f"| {name} | {len(per_seed)} | {task} | {label} | {mean:.3f}{spread} "
+                    f"| {name} | {len(per_seed)} | {task} | {label} "
+                    f"| {_mean_cell(per_seed[:, t, c])} | {no_checks} | {jumps} "
                     f"| {after_jump:.3f} "
                     f"| {episodes[..., field['decisions']].sum() / seconds:.2f} "
                     f"| {episodes[..., field['interruptions']].sum() / seconds:.2f} |"
                 )
     return lines
+
+
+def _mean_cell(per_seed: np.ndarray, sign: str = "") -> str:
+    """The mean over seeds, +- its 95% interval where there is more than one seed."""
+    mean, half = mean_and_interval(list(per_seed))
+    return f"{mean:{sign}.3f}" + ("" if np.isnan(half) else f" +- {half:.3f}")
+
+
+def _paired(a: np.ndarray, b: np.ndarray) -> str:
+    """Seed by seed ``a - b``: its mean +- 95% interval over seeds."""
+    return _mean_cell(a - b, "+")
 
 
 def main() -> None:

@@ -320,6 +320,7 @@ def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_witho
     with pytest.raises(SystemExit, match="margins"):
         module.measured(run, 2, [0.1], store)
 
+    other[0, 0, 1, :, 0] = (0.5, 0.75)  # the second seed gains 0.5 with checks, moving only
     second = module.Measured(gains, other, np.array(margins))
     rows = module.eval_table([("pm", [found, second])], margins)[2:]
     assert len(rows) == 2 * cases
@@ -328,8 +329,14 @@ def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_witho
     first = rows[0].split(" | ")
     assert first[1:4] == ["2", "moving", "none"]
     assert first[4] == f"{mean:.3f} +- {half:.3f}"
-    assert first[5] == "0.500"  # the one finite return_after_jump of each seed
-    assert first[6] == f"{120 / 60:.2f}" and first[7] == f"{8 / 60:.2f} |"
+    assert first[5:7] == ["", "+0.000 +- 0.000"]  # no pair for itself; the jumps cost nothing
+    assert first[7] == "0.500"  # the one finite return_after_jump of each seed
+    assert first[8] == f"{120 / 60:.2f}" and first[9] == f"{8 / 60:.2f} |"
+    # paired by seed: gains 0 and 0.5 over no checks, and over the static task with checks
+    gain, gain_half = mean_and_interval([0.0, 0.5])
+    checked = rows[1].split(" | ")
+    assert checked[5] == checked[6] == f"{gain:+.3f} +- {gain_half:.3f}"
+    assert rows[cases + 1].split(" | ")[5:7] == ["+0.000 +- 0.000", ""]  # static, checks
     gain_rows = module.gain_table([("pm", [found])], margins)[2:]
     assert gain_rows[0].split(" | ")[1:3] == ["1", "2"]  # two checks without a jump
     assert gain_rows[0].endswith("| 1.00 | 0.50 |")  # gains 0.1, 0.3 above 0 and above 0.2
