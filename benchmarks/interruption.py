@@ -291,6 +291,7 @@ def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
 def _mean_cell(per_seed: np.ndarray, sign: str = "") -> str:
     """The mean over seeds, +- its 95% interval where there is more than one seed."""
     mean, half = mean_and_interval(list(per_seed))
+    mean = 0.0 if round(mean, 3) == 0 else mean  # no "-0.000"
     return f"{mean:{sign}.3f}" + ("" if np.isnan(half) else f" +- {half:.3f}")
 
 

@@ -337,6 +337,7 @@ def test_the_interruption_benchmark_keeps_its_measurements_and_tables_them_witho
     checked = rows[1].split(" | ")
     assert checked[5] == checked[6] == f"{gain:+.3f} +- {gain_half:.3f}"
     assert rows[cases + 1].split(" | ")[5:7] == ["+0.000 +- 0.000", ""]  # static, checks
+    assert module._paired(np.array([-0.0004, -0.0002]), np.zeros(2)).startswith("+0.000 +- ")
     gain_rows = module.gain_table([("pm", [found])], margins)[2:]
     assert gain_rows[0].split(" | ")[1:3] == ["1", "2"]  # two checks without a jump
     assert gain_rows[0].endswith("| 1.00 | 0.50 |")  # gains 0.1, 0.3 above 0 and above 0.2
