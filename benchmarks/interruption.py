@@ -1,29 +1,33 @@
-"""What interruption sees and what it buys, for trained CTCO runs on point_mass_moving.
+"""What interruption sees and what it buys, for trained CTCO runs on a task that moves.
 
     python benchmarks/interruption.py RUN [RUN ...]            # print
     python benchmarks/interruption.py RUN [RUN ...] --write    # docs/ctco.md
     python benchmarks/interruption.py RUN ... --pool --page results.md \
         --name moving-target-static --write    # a sweep's one-seed parts, a row per configuration
 
-Each RUN is a run folder (its model.npz; every seed of a population is measured). With
-``--store DIR`` each run's measurements are kept as ``DIR/RUN_NAME.npz`` and read from there
-the next time (the same episodes and margins, and the same run: its config.json, and its
-model.npz while it has one; a run trained on since is measured again): the tables can be
-written again after the runs are archived, which keeps no model. Two tables:
+Each RUN is a run folder (its model.npz; every seed of a population is measured) of a task
+in `MOVING`: point_mass_moving (the moving task: jumps every 4 s on average; static:
+jump_every=inf) or visual_reacher_moving (the bag glides at 0.05 m/s; static: bag_speed=0),
+whatever the task options it was trained with. With ``--store DIR`` each run's measurements
+are kept as ``DIR/RUN_NAME.npz`` and read from there the next time (the same episodes,
+margins and check interval, and the same run: its config.json, and its model.npz while it
+has one; a run trained on since is measured again): the tables can be written again after
+the runs are archived, which keeps no model. Two tables:
 
-1. **The gain at the checks** (block ``interruption-gain``): the deterministic policy runs its
-   options to the end on the moving task (jump_every = 4 s) while, every 20 ms of task time,
-   the interruption gain ``min Q(s, mean option) - min Q(s, rest)`` (docs/ctco.md) is computed
-   and not acted on. The checks are split by whether the target jumped while the running
-   option ran (the world changed under it) or not; per split, the quantiles of the gain less
-   beta_h, its median in the first and the last fifth of an option, and the share of checks
-   at which ``interrupt_every=0.02`` with each margin would end the option (each seed's beta_h).
-2. **Evaluation** (block ``interruption-eval``): the deterministic policy with and without
-   interruption (checks every 20 ms, margins 0 and the ones given) on the moving task and on
-   its static variant: the discounted return J and, paired by seed, J less the same task's
-   without checks and a moving row's less the static task's with the same checks (what the
-   jumps cost), the return in the second after a jump, decisions and interruptions per task
-   second.
+1. **The gain at the checks** (block ``NAME-gain``): the deterministic policy runs its
+   options to the end on the moving task while, every ``--check-every`` task seconds (0.02;
+   a whole number of base steps), the interruption gain ``min Q(s, mean option) - min Q(s,
+   rest)`` (docs/ctco.md) is computed and not acted on. The checks are split by whether the
+   target (the bag) moved while the running option ran (the world changed under it) or
+   not; per split, the quantiles of the gain less beta_h, its median in the first and the
+   last fifth of an option, and the share of checks at which interruption with each margin
+   would end the option (each seed's beta_h).
+2. **Evaluation** (block ``NAME-eval``): the deterministic policy with and without
+   interruption (checks at that interval, margins 0 and the ones given) on the moving task
+   and on its static variant: the discounted return J and, paired by seed, J less the same
+   task's without checks and a moving row's less the static task's with the same checks
+   (what the motion costs), the return in the second after a jump (point_mass_moving),
+   decisions and interruptions per task second.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import json
 import pathlib
 import platform
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,12 +57,55 @@ JUMP_EVERY = 4.0
 EVAL_SEED = 50_000
 
 
-def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
-    """Rows ``(jumped under the running option, gain - beta_h, elapsed fraction)`` at every
-    check (every 20 ms of task time) inside an option."""
+@dataclass(frozen=True)
+class Moving:
+    """A task that moves: the task option that sets how (``option``), its value on the moving
+    task and on its static variant, and what moves (``where``: an array that changes when
+    it does)."""
+
+    option: str
+    moving: float
+    static: float
+    where: Callable[[Any], np.ndarray]
+
+    def options(self, task: str) -> dict[str, float]:
+        """The task options of ``task`` ("moving" or "static")."""
+        return {self.option: self.moving if task == "moving" else self.static}
+
+
+MOVING = {
+    "point_mass_moving": Moving("jump_every", JUMP_EVERY, np.inf, lambda env: env.task.target),
+    "visual_reacher_moving": Moving("bag_speed", 0.05, 0.0, lambda env: env.physics.data.mocap_pos),
+}
+"""The moving tasks this script measures: the target jumps every 4 s on average, or the bag
+glides at 0.05 m/s (the tasks' defaults), against the same task standing still."""
+
+TASKS = ("moving", "static")
+
+
+def task_of(run: pathlib.Path) -> str | None:
+    """The task in ``run``'s config.json (None without one)."""
+    config = json.loads(RunDir(run).config.read_text()) if RunDir(run).config.exists() else {}
+    return config.get("env", {}).get("task")
+
+
+def moving_of(run: pathlib.Path) -> Moving:
+    """The moving task ``run`` was made for (its config.json's task), or a SystemExit naming
+    the ones this script knows."""
+    task = task_of(run)
+    if task not in MOVING:
+        raise SystemExit(f"{run}: task {task!r}; this script measures {', '.join(MOVING)}")
+    return MOVING[task]
+
+
+def gains(
+    agent: CTCO, index: int, episodes: int, moving: Moving, check_every: float = CHECK_EVERY
+) -> np.ndarray:
+    """Rows ``(the target moved under the running option, gain - beta_h, elapsed fraction)``
+    at every check (every ``check_every`` of task time) inside an option."""
     env = agent.envs[index]
     policy = DeterministicPolicy(agent, index)
-    every = max(1, round(CHECK_EVERY / env.dt))
+    every = max(1, round(check_every / env.dt))
     beta_h = agent.beta_h_of(index)
     rows = []
     for episode in range(episodes):
@@ -66,7 +114,7 @@ def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
         while not over:
             decision = policy.decide(obs)
             omega = decision.params[:-1].reshape(agent.action_dim, agent.config.n_rbf)
-            target = env.task.target.copy()
+            target = moving.where(env).copy()
             for k, action in enumerate(decision.actions):
                 obs, _, terminated, truncated, _ = env.step(action)
                 over = terminated or truncated
@@ -75,7 +123,7 @@ def gains(agent: CTCO, index: int, episodes: int) -> np.ndarray:
                     break
                 if (k + 1) % every:
                     continue
-                jumped = not np.array_equal(env.task.target, target)
+                jumped = not np.array_equal(moving.where(env), target)
                 gain = agent.interruption_gain(index, obs, omega, decision.duration, elapsed)
                 rows.append((jumped, gain - beta_h, elapsed / decision.duration))
     return np.array(rows)
@@ -92,9 +140,9 @@ def grouped(runs: list[pathlib.Path], pool: bool) -> list[tuple[str, list[pathli
     return list(groups.items())
 
 
-def load(run: pathlib.Path, jump_every: float, every: float | None, margin: float) -> CTCO:
+def load(run: pathlib.Path, options: dict[str, float], every: float | None, margin: float) -> CTCO:
     settings = {"interrupt_every": every, "interrupt_margin": margin if every else 0.0}
-    agent = CTCO.load(RunDir(run).model, options={"jump_every": jump_every}, settings=settings)
+    agent = CTCO.load(RunDir(run).model, options=options, settings=settings)
     assert isinstance(agent, CTCO)
     return agent
 
@@ -103,16 +151,16 @@ FIELDS = ("discounted_return", "seconds", "decisions", "interruptions", "return_
 """What the evaluation keeps of each episode: all that its table is computed from."""
 
 
-def cases(margins: list[float]) -> list[tuple[str, float | None, float]]:
+def cases(
+    margins: list[float], check_every: float = CHECK_EVERY
+) -> list[tuple[str, float | None, float]]:
     """(label, interrupt_every, interrupt_margin) of each evaluation column."""
-    checked = [(f"every 20 ms, margin {m:g}", CHECK_EVERY, m) for m in [0.0, *margins]]
+    every = f"every {1000 * check_every:g} ms"
+    checked = [(f"{every}, margin {m:g}", check_every, m) for m in [0.0, *margins]]
     return [("none", None, 0.0), *checked]
 
 
-TASKS = (("moving", JUMP_EVERY), ("static", np.inf))
-
-
-def made_from(run: pathlib.Path) -> dict[str, Any]:
+def made_from(run: pathlib.Path, check_every: float = CHECK_EVERY) -> dict[str, Any]:
     """What a run's measurements depend on beside episodes and margins: the SHA-256 of its
     config.json and of its model.npz ("" where there is none any more: an archived run), and
     this script's constants; and when and where they were measured."""
@@ -120,12 +168,13 @@ def made_from(run: pathlib.Path) -> dict[str, Any]:
     def sha(path: pathlib.Path) -> str:
         return hashlib.sha256(path.read_bytes()).hexdigest() if path.exists() else ""
 
+    moving = MOVING.get(task_of(run) or "")
     return {
         "measured": measured_on_today(),
         "config": sha(RunDir(run).config),
         "model": sha(RunDir(run).model),
-        "check_every": CHECK_EVERY,
-        "jump_every": JUMP_EVERY,
+        "check_every": check_every,
+        **({moving.option: moving.moving} if moving else {}),
         "eval_seed": EVAL_SEED,
         "fields": list(FIELDS),
     }
@@ -139,7 +188,7 @@ def same_source(kept: dict[str, Any], now: dict[str, Any]) -> bool:
     if not kept:
         return not now["model"]
     same_model = kept["model"] == now["model"] or not now["model"]
-    rest = ("config", "check_every", "jump_every", "eval_seed", "fields")
+    rest = [key for key in now if key not in ("measured", "model")]
     return same_model and all(kept.get(key) == now[key] for key in rest)
 
 
@@ -171,14 +220,18 @@ class Measured:
             return cls(gains, data["episodes"], data["margins"], source)
 
 
-def measure(run: pathlib.Path, episodes: int, margins: list[float]) -> Measured:
+def measure(
+    run: pathlib.Path, episodes: int, margins: list[float], check_every: float = CHECK_EVERY
+) -> Measured:
     """Runs the checks and the evaluations of one run folder from its model.npz."""
-    agent = load(run, JUMP_EVERY, None, 0.0)
-    gain_rows = [gains(agent, i, episodes) for i in range(agent.population)]
-    table = np.zeros((agent.population, len(TASKS), len(cases(margins)), episodes, len(FIELDS)))
-    for t, (_, jump_every) in enumerate(TASKS):
-        for c, (_, every, margin) in enumerate(cases(margins)):
-            case_agent = load(run, jump_every, every, margin)
+    moving = moving_of(run)
+    agent = load(run, moving.options("moving"), None, 0.0)
+    gain_rows = [gains(agent, i, episodes, moving, check_every) for i in range(agent.population)]
+    columns = cases(margins, check_every)
+    table = np.zeros((agent.population, len(TASKS), len(columns), episodes, len(FIELDS)))
+    for t, task in enumerate(TASKS):
+        for c, (_, every, margin) in enumerate(columns):
+            case_agent = load(run, moving.options(task), every, margin)
             for i in range(case_agent.population):
                 policy = DeterministicPolicy(case_agent, i)
                 for j in range(episodes):
@@ -190,11 +243,16 @@ def measure(run: pathlib.Path, episodes: int, margins: list[float]) -> Measured:
                         r.interruptions,
                         r.measures.get("return_after_jump", np.nan),
                     )
-    return Measured(gain_rows, table, np.array(margins, dtype=float), made_from(run))
+    source = made_from(run, check_every)
+    return Measured(gain_rows, table, np.array(margins, dtype=float), source)
 
 
 def measured(
-    run: pathlib.Path, episodes: int, margins: list[float], store: pathlib.Path | None
+    run: pathlib.Path,
+    episodes: int,
+    margins: list[float],
+    store: pathlib.Path | None,
+    check_every: float = CHECK_EVERY,
 ) -> Measured:
     """From ``store`` where it holds this run as it is now (`same_source`) with these
     settings, else from the run's model (and then kept in ``store``): so a sweep's parts can be
@@ -204,7 +262,7 @@ def measured(
     if kept and kept.exists():
         found = Measured.read(kept)
         settings = found.episodes.shape[3] == episodes and np.array_equal(found.margins, margins)
-        if settings and same_source(found.source, made_from(run)):
+        if settings and same_source(found.source, made_from(run, check_every)):
             return found
     if not RunDir(run).model.exists():
         raise SystemExit(
@@ -212,7 +270,7 @@ def measured(
             f"margins {margins} in {store or 'a --store folder'} (or they are of another run "
             "of the same name: another config.json)"
         )
-    found = measure(run, episodes, margins)
+    found = measure(run, episodes, margins, check_every)
     if kept:
         found.save(kept)
     return found
@@ -235,7 +293,7 @@ def measured_on_today() -> str:
 def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
     fire = " | ".join(f"fires, margin {m:g}" for m in [0.0, *margins])
     lines = [
-        "| run | seeds | checks | jump under the option | gain - beta_h p10 / p50 / p90 "
+        "| run | seeds | checks | target moved under the option | gain - beta_h p10 / p50 / p90 "
         "| p50 in the first / last fifth of an option | " + fire + " |",
         "|---|---:|---:|---|---|---|" + "---:|" * (len(margins) + 1),
     ]
@@ -244,6 +302,8 @@ def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
         seeds = sum(len(run.gains) for run in runs)
         for jumped, label in ((0.0, "no"), (1.0, "yes")):
             part = rows[rows[:, 0] == jumped]
+            if not part.size:  # a bag that glides moves under every option
+                continue
             g, fraction = part[:, 1], part[:, 2]
             p10, p50, p90 = np.quantile(g, [0.1, 0.5, 0.9])
             early, late = np.median(g[fraction < 0.2]), np.median(g[fraction >= 0.8])
@@ -267,12 +327,13 @@ def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
         "|---|---:|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     field = {name: k for k, name in enumerate(FIELDS)}
-    static = [task for task, _ in TASKS].index("static")
+    static = TASKS.index("static")
     for name, runs in groups:
         table = np.concatenate([run.episodes for run in runs])
         per_seed = table[..., field["discounted_return"]].mean(axis=-1)  # (seed, task, case)
-        for t, (task, _) in enumerate(TASKS):
-            for c, (label, _, _) in enumerate(cases(margins)):
+        every = runs[0].source.get("check_every", CHECK_EVERY)
+        for t, task in enumerate(TASKS):
+            for c, (label, _, _) in enumerate(cases(margins, every)):
                 episodes = table[:, t, c]
                 seconds = episodes[..., field["seconds"]].sum()
                 after_jump = finite_mean(list(episodes[..., field["return_after_jump"]].ravel()))
@@ -314,6 +375,13 @@ def main() -> None:
         "--name", default="interruption", help="its blocks: NAME-gain and NAME-eval"
     )
     parser.add_argument(
+        "--check-every",
+        type=float,
+        default=CHECK_EVERY,
+        help="task seconds between checks (default 0.02; a whole number of base steps: 0.04 "
+        "at 25 Hz)",
+    )
+    parser.add_argument(
         "--store",
         type=pathlib.Path,
         help="keep each run's measurements here (RUN_NAME.npz) and read them back while they "
@@ -321,7 +389,13 @@ def main() -> None:
     )
     args = parser.parse_args()
     groups = [
-        (name, [measured(run, args.episodes, args.margins, args.store) for run in runs])
+        (
+            name,
+            [
+                measured(run, args.episodes, args.margins, args.store, args.check_every)
+                for run in runs
+            ],
+        )
         for name, runs in grouped(args.runs, args.pool)
     ]
     header = [measured_line(groups, args.episodes), ""]

@@ -351,13 +351,13 @@ def test_stored_interruption_measurements_are_of_the_run_as_it_is_now(tmp_path, 
     margins = [0.2]
     run = tmp_path / "sweep" / "ctco_pm_50hz_seed0"
     run.mkdir(parents=True)
-    (run / "config.json").write_text('{"seed": 0}')
+    (run / "config.json").write_text('{"seed": 0, "env": {"task": "point_mass_moving"}}')
     (run / "model.npz").write_bytes(b"first model")
     store = tmp_path / "store"
     episodes = np.zeros((1, 2, len(module.cases(margins)), 2, 5))
     made = []
 
-    def fake_measure(folder, n, ms):
+    def fake_measure(folder, n, ms, every):
         made.append(folder)
         episodes[0, 0, 0, 0, 0] = len(made)  # each measurement tells itself apart
         return module.Measured(
@@ -371,7 +371,8 @@ def test_stored_interruption_measurements_are_of_the_run_as_it_is_now(tmp_path, 
     assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 2
     (run / "model.npz").unlink()  # archived: the stored measurements are all there is
     assert module.measured(run, 2, margins, store).episodes[0, 0, 0, 0, 0] == 2
-    (run / "config.json").write_text('{"seed": 1}')  # another run of the same name
+    # another run of the same name
+    (run / "config.json").write_text('{"seed": 1, "env": {"task": "point_mass_moving"}}')
     with pytest.raises(SystemExit, match=r"another config\.json"):
         module.measured(run, 2, margins, store)
     legacy = module.Measured(first.gains, first.episodes, first.margins)  # no record
@@ -391,3 +392,39 @@ def test_the_interruption_tables_say_when_their_stored_measurements_were_made():
     assert line.startswith("Measured before dates were stored; 2026-12-21 on vm, 10 episodes")
     today = module.Measured([], empty, np.array([]), {"measured": module.measured_on_today()})
     assert "(" in module.measured_line([("a", [today])], 10)  # today's: with the architecture
+
+
+def test_the_interruption_benchmark_measures_the_moving_bag_at_its_own_check_interval(tmp_path):
+    """visual_reacher_moving (without images, for speed): the bag moves under every running
+    option, the checks fall every 40 ms (a base step at 25 Hz), the static variant is the
+    bag at speed 0, and a run of a task that does not move is refused by name."""
+    module = interruption_benchmark()
+    run = tmp_path / "ctco_bag_seed0"
+    agent = CTCO(
+        lambda seed: ctco.make("visual_reacher_moving", hz=25, seed=seed, images=False),
+        seeds=[0],
+        hidden=(32, 32),
+        batch_size=16,
+    )
+    agent.learn(8.0, run_dir=run, eval_every=None, progress=False)
+    found = module.measure(run, 1, [], 0.04)
+    assert found.source["bag_speed"] == 0.05 and found.source["check_every"] == 0.04
+    moved, _, fraction = found.gains[0].T
+    assert moved.size > 100 and np.all(moved == 1.0) and np.all((fraction > 0) & (fraction < 1))
+    assert found.episodes.shape == (1, 2, 2, 1, 5)
+    np.testing.assert_array_equal(found.episodes[..., 1], 8.0)  # every episode 8 task-s
+    (gain_row,) = module.gain_table([("bag", [found])], [])[2:]  # no row without motion
+    assert "| yes |" in gain_row
+    eval_rows = module.eval_table([("bag", [found])], [])[2:]
+    assert [row.split(" | ")[2:4] for row in eval_rows] == [
+        ["moving", "none"],
+        ["moving", "every 40 ms, margin 0"],
+        ["static", "none"],
+        ["static", "every 40 ms, margin 0"],
+    ]
+    still = module.MOVING["visual_reacher_moving"].options("static")
+    assert still == {"bag_speed": 0.0}
+    config = (run / "config.json").read_text().replace("visual_reacher_moving", "point_mass")
+    (run / "config.json").write_text(config)
+    with pytest.raises(SystemExit, match="task 'point_mass'; this script measures"):
+        module.measure(run, 1, [], 0.04)
