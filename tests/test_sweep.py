@@ -349,3 +349,21 @@ def test_task_options_and_labels_survive_sweep_json_and_settings_for_every_run(t
     assert len(set(labels)) == 4  # each keeps what follows its beta_h and N_RBF
     assert labels[1] == "ctco beta_h=0.005 N_RBF=3 interrupt_every=0.02 batch_size=16"
     assert runs[0].with_settings({"beta_h": 0.01}).label == "ctco beta_h=0.01 N_RBF=3"
+
+
+def test_the_moving_bag_experiment_runs_figure_5_6s_reduced_ctco_on_a_moving_and_a_still_bag():
+    import ctco
+    from ctco.agents import CTCO
+
+    runs = experiment("moving_bag").runs()
+    assert [(r.hz, r.seeds, r.minutes) for r in runs] == [(25.0, (0,), 10.0)] * 3
+    assert {r.task for r in runs} == {"visual_reacher_moving"}
+    assert [r.task_options for r in runs] == [(), (), (("bag_speed", 0.0),)]
+    for r in runs:
+        settings = dict(r.settings)
+        assert (settings["beta_h"], settings["n_rbf"], settings["encoder_channels"]) == (0.02, 2, 4)
+        assert (settings["encoder_layers"], settings["batch_size"]) == (2, 32)
+    assert [dict(r.settings).get("interrupt_every") for r in runs] == [None, 0.04, None]
+    for hz in (25, 50, 100):  # a whole number of base steps at each of Figure 5.6's rates
+        make = lambda seed, hz=hz: ctco.make("visual_reacher_moving", hz=hz, images=False)  # noqa: E731
+        assert CTCO(make, interrupt_every=0.04).config.interrupt_every == 0.04

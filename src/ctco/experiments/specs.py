@@ -16,6 +16,9 @@ the frequencies or of the tasks. ``ctco sweep NAME --dry-run`` lists its runs.
 | fig5_6 | visual_reacher at 25, 50, 100 Hz: CTCO (beta_h 0.02, N_RBF 2) and SAC, 5 seeds, 100 min |
 | halfcheetah | not in the thesis: CTCO and SAC on gymnasium's HalfCheetah-v5 at 50 and 500 Hz |
 | decision_cost | not in the thesis: CTCO with a learned beta_h towards 4 decisions per second |
+| moving_target | not in the thesis (its 6.1): CTCO without and with interruption, SAC, and |
+| | CTCO trained on the static target, on point_mass_moving at 50 and 500 Hz |
+| moving_bag | the same on visual_reacher_moving at 25 Hz: Figure 5.6's reduced CTCO, one seed |
 """
 
 from __future__ import annotations
@@ -390,6 +393,54 @@ def moving_target_grid(
     return runs
 
 
+BAG_CHECK_EVERY = 0.04
+"""The ``moving_bag`` experiment's check interval (task seconds): one base step at 25 Hz, the
+visual reacher's slowest rate, where 0.02 s is not a whole number of steps; two at 50 Hz,
+four at 100."""
+
+SMALL_ENCODER = (("encoder_channels", 4), ("encoder_layers", 2), ("batch_size", 32))
+"""Figure 5.6's reduced run: 2 convolutions of 4 channels (the thesis has 4 of 32), batch 32
+(256): an update costs a tenth of the thesis' on one core."""
+
+
+def moving_bag_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
+    """Figure 5.6's reduced CTCO (beta_h 0.02, N_RBF 2, `SMALL_ENCODER`) on
+    visual_reacher_moving (the bag gliding at 0.05 m/s) without and with interruption, and
+    trained on the bag standing still (``bag_speed=0``), whose saved policy
+    benchmarks/interruption.py evaluates on the moving bag with and without checks."""
+    plain = (("beta_h", 0.02), ("n_rbf", 2), *SMALL_ENCODER)
+    reacting = (*plain, ("interrupt_every", BAG_CHECK_EVERY))
+    label = f"{ctco_label(0.02, 2)} small encoder"
+    still = (("bag_speed", 0.0),)
+    runs = []
+    for f in hz:
+        task = "visual_reacher_moving"
+        runs += [
+            RunSpec("ctco", task, f, seeds, minutes, plain, label),
+            RunSpec(
+                "ctco",
+                task,
+                f,
+                seeds,
+                minutes,
+                reacting,
+                f"{label} interrupt_every={BAG_CHECK_EVERY:g}",
+            ),
+            RunSpec(
+                "ctco",
+                task,
+                f,
+                seeds,
+                minutes,
+                plain,
+                f"{label} trained on the still bag",
+                False,
+                still,
+            ),
+        ]
+    return runs
+
+
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:
     return []
 
@@ -454,6 +505,14 @@ EXPERIMENTS: dict[str, Experiment] = {
         frequencies=(50.0, 500.0),
         seeds=5,
         minutes=30.0,
+    ),
+    "moving_bag": Experiment(
+        "moving_bag",
+        "Options that react on the visual reacher (not in the thesis: its limitation 6.1)",
+        moving_bag_grid,
+        frequencies=(25.0,),
+        seeds=1,
+        minutes=10.0,
     ),
     "fig5_6": Experiment(
         "fig5_6",
