@@ -36,6 +36,7 @@ import argparse
 import datetime
 import hashlib
 import json
+import math
 import pathlib
 import platform
 import re
@@ -87,6 +88,33 @@ def task_of(run: pathlib.Path) -> str | None:
     """The task in ``run``'s config.json (None without one)."""
     config = json.loads(RunDir(run).config.read_text()) if RunDir(run).config.exists() else {}
     return config.get("env", {}).get("task")
+
+
+def check_interval(run: pathlib.Path, asked: float | None = None) -> float:
+    """The checks' interval for ``run``: ``asked`` where it is a whole number of the run's base
+    steps (else a SystemExit naming the nearest that is); without it `CHECK_EVERY` where that
+    is one, else the shortest whole number of base steps longer than it (40 ms at 25 Hz)."""
+    config = json.loads(RunDir(run).config.read_text()) if RunDir(run).config.exists() else {}
+    hz = config.get("env", {}).get("hz")
+    if hz is None:
+        return CHECK_EVERY if asked is None else asked
+    dt = 1.0 / float(hz)
+    if asked is None:
+        if _whole_steps(CHECK_EVERY, dt):
+            return CHECK_EVERY
+        return max(1, math.ceil(CHECK_EVERY / dt)) * dt
+    if not _whole_steps(asked, dt):
+        nearest = max(1, round(asked / dt)) * dt
+        raise SystemExit(
+            f"{run}: --check-every {asked:g} is not a whole number of its base steps of "
+            f"{dt:g} s ({hz:g} Hz); the nearest is {nearest:g}"
+        )
+    return asked
+
+
+def _whole_steps(seconds: float, dt: float) -> bool:
+    steps = seconds / dt
+    return steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-6
 
 
 def moving_of(run: pathlib.Path) -> Moving:
@@ -188,7 +216,7 @@ def same_source(kept: dict[str, Any], now: dict[str, Any]) -> bool:
     if not kept:
         return not now["model"]
     same_model = kept["model"] == now["model"] or not now["model"]
-    rest = [key for key in now if key not in ("measured", "model")]
+    rest = {"config", "check_every", "eval_seed", "fields"} | set(now) - {"measured", "model"}
     return same_model and all(kept.get(key) == now[key] for key in rest)
 
 
@@ -221,9 +249,10 @@ class Measured:
 
 
 def measure(
-    run: pathlib.Path, episodes: int, margins: list[float], check_every: float = CHECK_EVERY
+    run: pathlib.Path, episodes: int, margins: list[float], check_every: float | None = None
 ) -> Measured:
     """Runs the checks and the evaluations of one run folder from its model.npz."""
+    check_every = check_interval(run, check_every)
     moving = moving_of(run)
     agent = load(run, moving.options("moving"), None, 0.0)
     gain_rows = [gains(agent, i, episodes, moving, check_every) for i in range(agent.population)]
@@ -252,12 +281,13 @@ def measured(
     episodes: int,
     margins: list[float],
     store: pathlib.Path | None,
-    check_every: float = CHECK_EVERY,
+    check_every: float | None = None,
 ) -> Measured:
     """From ``store`` where it holds this run as it is now (`same_source`) with these
     settings, else from the run's model (and then kept in ``store``): so a sweep's parts can be
     archived, models left out, and their tables written again; a run trained on since it was
-    measured is measured again."""
+    measured is measured again. ``check_every``: `check_interval`'s."""
+    check_every = check_interval(run, check_every)
     kept = store / f"{run.name}.npz" if store else None
     if kept and kept.exists():
         found = Measured.read(kept)
@@ -267,8 +297,9 @@ def measured(
     if not RunDir(run).model.exists():
         raise SystemExit(
             f"{run}: no model.npz, and no measurements of it with {episodes} episodes and "
-            f"margins {margins} in {store or 'a --store folder'} (or they are of another run "
-            "of the same name: another config.json)"
+            f"margins {margins}, checks every {check_every:g} s, in "
+            f"{store or 'a --store folder'} (or they are of another run of the same name: "
+            "another config.json)"
         )
     found = measure(run, episodes, margins, check_every)
     if kept:
@@ -310,7 +341,8 @@ def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
             shares = " | ".join(f"{np.mean(g > m):.2f}" for m in [0.0, *margins])
             lines.append(
                 f"| {name} | {seeds} | {g.size:,} | {label} | "
-                f"{p10:.3f} / {p50:.3f} / {p90:.3f} | {early:.3f} / {late:.3f} | {shares} |"
+                f"{' / '.join(_number(x) for x in (p10, p50, p90))} "
+                f"| {_number(early)} / {_number(late)} | {shares} |"
             )
     return lines
 
@@ -342,7 +374,7 @@ def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
                 lines.append(
                     f"| {name} | {len(per_seed)} | {task} | {label} "
                     f"| {_mean_cell(per_seed[:, t, c])} | {no_checks} | {jumps} "
-                    f"| {after_jump:.3f} "
+                    f"| {_number(after_jump)} "
                     f"| {episodes[..., field['decisions']].sum() / seconds:.2f} "
                     f"| {episodes[..., field['interruptions']].sum() / seconds:.2f} |"
                 )
@@ -352,8 +384,14 @@ def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
 def _mean_cell(per_seed: np.ndarray, sign: str = "") -> str:
     """The mean over seeds, +- its 95% interval where there is more than one seed."""
     mean, half = mean_and_interval(list(per_seed))
-    mean = 0.0 if round(mean, 3) == 0 else mean  # no "-0.000"
-    return f"{mean:{sign}.3f}" + ("" if np.isnan(half) else f" +- {half:.3f}")
+    return _number(mean, sign) + ("" if np.isnan(half) else f" +- {half:.3f}")
+
+
+def _number(x: float, sign: str = "") -> str:
+    """Three decimals, never "-0.000"; empty for NaN (nothing to measure)."""
+    if np.isnan(x):
+        return ""
+    return f"{0.0 if round(x, 3) == 0 else x:{sign}.3f}"
 
 
 def _paired(a: np.ndarray, b: np.ndarray) -> str:
@@ -377,9 +415,8 @@ def main() -> None:
     parser.add_argument(
         "--check-every",
         type=float,
-        default=CHECK_EVERY,
-        help="task seconds between checks (default 0.02; a whole number of base steps: 0.04 "
-        "at 25 Hz)",
+        help="task seconds between checks, a whole number of base steps (default 0.02, or one "
+        "base step where that is longer: 0.04 at 25 Hz)",
     )
     parser.add_argument(
         "--store",
@@ -392,8 +429,9 @@ def main() -> None:
         (
             name,
             [
-                measured(run, args.episodes, args.margins, args.store, args.check_every)
+                measured(run, args.episodes, args.margins, args.store, every)
                 for run in runs
+                for every in [check_interval(run, args.check_every)]
             ],
         )
         for name, runs in grouped(args.runs, args.pool)

@@ -2,6 +2,7 @@
 and the executor's accounting of an interrupted option."""
 
 import dataclasses
+import json
 
 import jax.numpy as jnp
 import numpy as np
@@ -394,20 +395,34 @@ def test_the_interruption_tables_say_when_their_stored_measurements_were_made():
     assert "(" in module.measured_line([("a", [today])], 10)  # today's: with the architecture
 
 
-def test_the_interruption_benchmark_measures_the_moving_bag_at_its_own_check_interval(tmp_path):
-    """visual_reacher_moving (without images, for speed): the bag moves under every running
-    option, the checks fall every 40 ms (a base step at 25 Hz), the static variant is the
-    bag at speed 0, and a run of a task that does not move is refused by name."""
+def test_the_interruption_benchmark_measures_the_moving_bag_at_its_own_check_interval(
+    tmp_path, monkeypatch
+):
+    """visual_reacher_moving (without images, for speed), a policy trained on the still bag:
+    on the moving task the bag moves under every running option and on the static one it
+    stands still, whatever the run was trained on; checks every 40 ms (a base step at 25 Hz);
+    a run of a task that does not move is refused by name."""
     module = interruption_benchmark()
     run = tmp_path / "ctco_bag_seed0"
     agent = CTCO(
-        lambda seed: ctco.make("visual_reacher_moving", hz=25, seed=seed, images=False),
+        lambda seed: ctco.make(
+            "visual_reacher_moving", hz=25, seed=seed, images=False, bag_speed=0.0
+        ),
         seeds=[0],
         hidden=(32, 32),
         batch_size=16,
     )
     agent.learn(8.0, run_dir=run, eval_every=None, progress=False)
-    found = module.measure(run, 1, [], 0.04)
+    speeds = []
+
+    def recording(env, policy, seed):
+        speeds.append(float(np.linalg.norm(env.task.velocity)))
+        return run_episode(env, policy, seed=seed)
+
+    run_episode = module.run_episode
+    monkeypatch.setattr(module, "run_episode", recording)
+    found = module.measure(run, 1, [])  # the interval: one base step at 25 Hz
+    np.testing.assert_allclose(speeds, [0.05, 0.05, 0.0, 0.0])  # (moving, static) x 2 cases
     assert found.source["bag_speed"] == 0.05 and found.source["check_every"] == 0.04
     moved, _, fraction = found.gains[0].T
     assert moved.size > 100 and np.all(moved == 1.0) and np.all((fraction > 0) & (fraction < 1))
@@ -422,9 +437,25 @@ def test_the_interruption_benchmark_measures_the_moving_bag_at_its_own_check_int
         ["static", "none"],
         ["static", "every 40 ms, margin 0"],
     ]
-    still = module.MOVING["visual_reacher_moving"].options("static")
-    assert still == {"bag_speed": 0.0}
+    assert all(row.split(" | ")[7] == "" for row in eval_rows)  # no jumps to recover from
     config = (run / "config.json").read_text().replace("visual_reacher_moving", "point_mass")
     (run / "config.json").write_text(config)
     with pytest.raises(SystemExit, match="task 'point_mass'; this script measures"):
-        module.measure(run, 1, [], 0.04)
+        module.measure(run, 1, [])
+
+
+@pytest.mark.parametrize(
+    ("hz", "asked", "interval"),
+    [(50, None, 0.02), (500, None, 0.02), (25, None, 0.04), (70, None, 2 / 70), (100, 0.04, 0.04)],
+)
+def test_the_interruption_benchmark_checks_on_whole_base_steps(tmp_path, hz, asked, interval):
+    module = interruption_benchmark()
+    (tmp_path / "config.json").write_text(json.dumps({"env": {"task": "x", "hz": hz}}))
+    assert module.check_interval(tmp_path, asked) == pytest.approx(interval, rel=1e-12)
+
+
+def test_the_interruption_benchmark_refuses_checks_between_base_steps(tmp_path):
+    module = interruption_benchmark()
+    (tmp_path / "config.json").write_text(json.dumps({"env": {"task": "x", "hz": 25}}))
+    with pytest.raises(SystemExit, match=r"--check-every 0.02 is not a whole .* nearest is 0.04"):
+        module.check_interval(tmp_path, 0.02)
