@@ -50,6 +50,7 @@ from _docs import measured_on, publish
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
 from ctco.core.statistics import finite_mean, mean_and_interval
+from ctco.core.timing import dt_from_hz, whole_steps
 from ctco.training.evaluate import run_episode
 from ctco.training.run_dir import RunDir
 
@@ -84,37 +85,36 @@ glides at 0.05 m/s (the tasks' defaults), against the same task standing still."
 TASKS = ("moving", "static")
 
 
-def task_of(run: pathlib.Path) -> str | None:
-    """The task in ``run``'s config.json (None without one)."""
+def env_of(run: pathlib.Path) -> dict[str, Any]:
+    """The ``env`` entry of ``run``'s config.json (task, hz, options; empty without one)."""
     config = json.loads(RunDir(run).config.read_text()) if RunDir(run).config.exists() else {}
-    return config.get("env", {}).get("task")
+    return dict(config.get("env", {}))
+
+
+def task_of(run: pathlib.Path) -> str | None:
+    return env_of(run).get("task")
 
 
 def check_interval(run: pathlib.Path, asked: float | None = None) -> float:
     """The checks' interval for ``run``: ``asked`` where it is a whole number of the run's base
     steps (else a SystemExit naming the nearest that is); without it `CHECK_EVERY` where that
     is one, else the shortest whole number of base steps longer than it (40 ms at 25 Hz)."""
-    config = json.loads(RunDir(run).config.read_text()) if RunDir(run).config.exists() else {}
-    hz = config.get("env", {}).get("hz")
+    hz = env_of(run).get("hz")
     if hz is None:
         return CHECK_EVERY if asked is None else asked
-    dt = 1.0 / float(hz)
-    if asked is None:
-        if _whole_steps(CHECK_EVERY, dt):
-            return CHECK_EVERY
-        return max(1, math.ceil(CHECK_EVERY / dt)) * dt
-    if not _whole_steps(asked, dt):
+    dt = dt_from_hz(hz)
+    interval = CHECK_EVERY if asked is None else asked
+    try:
+        whole_steps(interval, dt, "check_every")
+        return interval  # as given: the stores compare it exactly
+    except ValueError:
+        if asked is None:
+            return max(1, math.ceil(CHECK_EVERY / dt)) * dt
         nearest = max(1, round(asked / dt)) * dt
         raise SystemExit(
             f"{run}: --check-every {asked:g} is not a whole number of its base steps of "
             f"{dt:g} s ({hz:g} Hz); the nearest is {nearest:g}"
-        )
-    return asked
-
-
-def _whole_steps(seconds: float, dt: float) -> bool:
-    steps = seconds / dt
-    return steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-6
+        ) from None
 
 
 def moving_of(run: pathlib.Path) -> Moving:
@@ -133,7 +133,7 @@ def gains(
     at every check (every ``check_every`` of task time) inside an option."""
     env = agent.envs[index]
     policy = DeterministicPolicy(agent, index)
-    every = max(1, round(check_every / env.dt))
+    every = whole_steps(check_every, env.dt, "check_every")
     beta_h = agent.beta_h_of(index)
     rows = []
     for episode in range(episodes):

@@ -709,8 +709,8 @@ def test_peers_of_a_learned_beta_h_fill_in_defaults_and_rank_finite_means_only(t
     assert "| ctco n_rbf=3 d_max=1.0 | default_beta_h | 50 Hz | 2 | 0.30 +- 1.27 |" in table
     assert "other_d_max" not in table  # d_max differs from the learned run's default
     nan = float("nan")
-    assert _best_and_worst([nan, 0.2, 0.5]) == ["", " (worst)", " (best)"]
-    assert _best_and_worst([0.2, 0.2]) == ["", ""] and _best_and_worst([0.3]) == [""]
+    assert _best_and_worst([nan, 0.2, 0.5], [5] * 3) == ["", " (worst)", " (best)"]
+    assert _best_and_worst([0.2, 0.2], [5, 5]) == ["", ""] and _best_and_worst([0.3], [5]) == [""]
     # a one-seed mean is not ranked: the highest here has one seed
     assert _best_and_worst([0.9, 0.2, 0.5], [1, 5, 5]) == ["", " (worst)", " (best)"]
     assert _best_and_worst([0.9, 0.2], [1, 5]) == ["", ""]

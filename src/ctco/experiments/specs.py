@@ -358,6 +358,34 @@ INTERRUPT_EVERY = 0.02
 ten at 500 Hz, the same checks in task time at both."""
 
 
+def reacting_runs(
+    task: str,
+    hz: float,
+    seeds: tuple[int, ...],
+    minutes: float,
+    settings: tuple[tuple[str, Any], ...],
+    label: str,
+    every: float,
+    still: tuple[tuple[str, Any], ...],
+    still_label: str,
+) -> tuple[RunSpec, RunSpec, RunSpec]:
+    """CTCO with ``settings`` on a moving ``task``: without interruption, with checks every
+    ``every`` task seconds, and trained on the task standing still (task options ``still``)."""
+    return (
+        RunSpec("ctco", task, hz, seeds, minutes, settings, label),
+        RunSpec(
+            "ctco",
+            task,
+            hz,
+            seeds,
+            minutes,
+            (*settings, ("interrupt_every", every)),
+            f"{label} interrupt_every={every:g}",
+        ),
+        RunSpec("ctco", task, hz, seeds, minutes, settings, still_label, False, still),
+    )
+
+
 def moving_target_grid(
     hz: Sequence[float], seeds: tuple[int, ...], minutes: float
 ) -> list[RunSpec]:
@@ -365,31 +393,22 @@ def moving_target_grid(
     point_mass_moving; and CTCO trained on its static variant (``jump_every=inf``), whose saved
     policies benchmarks/interruption.py evaluates on the moving task with and without
     interruption (the thesis' limitation 6.1, measured)."""
-    plain = (("beta_h", 0.005), ("n_rbf", 3))
-    reacting = (*plain, ("interrupt_every", INTERRUPT_EVERY))
+    label = ctco_label(0.005, 3)
     runs = []
     for f in hz:
-        label = ctco_label(0.005, 3)
-        runs.append(RunSpec("ctco", "point_mass_moving", f, seeds, minutes, plain, label))
-        runs.append(
-            RunSpec(
-                "ctco",
-                "point_mass_moving",
-                f,
-                seeds,
-                minutes,
-                reacting,
-                f"{label} interrupt_every={INTERRUPT_EVERY:g}",
-            )
+        plain, reacting, static = reacting_runs(
+            "point_mass_moving",
+            f,
+            seeds,
+            minutes,
+            (("beta_h", 0.005), ("n_rbf", 3)),
+            label,
+            INTERRUPT_EVERY,
+            (("jump_every", float("inf")),),
+            f"{label} trained on the static target (jump_every=inf)",
         )
-        runs.append(RunSpec("sac", "point_mass_moving", f, seeds, minutes, (), "sac"))
-        static = (("jump_every", float("inf")),)
-        static_label = f"{label} trained on the static target (jump_every=inf)"
-        runs.append(
-            RunSpec(
-                "ctco", "point_mass_moving", f, seeds, minutes, plain, static_label, False, static
-            )
-        )
+        sac = RunSpec("sac", "point_mass_moving", f, seeds, minutes, (), "sac")
+        runs += [plain, reacting, sac, static]
     return runs
 
 
@@ -408,37 +427,24 @@ def moving_bag_grid(hz: Sequence[float], seeds: tuple[int, ...], minutes: float)
     visual_reacher_moving (the bag gliding at 0.05 m/s) without and with interruption, and
     trained on the bag standing still (``bag_speed=0``), whose saved policy
     benchmarks/interruption.py evaluates on the moving bag with and without checks."""
-    plain = (("beta_h", 0.02), ("n_rbf", 2), *SMALL_ENCODER)
-    reacting = (*plain, ("interrupt_every", BAG_CHECK_EVERY))
     label = f"{ctco_label(0.02, 2)} small encoder"
+    settings = (("beta_h", 0.02), ("n_rbf", 2), *SMALL_ENCODER)
     still = (("bag_speed", 0.0),)
-    runs = []
-    for f in hz:
-        task = "visual_reacher_moving"
-        runs += [
-            RunSpec("ctco", task, f, seeds, minutes, plain, label),
-            RunSpec(
-                "ctco",
-                task,
-                f,
-                seeds,
-                minutes,
-                reacting,
-                f"{label} interrupt_every={BAG_CHECK_EVERY:g}",
-            ),
-            RunSpec(
-                "ctco",
-                task,
-                f,
-                seeds,
-                minutes,
-                plain,
-                f"{label} trained on the still bag",
-                False,
-                still,
-            ),
-        ]
-    return runs
+    return [
+        run
+        for f in hz
+        for run in reacting_runs(
+            "visual_reacher_moving",
+            f,
+            seeds,
+            minutes,
+            settings,
+            label,
+            BAG_CHECK_EVERY,
+            still,
+            f"{label} trained on the still bag",
+        )
+    ]
 
 
 def no_runs(hz: Sequence[float], seeds: tuple[int, ...], minutes: float) -> list[RunSpec]:

@@ -457,12 +457,11 @@ def _at_budget(r: RunResult, minutes: float) -> RunResult:
     return replace(r, per_seed=per_seed, mean=mean, ci=ci, minutes=minutes)
 
 
-def _best_and_worst(means: Sequence[float], seeds: Sequence[int] | None = None) -> list[str]:
+def _best_and_worst(means: Sequence[float], seeds: Sequence[int]) -> list[str]:
     """ " (best)" and " (worst)" by mean among the finite ones measured on two or more seeds
     (``seeds``, one count per mean; a one-seed mean is not ranked: nothing says how far it is
     from its configuration's), nothing where fewer than two differ."""
-    counts = [2] * len(means) if seeds is None else list(seeds)
-    pairs = zip(means, counts, strict=True)
+    pairs = zip(means, seeds, strict=True)
     ranked = [m if n >= 2 and np.isfinite(m) else np.nan for m, n in pairs]
     finite = [m for m in ranked if np.isfinite(m)]
     if len(set(finite)) < 2:
