@@ -12,7 +12,24 @@ DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
 
 def replace_block(page: str, name: str, text: str) -> pathlib.Path:
     """Replaces what stands between ``<!-- name:begin -->`` and ``<!-- name:end -->``."""
+    require_blocks(page, [name])
     return replace_block_in(DOCS / page, name, text)
+
+
+def require_blocks(page: str, names: list[str]) -> None:
+    """Exits with a message naming the markers to add where ``docs/page`` lacks one of the
+    blocks ``names`` (a script that measures for minutes checks this before it starts)."""
+    path = DOCS / page
+    if not path.is_file():
+        raise SystemExit(f"error: no docs page {path.name} in {DOCS} (--page {page})")
+    content = path.read_text()
+    for name in names:
+        begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+        if begin not in content or end not in content:
+            raise SystemExit(
+                f"error: docs/{page} has no block {name!r}: put the two lines {begin} and "
+                f"{end} where its table should go, or leave out --write"
+            )
 
 
 def measured_on(what: str) -> str:

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from _docs import measured_on, publish
+from _docs import measured_on, publish, require_blocks
 
 from ctco.agents.base import DeterministicPolicy
 from ctco.agents.ctco import CTCO
@@ -425,6 +425,8 @@ def main() -> None:
         "are of the run as it is (its config.json, and its model.npz while it has one)",
     )
     args = parser.parse_args()
+    if args.write:
+        require_blocks(args.page, [f"{args.name}-gain", f"{args.name}-eval"])
     groups = [
         (
             name,

@@ -3,6 +3,7 @@ and the executor's accounting of an interrupted option."""
 
 import dataclasses
 import json
+import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -459,3 +460,30 @@ def test_the_interruption_benchmark_refuses_checks_between_base_steps(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps({"env": {"task": "x", "hz": 25}}))
     with pytest.raises(SystemExit, match=r"--check-every 0.02 is not a whole .* nearest is 0.04"):
         module.check_interval(tmp_path, 0.02)
+
+
+def test_the_interruption_benchmark_refuses_a_page_without_its_blocks_before_measuring(
+    tmp_path, monkeypatch
+):
+    """--write to a page without the NAME-gain / NAME-eval markers stops at once with the
+    markers to add (not a traceback after minutes of measuring); a page with them passes."""
+    module = interruption_benchmark()
+    docs = sys.modules["_docs"]
+    monkeypatch.setattr(docs, "DOCS", tmp_path)
+    (tmp_path / "page.md").write_text("<!-- x-gain:begin -->\n<!-- x-gain:end -->\n")
+    with pytest.raises(SystemExit, match=r"no block 'x-eval'.*<!-- x-eval:begin -->"):
+        module.require_blocks("page.md", ["x-gain", "x-eval"])
+    with pytest.raises(SystemExit, match=r"no docs page missing\.md"):
+        module.require_blocks("missing.md", ["x-gain"])
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        ["interruption.py", "no/such/run", "--page", "page.md", "--name", "y", "--write"],
+    )
+    with pytest.raises(SystemExit, match="no block 'y-gain'"):
+        module.main()
+    (tmp_path / "page.md").write_text("<!-- x-eval:begin -->\nold\n<!-- x-eval:end -->\n")
+    module.require_blocks("page.md", ["x-eval"])
+    assert docs.replace_block("page.md", "x-eval", "new").read_text() == (
+        "<!-- x-eval:begin -->\nnew\n<!-- x-eval:end -->\n"
+    )
