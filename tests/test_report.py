@@ -714,3 +714,31 @@ def test_peers_of_a_learned_beta_h_fill_in_defaults_and_rank_finite_means_only(t
     # a one-seed mean is not ranked: the highest here has one seed
     assert _best_and_worst([0.9, 0.2, 0.5], [1, 5, 5]) == ["", " (worst)", " (best)"]
     assert _best_and_worst([0.9, 0.2], [1, 5]) == ["", ""]
+
+
+def test_every_configuration_is_in_the_legend_in_one_colour_across_panels(tmp_path, monkeypatch):
+    """Panels of task variants show different configurations (moving_bag: the still-bag run has
+    a panel of its own): the legend names all of them, and a configuration keeps its colour
+    from panel to panel (matplotlib's cycle would restart in each)."""
+    import dataclasses
+
+    from ctco.experiments import plots
+
+    fake_sweep(tmp_path, [1.0, 1.2, 0.8])
+    (plain,) = load_results(tmp_path)
+    other = dataclasses.replace(
+        plain, spec=dataclasses.replace(plain.spec, label="ctco on the still bag", hz=25.0)
+    )
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, stem, tight=True: figures.append(fig) or [])
+    plots.plot_learning_curves([plain, other], tmp_path)
+    plots.plot_final_vs_frequency([plain, other], tmp_path)
+    for fig in figures:
+        *_, last = (ax for ax in fig.axes if ax.get_legend() is not None)
+        assert sorted(t.get_text() for t in last.get_legend().get_texts()) == [
+            "ctco beta_h=0.005 N_RBF=3",
+            "ctco on the still bag",
+        ]
+    (at_25,), (at_50,) = (ax.get_lines() for ax in figures[0].axes)  # panels by rate
+    assert (at_25.get_label(), at_25.get_color()) == ("ctco on the still bag", "C1")
+    assert (at_50.get_label(), at_50.get_color()) == ("ctco beta_h=0.005 N_RBF=3", "C0")

@@ -23,22 +23,51 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
     plt = _pyplot()
     tasks = sorted({r.spec.task_name for r in results})
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 2.0, 3.8), squeeze=False)
+    colors = _colors(results)
     for ax, task in zip(axes[0], tasks, strict=True):
         mine = [r for r in results if r.spec.task_name == task]
-        labels = list(dict.fromkeys(r.spec.label or r.spec.agent for r in mine))
+        labels = list(dict.fromkeys(_name(r) for r in mine))
         for i, label in enumerate(labels):
-            points = sorted(
-                (r.spec.hz, r.mean, r.ci) for r in mine if (r.spec.label or r.spec.agent) == label
-            )
+            points = sorted((r.spec.hz, r.mean, r.ci) for r in mine if _name(r) == label)
             f, m, c = (np.array(v) for v in zip(*points, strict=True))
             aside = 10 ** (0.012 * (i - (len(labels) - 1) / 2))  # in decades of the log axis
-            ax.errorbar(f * aside, m, yerr=np.nan_to_num(c), marker="o", capsize=3, label=label)
+            ax.errorbar(
+                f * aside,
+                m,
+                yerr=np.nan_to_num(c),
+                marker="o",
+                capsize=3,
+                label=label,
+                color=colors[label],
+            )
         _frequency_axis(ax, sorted({r.spec.hz for r in mine}))
         ax.set_ylabel("final performance (eq. 5.1)")
         ax.set_title(task)
         ax.grid(alpha=0.3)
-    axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    _one_legend(axes[0], fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return _save(fig, out / "final_vs_frequency")
+
+
+def _name(r: RunResult) -> str:
+    """What a configuration is called in a legend: its label, else its agent."""
+    return r.spec.label or r.spec.agent
+
+
+def _colors(results: Sequence[RunResult]) -> dict[str, str]:
+    """One colour per configuration, the same in every panel of a figure (matplotlib's
+    cycle would colour each panel's first line alike, whatever configuration it is)."""
+    names = dict.fromkeys(_name(r) for r in results)
+    return {name: f"C{i % 10}" for i, name in enumerate(names)}
+
+
+def _one_legend(axes: Sequence[Any], **style: Any) -> None:
+    """One legend on the last panel naming every configuration drawn in any panel (panels of
+    task variants show different configurations)."""
+    shown: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            shown.setdefault(label, handle)
+    axes[-1].legend(list(shown.values()), list(shown), **style)
 
 
 def _frequency_axis(ax: Any, frequencies: Sequence[float]) -> None:
@@ -130,16 +159,17 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     plt = _pyplot()
     panels = sorted({(r.spec.task_name, r.spec.hz) for r in results})
     fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.8), squeeze=False)
+    colors = _colors(results)
     for ax, (task, hz) in zip(axes[0], panels, strict=True):
         for r in (r for r in results if (r.spec.task_name, r.spec.hz) == (task, hz)):
             minutes, mean, half = binned_curve(r.episodes)
-            ax.plot(minutes, mean, label=r.spec.label or r.spec.agent)
-            ax.fill_between(minutes, mean - half, mean + half, alpha=0.2)
+            ax.plot(minutes, mean, label=_name(r), color=colors[_name(r)])
+            ax.fill_between(minutes, mean - half, mean + half, alpha=0.2, color=colors[_name(r)])
         ax.set_title(f"{task}, {hz:g} Hz")
         ax.set_xlabel("task time (minutes)")
         ax.set_ylabel("discounted return (eq. 5.1)")
         ax.grid(alpha=0.3)
-    axes[0][-1].legend(fontsize=7)
+    _one_legend(axes[0], fontsize=7)
     return _save(fig, out / "learning_curves")
 
 
