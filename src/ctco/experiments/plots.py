@@ -158,7 +158,7 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     bins with a 95% band, one panel per task and frequency."""
     plt = _pyplot()
     panels = sorted({(r.spec.task_name, r.spec.hz) for r in results})
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels) + 2.0, 3.8), squeeze=False)
     colors = _colors(results)
     for ax, (task, hz) in zip(axes[0], panels, strict=True):
         for r in (r for r in results if (r.spec.task_name, r.spec.hz) == (task, hz)):
@@ -169,7 +169,7 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
         ax.set_xlabel("task time (minutes)")
         ax.set_ylabel("discounted return (eq. 5.1)")
         ax.grid(alpha=0.3)
-    _one_legend(axes[0], fontsize=7)
+    _one_legend(axes[0], fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return _save(fig, out / "learning_curves")
 
 
