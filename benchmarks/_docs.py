@@ -17,19 +17,25 @@ def replace_block(page: str, name: str, text: str) -> pathlib.Path:
 
 
 def require_blocks(page: str, names: list[str]) -> None:
-    """Exits with a message naming the markers to add where ``docs/page`` lacks one of the
-    blocks ``names`` (a script that measures for minutes checks this before it starts)."""
+    """Exits with a message naming the markers to add where ``docs/page`` lacks blocks of
+    ``names`` (or has a block's end before its begin); a script that measures for minutes
+    calls this before it starts."""
     path = DOCS / page
     if not path.is_file():
         raise SystemExit(f"error: no docs page {path.name} in {DOCS} (--page {page})")
     content = path.read_text()
-    for name in names:
-        begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-        if begin not in content or end not in content:
-            raise SystemExit(
-                f"error: docs/{page} has no block {name!r}: put the two lines {begin} and "
-                f"{end} where its table should go, or leave out --write"
-            )
+    markers = {name: (f"<!-- {name}:begin -->", f"<!-- {name}:end -->") for name in names}
+    missing = [
+        name
+        for name, (begin, end) in markers.items()
+        if begin not in content or end not in content.split(begin, 1)[1]
+    ]
+    if missing:
+        lines = "; ".join(f"{markers[n][0]} and below it {markers[n][1]}" for n in missing)
+        raise SystemExit(
+            f"error: docs/{page} has no block {', '.join(repr(n) for n in missing)} to write: "
+            f"put the lines {lines} where the tables should go, or leave out --write"
+        )
 
 
 def measured_on(what: str) -> str:

@@ -20,7 +20,7 @@ os.environ.setdefault(
     "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 )
 
-from _docs import publish
+from _docs import publish, require_blocks
 
 from ctco.core.jax_cache import enable_compilation_cache
 from ctco.experiments.speed import ctco_wall_per_task_minute
@@ -36,6 +36,9 @@ def main() -> None:
     parser.add_argument("--page", default="results.md", help="the docs page to --write")
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
+    block = "agents-wall" if args.task == "point_mass" else f"agents-wall-{args.task}"
+    if args.write:
+        require_blocks(args.page, [block])
     enable_compilation_cache()
     lines = [
         f"Measured {datetime.date.today().isoformat()} on {platform.node()} "
@@ -53,7 +56,6 @@ def main() -> None:
         )
         lines.append(f"| {agent} | {low:.1f} | {high:.1f} | {high / low:.2f}x |")
         print(lines[-1], flush=True)
-    block = "agents-wall" if args.task == "point_mass" else f"agents-wall-{args.task}"
     publish(lines, args.page, block, args.write)
 
 

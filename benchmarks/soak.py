@@ -252,16 +252,19 @@ def main() -> int:
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
     parser.add_argument("--write", action="store_true", help="record in docs/experiments.md")
     args = parser.parse_args()
+    block = "soak" if args.backend == "local" else "soak-ray"
+    if args.write:
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "src"))
+        from _docs import require_blocks
+
+        require_blocks("experiments.md", [block])
     result = soak(args.minutes, args.seed, args.runs, args.run_minutes, args.backend)
     text = record(result)
     print(text)
     if args.write:
-        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "src"))
-        from ctco.core.markdown import replace_block
+        from _docs import replace_block
 
-        page = pathlib.Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
-        block = "soak" if args.backend == "local" else "soak-ray"
-        print(f"wrote {replace_block(page, block, text)}")
+        print(f"wrote {replace_block('experiments.md', block, text)}")
     return 0 if result["finished"] and not result["problems"] else 1
 
 

@@ -471,8 +471,13 @@ def test_the_interruption_benchmark_refuses_a_page_without_its_blocks_before_mea
     docs = sys.modules["_docs"]
     monkeypatch.setattr(docs, "DOCS", tmp_path)
     (tmp_path / "page.md").write_text("<!-- x-gain:begin -->\n<!-- x-gain:end -->\n")
-    with pytest.raises(SystemExit, match=r"no block 'x-eval'.*<!-- x-eval:begin -->"):
+    with pytest.raises(SystemExit, match=r"no block 'x-eval' to write.*<!-- x-eval:begin -->"):
         module.require_blocks("page.md", ["x-gain", "x-eval"])
+    with pytest.raises(SystemExit, match=r"no block 'y-gain', 'y-eval' to write"):
+        module.require_blocks("page.md", ["y-gain", "y-eval"])  # every missing one at once
+    (tmp_path / "reversed.md").write_text("<!-- x-gain:end -->\n<!-- x-gain:begin -->\n")
+    with pytest.raises(SystemExit, match=r"no block 'x-gain'"):
+        module.require_blocks("reversed.md", ["x-gain"])  # would write nothing
     with pytest.raises(SystemExit, match=r"no docs page missing\.md"):
         module.require_blocks("missing.md", ["x-gain"])
     monkeypatch.setattr(

@@ -718,7 +718,7 @@ def test_peers_of_a_learned_beta_h_fill_in_defaults_and_rank_finite_means_only(t
 
 def test_every_configuration_is_in_the_legend_in_one_colour_across_panels(tmp_path, monkeypatch):
     """Panels of task variants show different configurations (moving_bag: the still-bag run has
-    a panel of its own): the legend names all of them, and a configuration keeps its colour
+    a panel of its own): the one legend names all of them, and a configuration keeps its colour
     from panel to panel (matplotlib's cycle would restart in each)."""
     import dataclasses
 
@@ -726,19 +726,41 @@ def test_every_configuration_is_in_the_legend_in_one_colour_across_panels(tmp_pa
 
     fake_sweep(tmp_path, [1.0, 1.2, 0.8])
     (plain,) = load_results(tmp_path)
-    other = dataclasses.replace(
-        plain, spec=dataclasses.replace(plain.spec, label="ctco on the still bag", hz=25.0)
+    still = dataclasses.replace(
+        plain,
+        spec=dataclasses.replace(
+            plain.spec, label="ctco on the still bag", task_options=(("bag_speed", 0.0),)
+        ),
     )
+    assert still.spec.task_name != plain.spec.task_name  # a panel of its own in both figures
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, stem, tight=True: figures.append(fig) or [])
-    plots.plot_learning_curves([plain, other], tmp_path)
-    plots.plot_final_vs_frequency([plain, other], tmp_path)
+    plots.plot_learning_curves([plain, still], tmp_path)
+    plots.plot_final_vs_frequency([plain, still], tmp_path)
     for fig in figures:
-        *_, last = (ax for ax in fig.axes if ax.get_legend() is not None)
-        assert sorted(t.get_text() for t in last.get_legend().get_texts()) == [
+        assert len(fig.axes) == 2
+        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+        assert len(legends) == 1
+        assert sorted(t.get_text() for t in legends[0].get_texts()) == [
             "ctco beta_h=0.005 N_RBF=3",
             "ctco on the still bag",
         ]
-    (at_25,), (at_50,) = (ax.get_lines() for ax in figures[0].axes)  # panels by rate
-    assert (at_25.get_label(), at_25.get_color()) == ("ctco on the still bag", "C1")
-    assert (at_50.get_label(), at_50.get_color()) == ("ctco beta_h=0.005 N_RBF=3", "C0")
+        colours = {  # each panel's own lines (an errorbar's handle holds its data line)
+            label: (handle.lines[0] if hasattr(handle, "lines") else handle).get_color()
+            for ax in fig.axes
+            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True)
+        }
+        assert colours == {"ctco beta_h=0.005 N_RBF=3": "C0", "ctco on the still bag": "C1"}
+
+
+def test_past_ten_configurations_the_colours_repeat_with_another_line_style():
+    from ctco.experiments import plots
+
+    class Named:
+        def __init__(self, label):
+            self.spec = type("Spec", (), {"label": label, "agent": "ctco"})
+
+    styles = plots._styles([Named(f"c{i}") for i in range(12)])
+    assert styles["c0"] == {"color": "C0", "linestyle": "-"}
+    assert styles["c10"] == {"color": "C0", "linestyle": "--"}
+    assert len({tuple(s.values()) for s in styles.values()}) == 12

@@ -23,7 +23,7 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
     plt = _pyplot()
     tasks = sorted({r.spec.task_name for r in results})
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 2.0, 3.8), squeeze=False)
-    colors = _colors(results)
+    styles = _styles(results)
     for ax, task in zip(axes[0], tasks, strict=True):
         mine = [r for r in results if r.spec.task_name == task]
         labels = list(dict.fromkeys(_name(r) for r in mine))
@@ -38,7 +38,7 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
                 marker="o",
                 capsize=3,
                 label=label,
-                color=colors[label],
+                **styles[label],
             )
         _frequency_axis(ax, sorted({r.spec.hz for r in mine}))
         ax.set_ylabel("final performance (eq. 5.1)")
@@ -53,11 +53,15 @@ def _name(r: RunResult) -> str:
     return r.spec.label or r.spec.agent
 
 
-def _colors(results: Sequence[RunResult]) -> dict[str, str]:
-    """One colour per configuration, the same in every panel of a figure (matplotlib's
-    cycle would colour each panel's first line alike, whatever configuration it is)."""
+def _styles(results: Sequence[RunResult]) -> dict[str, dict[str, str]]:
+    """One colour and line style per configuration, the same in every panel of a figure
+    (matplotlib's cycle would colour each panel's first line alike, whatever configuration it
+    is); past ten configurations the colours repeat with another line style."""
     names = dict.fromkeys(_name(r) for r in results)
-    return {name: f"C{i % 10}" for i, name in enumerate(names)}
+    return {
+        name: {"color": f"C{i % 10}", "linestyle": ("-", "--", ":", "-.")[i // 10 % 4]}
+        for i, name in enumerate(names)
+    }
 
 
 def _one_legend(axes: Sequence[Any], **style: Any) -> None:
@@ -159,12 +163,13 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     plt = _pyplot()
     panels = sorted({(r.spec.task_name, r.spec.hz) for r in results})
     fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels) + 2.0, 3.8), squeeze=False)
-    colors = _colors(results)
+    styles = _styles(results)
     for ax, (task, hz) in zip(axes[0], panels, strict=True):
         for r in (r for r in results if (r.spec.task_name, r.spec.hz) == (task, hz)):
             minutes, mean, half = binned_curve(r.episodes)
-            ax.plot(minutes, mean, label=_name(r), color=colors[_name(r)])
-            ax.fill_between(minutes, mean - half, mean + half, alpha=0.2, color=colors[_name(r)])
+            style = styles[_name(r)]
+            ax.plot(minutes, mean, label=_name(r), **style)
+            ax.fill_between(minutes, mean - half, mean + half, alpha=0.2, color=style["color"])
         ax.set_title(f"{task}, {hz:g} Hz")
         ax.set_xlabel("task time (minutes)")
         ax.set_ylabel("discounted return (eq. 5.1)")
