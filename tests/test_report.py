@@ -566,6 +566,36 @@ def test_the_tasks_own_measures_are_reported_per_seed_and_per_cell(tmp_path):
     assert "| interruptions_per_second |" in measure_tables([result])[0]
 
 
+def test_a_measure_without_values_in_any_run_gets_no_column_and_a_task_without_any_no_table(
+    tmp_path,
+):
+    """point_mass_moving's static variant logs return_after_jump, but its target never jumps:
+    every value is NaN, so the column (and there the whole table) would be empty."""
+    from ctco.experiments.tables import measure_tables
+
+    spec = fake_sweep(tmp_path, [1.0, 1.2, 0.8], minutes=1.0)
+    folder = tmp_path / spec.folder
+    with open(folder / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        row["return_after_jump"] = "nan"
+        row["rejected_share"] = 0.5
+    with open(folder / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    measures = ["return_after_jump", "rejected_share"]
+    (folder / "config.json").write_text(json.dumps({"task_measures": measures}))
+    (result,) = load_results(tmp_path)
+    assert result.measures == ("return_after_jump", "rejected_share")
+    (table,) = measure_tables([result])
+    assert "| configuration | F | seeds | rejected_share |" in table
+    assert "return_after_jump" not in table
+    (folder / "config.json").write_text(json.dumps({"task_measures": ["return_after_jump"]}))
+    (result,) = load_results(tmp_path)
+    assert measure_tables([result]) == []
+
+
 def test_welch_difference_is_scipys_welch_test_and_its_interval():
     from scipy import stats
 

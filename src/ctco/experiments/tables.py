@@ -306,10 +306,15 @@ def episode_measures(r: RunResult) -> tuple[str, ...]:
 def measure_tables(results: Sequence[RunResult]) -> list[str]:
     """Per task whose runs have `episode_measures`: for each run, each measure's mean over a
     seed's episodes in the final 10% of the budget, then mean over seeds +- 95% (over the
-    seeds that have it; their count beside the cell where some have not)."""
+    seeds that have it; their count beside the cell where some have not). A measure no run of
+    the task has a value of (the return after a jump where the target never jumps) is left
+    out, and a task left with none has no table."""
     tables = []
     for task, mine in _by_task([r for r in results if episode_measures(r)]):
         names = list(dict.fromkeys(m for r in mine for m in episode_measures(r)))
+        names = [name for name in names if any(_measure_cell(r, name) for r in mine)]
+        if not names:
+            continue
         lines = _table_head(
             f"{task}: the episodes' own measures, final 10% (mean +- 95% over seeds)",
             "configuration | F | seeds | " + " | ".join(names),
