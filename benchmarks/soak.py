@@ -255,15 +255,13 @@ def main() -> int:
     block = "soak" if args.backend == "local" else "soak-ray"
     if args.write:
         sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "src"))
-        from _docs import require_blocks
+        from _docs import replace_block, require_blocks
 
         require_blocks("experiments.md", [block])
     result = soak(args.minutes, args.seed, args.runs, args.run_minutes, args.backend)
     text = record(result)
     print(text)
     if args.write:
-        from _docs import replace_block
-
         print(f"wrote {replace_block('experiments.md', block, text)}")
     return 0 if result["finished"] and not result["problems"] else 1
 
