@@ -410,3 +410,55 @@ def test_a_run_interrupted_before_its_loop_is_not_failed(tmp_path):
     killed = _outcome(Died(-signal.SIGKILL), Closed(), status)["error"]
     assert killed == "the run's process died (killed by SIGKILL; out of memory?) before it returned"
     assert "memory" not in _outcome(Died(3), Closed(), status)["error"]  # exit code 3
+
+
+def test_a_stop_signal_that_comes_again_inside_its_handler_is_still_one_stop():
+    """Linux sends the parent-death signal once per thread of the dead sweep, so it can come
+    again while its handler runs. Here it comes again at every line the first handler runs
+    (threading.Event.set holds a lock there: the old handler waited on it forever, and the
+    run never stopped). The run's process must ask for one stop, say so once, and go on."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent(
+        """
+        import signal, sys
+        from ctco.training import interrupts
+
+        class Owner:
+            stop_requested = False
+
+        def handlers_running(frame):
+            count = 0
+            while frame is not None:
+                count += frame.f_code.co_name in ("_stop", "_remember_stop")
+                frame = frame.f_back
+            return count
+
+        again = []
+
+        def tracer(frame, event, arg):
+            if event == "line" and handlers_running(frame) == 1 and len(again) < 200:
+                again.append(frame.f_code.co_name)
+                signal.raise_signal(interrupts.STOP_SIGNAL)
+            return tracer
+
+        owner = Owner()
+        with interrupts.StopOnInterrupt(owner):
+            sys.settrace(tracer)
+            signal.raise_signal(interrupts.STOP_SIGNAL)
+            for _ in range(1000):  # the nested deliveries run at these lines
+                pass
+            sys.settrace(None)
+            print("requested", owner.stop_requested, "again", len(again))
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    words = done.stdout.split()
+    assert words[:2] == ["requested", "True"], done.stdout
+    assert int(words[3]) > 0  # the signal did come again inside the handler
+    assert done.stderr.count("asked to stop") == 1, done.stderr

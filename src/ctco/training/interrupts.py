@@ -3,6 +3,7 @@ one stop request (the run stops at its next round and checkpoints); a second Ctr
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import threading
@@ -14,7 +15,26 @@ second Ctrl-C it never aborts. A sweep's runs get it when the sweep's process di
 sends the parent-death signal once per thread of the dead parent, so a Ctrl-C there would
 arrive twice and abort)."""
 
-_stop_signalled = threading.Event()
+
+class _Flag:
+    """A flag that signal handlers set. Not `threading.Event`, whose ``set`` takes a lock: a
+    handler can run again inside itself (the parent-death signal comes once per thread of the
+    dead sweep), and the inner one would wait forever on the lock the outer one holds."""
+
+    def __init__(self) -> None:
+        self.value = False
+
+    def set(self) -> None:
+        self.value = True
+
+    def is_set(self) -> bool:
+        return self.value
+
+    def clear(self) -> None:
+        self.value = False
+
+
+_stop_signalled = _Flag()
 
 
 def _remember_stop(signum: int, frame: Any) -> None:
@@ -53,18 +73,28 @@ class StopOnInterrupt:
         if _stop_signalled.is_set():
             self._stop(STOP_SIGNAL, None)
 
+    # Both handlers ask for the stop before they print: a signal that comes again while the
+    # message is written finds the stop asked for, and says nothing.
     def _interrupt(self, signum: int, frame: Any) -> None:
         if self.owner.stop_requested:  # a second Ctrl-C stops at once
             raise KeyboardInterrupt
-        print(f"\nctco: {self.message} (Ctrl-C again to abort)...", file=sys.stderr)
         self.owner.stop_requested = True
+        _say(f"\nctco: {self.message} (Ctrl-C again to abort)...")
 
     def _stop(self, signum: int, frame: Any) -> None:
         _stop_signalled.set()
-        if not self.owner.stop_requested:
-            print(f"\nctco: asked to stop: {self.message}...", file=sys.stderr)
+        if self.owner.stop_requested:
+            return
         self.owner.stop_requested = True
+        _say(f"\nctco: asked to stop: {self.message}...")
 
     def __exit__(self, *exc: object) -> None:
         for signum, handler in self.previous.items():
             signal.signal(signum, handler)
+
+
+def _say(message: str) -> None:
+    """Prints from a signal handler. If the handler interrupted a write to stderr, that stream
+    refuses a second writer (RuntimeError) and the message is dropped: the stop must not be."""
+    with contextlib.suppress(RuntimeError, OSError):
+        print(message, file=sys.stderr)
