@@ -1,6 +1,7 @@
 """Sweeps under interruption: Ctrl-C, a run's process that dies, a busy folder, and the
 progress line that a stopped and restarted sweep reads back from its runs' files."""
 
+import contextlib
 import json
 import os
 
@@ -29,9 +30,31 @@ def start_sweep_process(root, runs, workers, options="", in_the_background=False
     command = [sys.executable, "-c", script]
     if in_the_background:  # the shell ignores SIGINT, and exec keeps it ignored
         command = ["sh", "-c", 'trap "" INT; exec "$0" "$@"', *command]
+    env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # see `output_of`
     return subprocess.Popen(
-        command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        command,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
     )
+
+
+def output_of(sweep, timeout):
+    """What the sweep and its runs printed once all have exited. If one is still alive after
+    ``timeout`` s, every process of the sweep's session is sent SIGABRT, whose Python
+    tracebacks (faulthandler) say where each was stuck, and the test fails with them."""
+    import signal
+    import subprocess
+
+    try:
+        return sweep.communicate(timeout=timeout)[0]
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sweep.pid, signal.SIGABRT)
+        output = sweep.communicate(timeout=60)[0]
+        pytest.fail(f"a process of the sweep was alive {timeout} s on; where each was:\n{output}")
 
 
 def sweep_then_ctrl_c(root, runs, workers, ready):
@@ -46,7 +69,7 @@ def sweep_then_ctrl_c(root, runs, workers, ready):
     while not ready() and time.monotonic() < deadline:
         time.sleep(0.2)
     os.killpg(sweep.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-    output, _ = sweep.communicate(timeout=300)
+    output = output_of(sweep, 300)
     return output
 
 
@@ -81,7 +104,7 @@ def test_a_sweep_started_in_the_background_still_stops_on_sigint(tmp_path):
     while not (tmp_path / long[0].folder).exists():
         time.sleep(0.05)
     os.killpg(sweep.pid, signal.SIGINT)  # its run is importing JAX, or compiling
-    output, _ = sweep.communicate(timeout=240)
+    output = output_of(sweep, 240)
     assert sweep.returncode != 0, output
     assert status_of(long[0], tmp_path).state in ("new", "partial"), output
     assert not (tmp_path / long[1].folder).exists(), output
@@ -360,7 +383,7 @@ def kill_the_sweep_alone(root, runs, workers):
     os.kill(sweep.pid, signal.SIGKILL)
     # EOF once every run has checkpointed and exited (they hold the pipe): on a busy machine
     # that took more than a minute once (2026-12-21, two test workers beside a sweep)
-    output, _ = sweep.communicate(timeout=240)
+    output = output_of(sweep, 240)
     summaries = [root / r.folder / "summary.json" for r in runs]
     while time.monotonic() < deadline + 120 and not all(
         s.exists() and s.stat().st_mtime > killed for s in summaries
