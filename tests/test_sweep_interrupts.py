@@ -43,18 +43,26 @@ def start_sweep_process(root, runs, workers, options="", in_the_background=False
 
 def output_of(sweep, timeout):
     """What the sweep and its runs printed once all have exited. If one is still alive after
-    ``timeout`` s, every process of the sweep's session is sent SIGABRT, whose Python
-    tracebacks (faulthandler) say where each was stuck, and the test fails with them."""
+    ``timeout`` s, every process of the sweep's process group (its runs are in it) is sent
+    SIGABRT, whose Python tracebacks (faulthandler) say where each was stuck, and the test
+    fails with them (after SIGKILL, where one outlives SIGABRT)."""
     import signal
     import subprocess
 
     try:
         return sweep.communicate(timeout=timeout)[0]
     except subprocess.TimeoutExpired:
+        pass
+    output = ""
+    for ending in (signal.SIGABRT, signal.SIGKILL):
         with contextlib.suppress(ProcessLookupError):
-            os.killpg(sweep.pid, signal.SIGABRT)
-        output = sweep.communicate(timeout=60)[0]
-        pytest.fail(f"a process of the sweep was alive {timeout} s on; where each was:\n{output}")
+            os.killpg(sweep.pid, ending)
+        try:
+            output = sweep.communicate(timeout=60)[0]
+            break
+        except subprocess.TimeoutExpired as still:
+            output = still.output or ""
+    pytest.fail(f"a process of the sweep was alive {timeout} s on; where each was:\n{output}")
 
 
 def sweep_then_ctrl_c(root, runs, workers, ready):
@@ -470,9 +478,7 @@ def test_a_stop_signal_that_comes_again_inside_its_handler_is_still_one_stop():
         owner = Owner()
         with interrupts.StopOnInterrupt(owner):
             sys.settrace(tracer)
-            signal.raise_signal(interrupts.STOP_SIGNAL)
-            for _ in range(1000):  # the nested deliveries run at these lines
-                pass
+            signal.raise_signal(interrupts.STOP_SIGNAL)  # the nested ones run inside it too
             sys.settrace(None)
             print("requested", owner.stop_requested, "again", len(again))
         """
@@ -485,3 +491,40 @@ def test_a_stop_signal_that_comes_again_inside_its_handler_is_still_one_stop():
     assert words[:2] == ["requested", "True"], done.stdout
     assert int(words[3]) > 0  # the signal did come again inside the handler
     assert done.stderr.count("asked to stop") == 1, done.stderr
+
+
+def test_a_stop_signal_that_interrupts_a_write_to_stderr_still_stops():
+    """A handler that prints while the run itself was writing to stderr gets RuntimeError
+    ("reentrant call") from the stream: the message may be lost, the stop may not (the old
+    handler printed first, and the error left the run training)."""
+    import io
+    import signal
+    import sys
+
+    from ctco.training import interrupts
+
+    class Owner:
+        stop_requested = False
+
+    class RawThatIsInterrupted(io.RawIOBase):
+        def writable(self):
+            return True
+
+        def write(self, data):
+            if not owner.stop_requested:  # the signal lands while the run writes
+                signal.raise_signal(interrupts.STOP_SIGNAL)
+            return len(data)
+
+    owner = Owner()
+    stream = io.TextIOWrapper(io.BufferedWriter(RawThatIsInterrupted()), write_through=True)
+    handler = signal.getsignal(interrupts.STOP_SIGNAL)
+    stderr, sys.stderr = sys.stderr, stream
+    try:
+        with interrupts.StopOnInterrupt(owner):
+            stream.write("the run's own line\n")
+            stream.flush()  # the buffer's lock is held while its raw stream writes
+            assert owner.stop_requested
+    finally:
+        sys.stderr = stderr
+        interrupts._stop_signalled.clear()
+        signal.signal(interrupts.STOP_SIGNAL, handler)
