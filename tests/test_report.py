@@ -194,11 +194,13 @@ def test_figure_5_5_draws_the_commands_of_trained_agents_step_by_step(tmp_path):
     np.testing.assert_array_equal(path.observations[0], obs)
 
 
-def test_the_cost_table_gives_wall_per_task_minute_and_late_decision_rates(tmp_path):
+def test_the_cost_table_gives_wall_per_seed_task_minute_and_late_decision_rates(tmp_path):
     fake_sweep(tmp_path, [1.0, 1.2, 0.8], minutes=1.0)
     (table,) = cost_tables(load_results(tmp_path))
-    # 30 s of wall for the 1-minute run; the last episode (the final 10%) decides twice a second
-    assert "| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 1 | 30.0 | 2.00 | 0.500 |" in table
+    # 30 s of wall for the 3-seed population's 1 minute: 10 s a seed-task-minute; the last
+    # episode (the final 10%) decides twice a second
+    assert "wall s per seed-task-minute" in table
+    assert "| ctco beta_h=0.005 N_RBF=3 | 50 Hz | 3 | 1 | 10.0 | 2.00 | 0.500 |" in table
 
 
 def test_the_iqm_interval_is_the_same_every_time_and_leaves_numpy_s_generator_alone():
@@ -429,6 +431,8 @@ def test_a_configuration_trained_in_parts_is_reported_as_one(tmp_path):
     assert joined.spec.seeds == (0, 1, 2) and joined.per_seed == cell.per_seed
     assert (joined.mean, joined.ci, joined.completed) == (cell.mean, cell.ci, True)
     assert joined.wall_seconds == pytest.approx(2 * cell.wall_seconds)  # two parts, one core
+    # each part took the population's 30 s: 60 s for three seed-task-minutes
+    assert "| 50 Hz | 3 | 1 | 20.0 |" in cost_tables([joined])[0]
     assert sensitivity_tables([joined]) == sensitivity_tables([cell])
     rows = seed_rows([joined], parted)
     assert [r["folder"] for r in rows] == [parts[0].folder] * 2 + [parts[1].folder]

@@ -261,21 +261,22 @@ def _p_value(p: float) -> str:
 
 
 def cost_tables(results: Sequence[RunResult]) -> list[str]:
-    """Per task: what each run cost and how often it decided. Wall seconds per task-minute are
-    the population's (all its seeds at once, as the sweep ran it; a configuration trained in
-    parts adds up its parts' wall times, as one core would spend them); decisions per task second
-    and the mean executed duration are over the episodes of the final 10% of the budget."""
+    """Per task: what each run cost and how often it decided. Wall seconds per seed-task-minute
+    are the configuration's wall time over its seeds' task-minutes: a population's wall (all
+    its seeds at once) shared among its seeds, or, trained in one-seed parts, a part's mean;
+    either is what one core spent on a seed. Decisions per task second and the mean executed
+    duration are over the episodes of the final 10% of the budget."""
     tables = []
     for task, mine in _by_task(results):
         lines = _table_head(
             f"{task}: wall time and decisions",
-            "configuration | F | seeds | task-minutes | wall s per task-minute "
+            "configuration | F | seeds | task-minutes | wall s per seed-task-minute "
             "| decisions per task second | mean duration (s)",
         )
         for r in mine:
             lines.append(
                 f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
-                f"| {r.minutes:.0f} | {r.wall_seconds / r.minutes:.1f} "
+                f"| {r.minutes:.0f} | {r.wall_seconds / (r.minutes * len(r.per_seed)):.1f} "
                 f"| {_late_mean(r, 'decisions_per_second'):.2f} "
                 f"| {_late_mean(r, 'duration_mean'):.3f} |"
             )
