@@ -21,7 +21,9 @@ the runs are archived, which keeps no model. Two tables:
    target (the bag) moved while the running option ran (the world changed under it) or
    not; per split, the quantiles of the gain less beta_h, its median in the first and the
    last fifth of an option, and the share of checks at which interruption with each margin
-   would end the option (each seed's beta_h).
+   would end the option (each seed's beta_h). Beneath it, where some checks saw motion and
+   some did not, how well the gain tells the two apart (`separation_table`): against the
+   option's elapsed fraction alone, and with its drift along the option taken out.
 2. **Evaluation** (block ``NAME-eval``): the deterministic policy with and without
    interruption (checks at that interval, margins 0 and the ones given) on the moving task
    and on its static variant: the discounted return J and, paired by seed, J less the same
@@ -347,6 +349,53 @@ def gain_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -
     return lines
 
 
+def separation_table(groups: list[tuple[str, list[Measured]]]) -> list[str]:
+    """Does the gain see the motion, or the time the option has run? Per run, the area under
+    the ROC curve of "the target moved under the running option" (the chance that a check with
+    motion scores above one without; 0.5: no separation) for three scores: the gain; the
+    elapsed fraction of the option alone (the longer an option has run, the likelier a jump
+    fell in it); and the gain less the median gain of the checks without motion in the same
+    tenth of the option (those medians taken from these checks). Runs whose every check saw
+    motion (a bag that glides) have no row."""
+    lines = [
+        "| run | checks with / without motion | AUC of the gain | of the elapsed fraction "
+        "alone | of the gain less its median without motion at that tenth of the option |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, runs in groups:
+        rows = np.concatenate([g for run in runs for g in run.gains])
+        moved, gain, fraction = rows[:, 0] == 1.0, rows[:, 1], rows[:, 2]
+        if moved.all() or not moved.any():
+            continue
+        tenth = np.minimum((fraction * 10).astype(int), 9)
+        medians = np.full(10, np.nan)
+        for t in np.unique(tenth[~moved]):
+            medians[t] = np.median(gain[~moved & (tenth == t)])
+        less = gain - medians[tenth]
+        scores = [
+            auc(score[np.isfinite(score)], moved[np.isfinite(score)])
+            for score in (gain, fraction, less)
+        ]
+        lines.append(
+            f"| {name} | {moved.sum():,} / {(~moved).sum():,} | "
+            + " | ".join(f"{a:.2f}" for a in scores)
+            + " |"
+        )
+    return lines if len(lines) > 2 else []
+
+
+def auc(score: np.ndarray, positive: np.ndarray) -> float:
+    """The area under the ROC curve of ``score`` for the ``positive`` rows: the chance that a
+    positive row scores above a negative one, ties counting one half (Mann-Whitney)."""
+    from scipy.stats import rankdata
+
+    n_pos, n_neg = int(positive.sum()), int((~positive).sum())
+    if n_pos == 0 or n_neg == 0:
+        return math.nan
+    ranks = rankdata(score)
+    return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
 def eval_table(groups: list[tuple[str, list[Measured]]], margins: list[float]) -> list[str]:
     """J is the mean discounted return over seeds (+- its 95% interval over seeds where a
     row has more than one seed); the two differences are paired by seed (each seed's mean
@@ -439,7 +488,9 @@ def main() -> None:
         for name, runs in grouped(args.runs, args.pool)
     ]
     header = [measured_line(groups, args.episodes), ""]
-    publish(header + gain_table(groups, args.margins), args.page, f"{args.name}-gain", args.write)
+    separation = separation_table(groups)
+    gain = gain_table(groups, args.margins) + (["", *separation] if separation else [])
+    publish(header + gain, args.page, f"{args.name}-gain", args.write)
     publish(header + eval_table(groups, args.margins), args.page, f"{args.name}-eval", args.write)
 
 

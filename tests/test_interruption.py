@@ -492,3 +492,27 @@ def test_the_interruption_benchmark_refuses_a_page_without_its_blocks_before_mea
     assert docs.replace_block("page.md", "x-eval", "new").read_text() == (
         "<!-- x-eval:begin -->\nnew\n<!-- x-eval:end -->\n"
     )
+
+
+def test_the_separation_table_tells_the_gain_s_time_trend_from_what_it_sees_of_a_jump():
+    """Checks whose gain only grows with the option's elapsed fraction separate "the target
+    moved under the option" exactly as the fraction does, and nothing once the trend is taken
+    out (AUC 0.5); a gain that rises by a jump separates it fully."""
+    module = interruption_benchmark()
+    assert module.auc(np.array([0.1, 0.4, 0.35, 0.8]), np.array([0, 0, 1, 1], bool)) == 0.75
+    fraction = np.repeat(np.arange(10) / 10 + 0.05, 10)
+    moved = np.zeros(100)
+    for t in range(10):  # a jump is likelier the longer an option has run: t of 10 moved
+        moved[10 * t : 10 * t + t] = 1.0
+
+    def row_of(gain):
+        found = module.Measured([np.column_stack([moved, gain, fraction])], np.zeros(0), [])
+        (row,) = module.separation_table([("pm", [found])])[2:]
+        return [float(x) for x in row.strip("| ").split(" | ")[2:]]
+
+    by_fraction = module.auc(fraction, moved == 1.0)
+    assert 0.7 < by_fraction < 1.0
+    assert row_of(fraction) == pytest.approx([by_fraction, by_fraction, 0.5], abs=0.006)
+    assert row_of(fraction + moved)[2] == 1.0  # the jump lifts the gain above its tenth's
+    all_moved = module.Measured([np.column_stack([np.ones(5), np.ones(5), np.ones(5)])], [], [])
+    assert module.separation_table([("bag", [all_moved])]) == []
