@@ -791,8 +791,8 @@ def test_past_ten_configurations_the_colours_repeat_with_another_line_style():
     from ctco.experiments import plots
 
     class Named:
-        def __init__(self, label):
-            self.spec = type("Spec", (), {"label": label, "agent": "ctco"})
+        def __init__(self, name):
+            self.name = name
 
     styles = plots._styles([Named(f"c{i}") for i in range(12)])
     assert styles["c0"] == {"color": "C0", "linestyle": "-"}

@@ -26,9 +26,9 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
     styles = _styles(results)
     for ax, task in zip(axes[0], tasks, strict=True):
         mine = [r for r in results if r.spec.task_name == task]
-        labels = list(dict.fromkeys(_name(r) for r in mine))
+        labels = list(dict.fromkeys(r.name for r in mine))
         for i, label in enumerate(labels):
-            points = sorted((r.spec.hz, r.mean, r.ci) for r in mine if _name(r) == label)
+            points = sorted((r.spec.hz, r.mean, r.ci) for r in mine if r.name == label)
             f, m, c = (np.array(v) for v in zip(*points, strict=True))
             aside = 10 ** (0.012 * (i - (len(labels) - 1) / 2))  # in decades of the log axis
             ax.errorbar(
@@ -48,16 +48,11 @@ def plot_final_vs_frequency(results: Sequence[RunResult], out: pathlib.Path) -> 
     return _save(fig, out / "final_vs_frequency")
 
 
-def _name(r: RunResult) -> str:
-    """What a configuration is called in a legend: its label, else its agent."""
-    return r.spec.label or r.spec.agent
-
-
 def _styles(results: Sequence[RunResult]) -> dict[str, dict[str, str]]:
     """One colour and line style per configuration, the same in every panel of a figure
     (matplotlib's cycle would colour each panel's first line alike, whatever configuration it
     is); past ten configurations the colours repeat with another line style."""
-    names = dict.fromkeys(_name(r) for r in results)
+    names = dict.fromkeys(r.name for r in results)
     return {
         name: {"color": f"C{i % 10}", "linestyle": ("-", "--", ":", "-.")[i // 10 % 4]}
         for i, name in enumerate(names)
@@ -167,8 +162,8 @@ def plot_learning_curves(results: Sequence[RunResult], out: pathlib.Path) -> lis
     for ax, (task, hz) in zip(axes[0], panels, strict=True):
         for r in (r for r in results if (r.spec.task_name, r.spec.hz) == (task, hz)):
             minutes, mean, half = binned_curve(r.episodes)
-            style = styles[_name(r)]
-            ax.plot(minutes, mean, label=_name(r), **style)
+            style = styles[r.name]
+            ax.plot(minutes, mean, label=r.name, **style)
             ax.fill_between(minutes, mean - half, mean + half, alpha=0.2, color=style["color"])
         ax.set_title(f"{task}, {hz:g} Hz")
         ax.set_xlabel("task time (minutes)")
@@ -240,9 +235,7 @@ def plot_trajectories(
         r
         for label in TRAJECTORY_LABELS
         for r in results
-        if r.spec.task == "point_mass_obstacle"
-        and (r.spec.label or r.spec.agent) == label
-        and _model(r, root) is not None
+        if r.spec.task == "point_mass_obstacle" and r.name == label and _model(r, root) is not None
     ]
     if not runs:
         return []
@@ -263,7 +256,7 @@ def plot_trajectories(
         plane.set_xlim(-pmo.ARENA_HALF_WIDTH, pmo.ARENA_HALF_WIDTH)
         plane.set_ylim(-pmo.ARENA_HALF_WIDTH, pmo.ARENA_HALF_WIDTH)
         plane.set_aspect("equal")
-        plane.set_title(f"{run.spec.label or run.spec.agent}, {run.spec.hz:g} Hz")
+        plane.set_title(f"{run.name}, {run.spec.hz:g} Hz")
         for axis, name in enumerate("xy"):
             timeline.step(path.times, path.actions[:, axis], where="post", label=f"desired {name}")
         for start in path.times[path.decision_starts]:

@@ -49,6 +49,11 @@ class RunResult:
     config names them: ``task_measures``; e.g. point_mass_obstacle's ``rejected_share``)."""
 
     @property
+    def name(self) -> str:
+        """What the configuration is called in tables and legends: its label, else its agent."""
+        return self.spec.label or self.spec.agent
+
+    @property
     def seed_values(self) -> dict[int, float]:
         """Per seed with episodes, the final performance (last 10% of the budget)."""
         return dict(zip(self.seeds_with_values, self.per_seed, strict=True))

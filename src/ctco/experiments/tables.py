@@ -124,10 +124,6 @@ def sensitivity_tables(results: Sequence[RunResult]) -> list[str]:
     return tables
 
 
-def _label(r: RunResult) -> str:
-    return r.spec.label or r.spec.agent
-
-
 def _frequency_tables(
     results: Sequence[RunResult], heading: str, cell: Callable[[RunResult], str], seeds: bool
 ) -> list[str]:
@@ -144,8 +140,8 @@ def _frequency_tables(
             "| configuration | " + " | ".join(f"F = {f:g} Hz" for f in hz) + " |" + tail[0],
             "|---|" + "---:|" * len(hz) + tail[1],
         ]
-        for label in dict.fromkeys(_label(r) for r in mine):
-            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+        for label in dict.fromkeys(r.name for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if r.name == label}
             row = f"| {label} | " + " | ".join(cell(by_hz[f]) if f in by_hz else "" for f in hz)
             count = f" | {max(len(r.per_seed) for r in by_hz.values())}" if seeds else ""
             lines.append(row + count + " |")
@@ -191,8 +187,8 @@ def paired_tables(results: Sequence[RunResult]) -> list[str]:
     for task in sorted({r.spec.task_name for r in results}):
         mine = [r for r in results if r.spec.task_name == task]
         rows = []
-        for label in dict.fromkeys(_label(r) for r in mine):
-            by_hz = {r.spec.hz: r for r in mine if _label(r) == label}
+        for label in dict.fromkeys(r.name for r in mine):
+            by_hz = {r.spec.hz: r for r in mine if r.name == label}
             if len(by_hz) < 2:
                 continue
             low, high = min(by_hz), max(by_hz)
@@ -226,12 +222,12 @@ def agent_difference_tables(results: Sequence[RunResult]) -> list[str]:
     for task, mine in _by_task(results):
         if len({r.spec.agent for r in mine}) < 2:
             continue
-        first = _label(mine[0])
-        reference = {(r.spec.hz, r.minutes): r for r in mine if _label(r) == first}
+        first = mine[0].name
+        reference = {(r.spec.hz, r.minutes): r for r in mine if r.name == first}
         rows = [
             _difference_row(reference[(r.spec.hz, r.minutes)], r)
             for r in mine
-            if _label(r) != first and (r.spec.hz, r.minutes) in reference
+            if r.name != first and (r.spec.hz, r.minutes) in reference
         ]
         if rows:
             lines = _table_head(
@@ -245,11 +241,11 @@ def agent_difference_tables(results: Sequence[RunResult]) -> list[str]:
 def _difference_row(reference: RunResult, other: RunResult) -> str:
     if not reference.per_seed or not other.per_seed:
         seeds = f"{len(reference.per_seed)} / {len(other.per_seed)}"
-        return f"| {_label(other)} | {other.spec.hz:g} Hz | | | {seeds} |"
+        return f"| {other.name} | {other.spec.hz:g} Hz | | | {seeds} |"
     diff, half, p = welch_difference(reference.per_seed, other.per_seed)
     ci = "" if np.isnan(half) else f" +- {half:.2f}"
     return (
-        f"| {_label(other)} | {other.spec.hz:g} Hz | {diff:+.2f}{ci} "
+        f"| {other.name} | {other.spec.hz:g} Hz | {diff:+.2f}{ci} "
         f"| {_p_value(p)} "
         f"| {len(reference.per_seed)} / {len(other.per_seed)} |"
     )
@@ -275,7 +271,7 @@ def cost_tables(results: Sequence[RunResult]) -> list[str]:
         )
         for r in mine:
             lines.append(
-                f"| {r.spec.label or r.spec.agent} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
+                f"| {r.name} | {r.spec.hz:g} Hz | {len(r.per_seed)} "
                 f"| {r.minutes:.0f} | {r.wall_seconds / (r.minutes * len(r.per_seed)):.1f} "
                 f"| {_late_mean(r, 'decisions_per_second'):.2f} "
                 f"| {_late_mean(r, 'duration_mean'):.3f} |"
@@ -323,7 +319,7 @@ def measure_tables(results: Sequence[RunResult]) -> list[str]:
         for r in mine:
             seeds = len(r.seeds_with_values)
             cells = " | ".join(_measure_cell(r, name) for name in names)
-            lines.append(f"| {_label(r)} | {r.spec.hz:g} Hz | {seeds} | {cells} |")
+            lines.append(f"| {r.name} | {r.spec.hz:g} Hz | {seeds} | {cells} |")
         tables.append("\n".join(lines))
     return tables
 
@@ -378,7 +374,7 @@ def decision_rate_tables(results: Sequence[RunResult]) -> list[str]:
             mean, ci = mean_and_interval(rates)
             interval = "" if np.isnan(ci) else f" +- {ci:.2f}"
             lines.append(
-                f"| {_label(r)} | {r.spec.hz:g} Hz | {len(rates)} | {target:g} "
+                f"| {r.name} | {r.spec.hz:g} Hz | {len(rates)} | {target:g} "
                 f"| {mean:.2f}{interval} | {100.0 * (mean / target - 1.0):+.0f}% "
                 f"| {np.mean(ends):.2g}; {min(ends):.2g} - {max(ends):.2g} |"
             )
@@ -488,7 +484,7 @@ def _against_row(r: RunResult, sweep: str, learned: RunResult | None, rank: str)
     if r.minutes < r.spec.minutes:  # a half-finished run, or one read where another is
         rank += f" (at {r.minutes:.0f} of {r.spec.minutes:g} task-min)"
     return (
-        f"| {_label(r)}{rank} | {sweep} | {r.spec.hz:g} Hz | {len(r.per_seed)} | {final} "
+        f"| {r.name}{rank} | {sweep} | {r.spec.hz:g} Hz | {len(r.per_seed)} | {final} "
         f"| {_late_mean(r, 'decisions_per_second'):.2f} | {difference} | {p} |"
     )
 
@@ -499,8 +495,8 @@ def _by_task(results: Sequence[RunResult]) -> list[tuple[str, list[RunResult]]]:
     out = []
     for task in sorted({r.spec.task_name for r in results}):
         mine = [r for r in results if r.spec.task_name == task]
-        labels = list(dict.fromkeys(_label(r) for r in mine))
-        out.append((task, sorted(mine, key=lambda r: (labels.index(_label(r)), r.spec.hz))))
+        labels = list(dict.fromkeys(r.name for r in mine))
+        out.append((task, sorted(mine, key=lambda r: (labels.index(r.name), r.spec.hz))))
     return out
 
 
@@ -548,7 +544,7 @@ def seed_rows(results: Sequence[RunResult], root: pathlib.Path) -> list[dict[str
             evaluation, at = _latest_evaluation(evaluations, seed, budget)
             rows.append(
                 {
-                    "configuration": r.spec.label or r.spec.agent,
+                    "configuration": r.name,
                     "task": r.spec.task_name,
                     "hz": r.spec.hz,
                     "seed": seed,
